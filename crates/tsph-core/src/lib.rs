@@ -1,0 +1,21 @@
+//! tsunamisph numerics.
+//!
+//! One implementation for 2D and 3D: positions are always 3-vectors; a 2D case lives in the
+//! x-z plane (y = 0, gravity along -z) and only the kernel normalisation and the neighbour grid
+//! (one cell thick in y) know the dimension. See `docs/architecture.md` for the flow of one step.
+
+pub mod boundary;
+pub mod diagnostics;
+pub mod dim;
+pub mod kernel;
+pub mod linalg;
+pub mod neighbours;
+pub mod operators;
+pub mod params;
+pub mod particles;
+pub mod ppe;
+pub mod probes;
+pub mod reduce;
+pub mod step;
+
+pub use glam::DVec3 as Vec3;

@@ -1,0 +1,184 @@
+//! Particles as a structure of arrays.
+//!
+//! Layout for domain decomposition (MPI comes later): indices `0..n_owned` are the particles this
+//! rank steps; `n_owned..len()` are halo copies received from neighbours, read-only during a step.
+//! On one rank `n_owned == len()`. Every array has one entry per particle, fluid or wall; the wall
+//! arrays (`wall_point`, `normal`, `body`) are meaningful for walls only.
+
+use crate::dim::Dim;
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Particle kind codes, as written to the `kind` output array.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Kind {
+    /// Moving water.
+    Fluid = 0,
+    /// Fixed wall (tank face, obstacle, terrain, building) with a virtual marker.
+    Wall = 1,
+}
+
+/// Body id of fluid particles.
+pub const NO_BODY: i32 = -1;
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Particles {
+    /// Position x (m).
+    pub pos: Vec<Vec3>,
+    /// Velocity u (m/s). For walls: the velocity mirrored from the virtual marker.
+    pub vel: Vec<Vec3>,
+    /// Density rho (kg/m^3): summation density for fluid, rho0 for walls.
+    pub rho: Vec<f64>,
+    /// Pressure p (Pa). For walls: the virtual-marker (Neumann) value.
+    pub p: Vec<f64>,
+    /// Mass m (kg).
+    pub mass: Vec<f64>,
+    /// Kind code (see [`Kind`]).
+    pub kind: Vec<Kind>,
+    /// Free-surface flag (fluid only): Dirichlet p = 0.
+    pub surface: Vec<bool>,
+    /// Stable global id (survives reordering, restarts and, later, migration between ranks).
+    pub id: Vec<u64>,
+    /// Walls: nearest point on the wall surface x_w (m).
+    pub wall_point: Vec<Vec3>,
+    /// Walls: unit outward normal of the wall surface at x_w (pointing into the fluid).
+    pub normal: Vec<Vec3>,
+    /// Walls: body id (index into the case's list of solids); fluid: [`NO_BODY`].
+    pub body: Vec<i32>,
+    /// Number of particles owned by this rank (the rest are halo copies).
+    pub n_owned: usize,
+    /// The id the next created particle gets.
+    pub next_id: u64,
+}
+
+/// Apply `$f(&mut array, $arg)` to every per-particle array (one list, so a new field cannot be
+/// forgotten by one of the reordering operations).
+macro_rules! for_each_array {
+    ($s:ident, $f:ident, $arg:expr) => {
+        $f(&mut $s.pos, $arg);
+        $f(&mut $s.vel, $arg);
+        $f(&mut $s.rho, $arg);
+        $f(&mut $s.p, $arg);
+        $f(&mut $s.mass, $arg);
+        $f(&mut $s.kind, $arg);
+        $f(&mut $s.surface, $arg);
+        $f(&mut $s.id, $arg);
+        $f(&mut $s.wall_point, $arg);
+        $f(&mut $s.normal, $arg);
+        $f(&mut $s.body, $arg);
+    };
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn is_fluid(&self, i: usize) -> bool {
+        self.kind[i] == Kind::Fluid
+    }
+
+    pub fn count(&self, kind: Kind) -> usize {
+        self.kind.iter().filter(|&&k| k == kind).count()
+    }
+
+    /// Append a fluid particle.
+    pub fn push_fluid(&mut self, x: Vec3, u: Vec3, rho0: f64, mass: f64) {
+        let id = self.next_id();
+        self.push_raw(x, u, rho0, mass, Kind::Fluid, id, Vec3::ZERO, Vec3::ZERO, NO_BODY);
+    }
+
+    /// Append a wall particle with its nearest wall-surface point, outward normal and body id.
+    pub fn push_wall(
+        &mut self,
+        x: Vec3,
+        wall_point: Vec3,
+        normal: Vec3,
+        body: i32,
+        rho0: f64,
+        mass: f64,
+    ) {
+        let id = self.next_id();
+        self.push_raw(
+            x,
+            Vec3::ZERO,
+            rho0,
+            mass,
+            Kind::Wall,
+            id,
+            wall_point,
+            normal,
+            body,
+        );
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push_raw(
+        &mut self,
+        x: Vec3,
+        u: Vec3,
+        rho: f64,
+        mass: f64,
+        kind: Kind,
+        id: u64,
+        wall_point: Vec3,
+        normal: Vec3,
+        body: i32,
+    ) {
+        self.pos.push(x);
+        self.vel.push(u);
+        self.rho.push(rho);
+        self.p.push(0.0);
+        self.mass.push(mass);
+        self.kind.push(kind);
+        self.surface.push(false);
+        self.id.push(id);
+        self.wall_point.push(wall_point);
+        self.normal.push(normal);
+        self.body.push(body);
+        self.n_owned = self.pos.len();
+    }
+
+    fn next_id(&mut self) -> u64 {
+        let id = self.next_id;
+        self.next_id += 1;
+        id
+    }
+
+    /// Reorder every array by `perm` (new index k holds old particle `perm[k]`).
+    pub fn permute(&mut self, perm: &[usize]) {
+        assert_eq!(perm.len(), self.len());
+        fn gather<T: Clone + Send + Sync>(v: &mut Vec<T>, perm: &[usize]) {
+            use rayon::prelude::*;
+            *v = perm.par_iter().map(|&i| v[i].clone()).collect();
+        }
+        for_each_array!(self, gather, perm);
+    }
+
+    /// Keep only the particles for which `keep[i]` is true (order preserved).
+    pub fn retain(&mut self, keep: &[bool]) {
+        let perm: Vec<usize> = (0..self.len()).filter(|&i| keep[i]).collect();
+        self.permute(&perm);
+        self.n_owned = self.len();
+    }
+
+    /// Bytes held per particle by the arrays above.
+    pub fn bytes_per_particle() -> usize {
+        4 * std::mem::size_of::<Vec3>()
+            + 3 * std::mem::size_of::<f64>()
+            + std::mem::size_of::<Kind>()
+            + std::mem::size_of::<bool>()
+            + std::mem::size_of::<u64>()
+            + std::mem::size_of::<i32>()
+    }
+
+    /// Dimension check helper: in 2D every y coordinate must be zero.
+    pub fn check_plane(&self, dim: Dim) -> bool {
+        dim == Dim::Three || self.pos.iter().all(|x| x.y == 0.0)
+    }
+}

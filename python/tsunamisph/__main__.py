@@ -1,0 +1,5 @@
+import sys
+
+from tsunamisph.cli import main
+
+sys.exit(main())

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# One-shot set-up on a fresh Debian machine with Python 3.11 and Rust:
+# system libraries (apt), a virtual environment in .venv, the Python package with its
+# Rust extension (maturin, release build) and all optional extras.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# System libraries: VTK's offscreen rendering needs libGL/EGL and X render libraries.
+APT_PACKAGES=(libgl1 libegl1 libxrender1 libxext6 libsm6 libglu1-mesa libosmesa6)
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing system packages: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+command -v cargo >/dev/null || { echo "setup: cargo not found: install Rust (rustup) first" >&2; exit 1; }
+
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "setup: creating .venv"
+  "$PY" -m venv .venv
+  .venv/bin/pip install -q --upgrade pip
+fi
+# Reinstall only when the sources changed since the last install.
+stamp=.venv/.tsunamisph-installed
+if [ ! -f "$stamp" ] || [ -n "$(find pyproject.toml Cargo.toml crates -newer "$stamp" -type f 2>/dev/null | head -1)" ]; then
+  echo "setup: installing tsunamisph (Rust extension in release mode) and its extras"
+  .venv/bin/pip install -q -e ".[gis,render,dev]"
+  touch "$stamp"
+fi
+echo "setup: ready (.venv/bin/tsunamisph)"
