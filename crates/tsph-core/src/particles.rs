@@ -90,7 +90,17 @@ impl Particles {
     /// Append a fluid particle.
     pub fn push_fluid(&mut self, x: Vec3, u: Vec3, rho0: f64, mass: f64) {
         let id = self.next_id();
-        self.push_raw(x, u, rho0, mass, Kind::Fluid, id, Vec3::ZERO, Vec3::ZERO, NO_BODY);
+        self.push_raw(
+            x,
+            u,
+            rho0,
+            mass,
+            Kind::Fluid,
+            id,
+            Vec3::ZERO,
+            Vec3::ZERO,
+            NO_BODY,
+        );
     }
 
     /// Append a wall particle with its nearest wall-surface point, outward normal and body id.

@@ -1,0 +1,290 @@
+//! SPH operators of the stabilized ISPH method (Asai et al. 2012, J. Appl. Math. 139583), over
+//! CSR neighbour lists; r_ij = x_i - x_j, grad W_ij = grad_i W(|r_ij|), V_j = m_j / rho_j.
+//!
+//! - density:      rho_i = m_i W(0) + sum_j m_j W_ij
+//! - div r:        sum_j V_j (x_j - x_i) . grad W_ij          (= d for full support)
+//! - gradient A:   <div u>_i = (1/rho_i) sum_j m_j (u_j - u_i) . grad W_ij
+//! - gradient B:   <grad p>_i = rho_i sum_j m_j (p_j/rho_j^2 + p_i/rho_i^2) grad W_ij
+//! - Laplacian:    <lap phi>_i = sum_j L_ij (phi_i - phi_j),
+//!                 L_ij = m_j (rho_i + rho_j)/(rho_i rho_j) (r_ij . grad W_ij)/(r_ij^2 + eta^2),
+//!                 eta^2 = 1e-4 h^2   (L_ij <= 0)
+//!
+//! Each operator evaluates the rows of the particles that have a neighbour list (the fluid) and
+//! returns zero elsewhere. Wall particles enter as neighbours with their virtual-marker values.
+
+use crate::kernel::Kernel;
+use crate::neighbours::NeighbourList;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// Read-only view of what every pair sum needs.
+#[derive(Clone, Copy)]
+pub struct PairContext<'a> {
+    pub pos: &'a [Vec3],
+    pub mass: &'a [f64],
+    pub rho: &'a [f64],
+    pub nl: &'a NeighbourList,
+    pub kernel: &'a Kernel,
+}
+
+impl<'a> PairContext<'a> {
+    /// Map every row i with `f(i, neighbours)`; rows without neighbours still call `f` (it sees an
+    /// empty slice).
+    fn rows<T: Send>(&self, f: impl Fn(usize, &[u32]) -> T + Sync) -> Vec<T> {
+        (0..self.pos.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| f(i, self.nl.of(i)))
+            .collect()
+    }
+
+    /// Summation density (only rows with neighbours; other rows keep `rho`).
+    pub fn density(&self) -> Vec<f64> {
+        let w0 = self.kernel.w(0.0);
+        self.rows(|i, nb| {
+            if nb.is_empty() {
+                return self.rho[i];
+            }
+            let xi = self.pos[i];
+            let mut s = self.mass[i] * w0;
+            for &j in nb {
+                let j = j as usize;
+                s += self.mass[j] * self.kernel.w((xi - self.pos[j]).length());
+            }
+            s
+        })
+    }
+
+    /// Position divergence div r (free-surface indicator).
+    pub fn div_r(&self) -> Vec<f64> {
+        self.rows(|i, nb| {
+            let xi = self.pos[i];
+            let mut s = 0.0;
+            for &j in nb {
+                let j = j as usize;
+                let r = xi - self.pos[j];
+                s -= self.mass[j] / self.rho[j] * r.dot(self.kernel.grad_w(r));
+            }
+            s
+        })
+    }
+
+    /// Gradient A applied as a divergence: (1/rho_i) sum_j m_j (u_j - u_i) . grad W_ij.
+    pub fn divergence(&self, u: &[Vec3]) -> Vec<f64> {
+        self.rows(|i, nb| {
+            let xi = self.pos[i];
+            let mut s = 0.0;
+            for &j in nb {
+                let j = j as usize;
+                s += self.mass[j] * (u[j] - u[i]).dot(self.kernel.grad_w(xi - self.pos[j]));
+            }
+            s / self.rho[i]
+        })
+    }
+
+    /// Gradient B: rho_i sum_j m_j (phi_j/rho_j^2 + phi_i/rho_i^2) grad W_ij.
+    pub fn gradient_b(&self, phi: &[f64]) -> Vec<Vec3> {
+        self.rows(|i, nb| {
+            let xi = self.pos[i];
+            let ri = self.rho[i];
+            let ai = phi[i] / (ri * ri);
+            let mut s = Vec3::ZERO;
+            for &j in nb {
+                let j = j as usize;
+                let rj = self.rho[j];
+                s += self.kernel.grad_w(xi - self.pos[j])
+                    * (self.mass[j] * (phi[j] / (rj * rj) + ai));
+            }
+            s * ri
+        })
+    }
+
+    /// The Laplacian coefficient L_ij (<= 0) for the pair (i, j).
+    #[inline]
+    pub fn laplacian_coefficient(&self, i: usize, j: usize) -> f64 {
+        let r = self.pos[i] - self.pos[j];
+        let eta2 = 1e-4 * self.kernel.h() * self.kernel.h();
+        let (ri, rj) = (self.rho[i], self.rho[j]);
+        self.mass[j] * (ri + rj) / (ri * rj) * r.dot(self.kernel.grad_w(r))
+            / (r.length_squared() + eta2)
+    }
+
+    /// Laplacian of a vector field (viscous term).
+    pub fn laplacian_vec(&self, u: &[Vec3]) -> Vec<Vec3> {
+        self.rows(|i, nb| {
+            let mut s = Vec3::ZERO;
+            for &j in nb {
+                let j = j as usize;
+                s += (u[i] - u[j]) * self.laplacian_coefficient(i, j);
+            }
+            s
+        })
+    }
+
+    /// Laplacian of a scalar field.
+    pub fn laplacian(&self, phi: &[f64]) -> Vec<f64> {
+        self.rows(|i, nb| {
+            let mut s = 0.0;
+            for &j in nb {
+                let j = j as usize;
+                s += (phi[i] - phi[j]) * self.laplacian_coefficient(i, j);
+            }
+            s
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dim::Dim;
+    use crate::kernel::KernelKind;
+    use crate::neighbours::CellGrid;
+
+    struct Lattice {
+        pos: Vec<Vec3>,
+        mass: Vec<f64>,
+        rho: Vec<f64>,
+        nl: NeighbourList,
+        kernel: Kernel,
+        interior: Vec<usize>,
+    }
+
+    /// A regular lattice of n^d particles, spacing dx, unit density; `interior` are particles
+    /// with full kernel support.
+    fn lattice(dim: Dim, n: i64, dx: f64) -> Lattice {
+        let kernel = Kernel::new(KernelKind::CubicSpline, 1.3 * dx, dim);
+        let ny = if dim == Dim::Three { n } else { 1 };
+        let mut raw = Vec::new();
+        for k in 0..n {
+            for j in 0..ny {
+                for i in 0..n {
+                    raw.push(Vec3::new(i as f64, j as f64, k as f64) * dx);
+                }
+            }
+        }
+        let perm = CellGrid::sort_order(&raw, kernel.support(), dim);
+        let pos: Vec<Vec3> = perm.iter().map(|&i| raw[i]).collect();
+        let grid = CellGrid::build(&pos, kernel.support(), dim);
+        let nl = NeighbourList::build(&grid, &pos, kernel.support(), |_| true);
+        let vol = dim.cell_volume(dx);
+        let margin = kernel.support() + 1e-9;
+        let hi = (n - 1) as f64 * dx;
+        let inside = |v: f64| v >= margin && v <= hi - margin;
+        let interior = (0..pos.len())
+            .filter(|&i| {
+                let x = pos[i];
+                inside(x.x) && inside(x.z) && (dim == Dim::Two || inside(x.y))
+            })
+            .collect();
+        let m = pos.len();
+        Lattice {
+            pos,
+            mass: vec![vol; m],
+            rho: vec![1.0; m],
+            nl,
+            kernel,
+            interior,
+        }
+    }
+
+    impl Lattice {
+        fn ctx(&self) -> PairContext<'_> {
+            PairContext {
+                pos: &self.pos,
+                mass: &self.mass,
+                rho: &self.rho,
+                nl: &self.nl,
+                kernel: &self.kernel,
+            }
+        }
+    }
+
+    #[test]
+    fn operators_on_analytic_fields() {
+        for dim in [Dim::Two, Dim::Three] {
+            let dx = 0.1;
+            let l = lattice(dim, if dim == Dim::Two { 20 } else { 12 }, dx);
+            assert!(!l.interior.is_empty());
+            let d = dim.as_usize() as f64;
+            let c = l.ctx();
+            // Density of a unit-density lattice (kernel sum): 1 within the lattice sum error.
+            let rho = c.density();
+            // div r = d in the interior.
+            let divr = c.div_r();
+            // Linear velocity u = (x + 2z, 3y, -z): div u = 1 + 3 - 1 (3D), 1 - 1 (2D).
+            let u: Vec<Vec3> = l
+                .pos
+                .iter()
+                .map(|x| Vec3::new(x.x + 2.0 * x.z, 3.0 * x.y, -x.z))
+                .collect();
+            let divu = c.divergence(&u);
+            let exact_div = if dim == Dim::Three { 3.0 } else { 0.0 };
+            // Gradient of p = 2x - z + 1 (gradient B is first-order consistent only with the
+            // symmetric correction; on a lattice it is exact up to the kernel-sum error).
+            let p: Vec<f64> = l.pos.iter().map(|x| 2.0 * x.x - x.z + 1.0).collect();
+            let gp = c.gradient_b(&p);
+            // Laplacian of phi = x^2 + y^2 + z^2: 2d.
+            let phi: Vec<f64> = l.pos.iter().map(|x| x.length_squared()).collect();
+            let lap = c.laplacian(&phi);
+            for &i in &l.interior {
+                assert!((rho[i] - 1.0).abs() < 5e-3, "{dim:?} rho {}", rho[i]);
+                // Lattice moment error of the cubic spline at h/dx = 1.3 is about 1 % (kernel.rs).
+                assert!(
+                    (divr[i] - d).abs() < 1.2e-2 * d,
+                    "{dim:?} div r {}",
+                    divr[i]
+                );
+                // First-moment error (about 1 %) times the velocity gradients (sum of magnitudes 5).
+                assert!(
+                    (divu[i] - exact_div).abs() < 1.2e-2 * 5.0,
+                    "{dim:?} div u {}",
+                    divu[i]
+                );
+                // Gradient B of a linear field has a zeroth-order error 2 p_i sum grad W (zero
+                // on a lattice) plus the first-moment error.
+                let g = Vec3::new(2.0, 0.0, -1.0);
+                assert!(
+                    (gp[i] - g).length() < 1.2e-2 * g.length(),
+                    "{dim:?} grad p {}",
+                    gp[i]
+                );
+                assert!(
+                    (lap[i] - 2.0 * d).abs() < 2e-2 * 2.0 * d,
+                    "{dim:?} lap {}",
+                    lap[i]
+                );
+            }
+            // Vector Laplacian of u = (x^2, 0, z^2) = (2, 0, 2).
+            let uq: Vec<Vec3> = l
+                .pos
+                .iter()
+                .map(|x| Vec3::new(x.x * x.x, 0.0, x.z * x.z))
+                .collect();
+            let lv = c.laplacian_vec(&uq);
+            for &i in &l.interior {
+                assert!(
+                    (lv[i] - Vec3::new(2.0, 0.0, 2.0)).length() < 0.05,
+                    "{dim:?} {}",
+                    lv[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn laplacian_coefficients_are_negative_and_symmetric() {
+        let l = lattice(Dim::Three, 6, 0.1);
+        let c = l.ctx();
+        for i in 0..l.pos.len() {
+            for &j in l.nl.of(i) {
+                let (a, b) = (
+                    c.laplacian_coefficient(i, j as usize),
+                    c.laplacian_coefficient(j as usize, i),
+                );
+                assert!(a < 0.0);
+                assert!((a - b).abs() < 1e-12 * a.abs());
+            }
+        }
+    }
+}

@@ -1,0 +1,96 @@
+//! Numerical parameters of the stabilized ISPH step (SI units). The case file (tsph-run) fills
+//! these; see `docs/case-reference.md` for the user-facing documentation.
+
+use crate::dim::Dim;
+use crate::kernel::{Kernel, KernelKind};
+use crate::Vec3;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Velocity condition imposed on walls through the virtual marker.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum WallVelocity {
+    /// u_d = 2 u_w - u_v (zero velocity on the wall surface).
+    NoSlip,
+    /// Tangential part of the marker velocity kept, normal part reflected.
+    Slip,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SolverParams {
+    pub dim: Dim,
+    /// Particle spacing dx (m).
+    pub dx: f64,
+    /// Smoothing length over spacing, h/dx (-); the kernel support is 2h.
+    pub h_over_dx: f64,
+    pub kernel: KernelKind,
+    /// Reference density rho0 (kg/m^3).
+    pub rho0: f64,
+    /// Kinematic viscosity nu (m^2/s).
+    pub nu: f64,
+    /// Gravity g (m/s^2), a 3-vector (2D: x-z plane).
+    pub gravity: Vec3,
+    /// Density-invariance relaxation alpha of the stabilized PPE (-).
+    pub alpha: f64,
+    /// Courant number C in dt <= C dx / u_max (-).
+    pub cfl: f64,
+    /// Viscous number C_v in dt <= C_v h^2 / nu (-).
+    pub visc_number: f64,
+    /// Force number C_f in dt <= C_f sqrt(h / |g|) (-).
+    pub force_number: f64,
+    /// Upper bound of the time step (s).
+    pub dt_max: f64,
+    /// Fixed time step (s): when set, the adaptive limits are not used.
+    pub dt_fixed: Option<f64>,
+    /// Relative residual |b - A p| / |b| at which the PPE solve stops (-).
+    pub ppe_tolerance: f64,
+    /// Iteration limit of the PPE solve.
+    pub ppe_max_iterations: usize,
+    /// Free-surface threshold on the position divergence div r (-): particles below it get p = 0.
+    pub free_surface_div_r: f64,
+    pub wall_velocity: WallVelocity,
+}
+
+impl SolverParams {
+    pub fn h(&self) -> f64 {
+        self.h_over_dx * self.dx
+    }
+
+    pub fn kernel(&self) -> Kernel {
+        Kernel::new(self.kernel, self.h(), self.dim)
+    }
+
+    /// Free-surface default threshold on div r: 1.5 in 2D, 2.4 in 3D (Lee et al. 2008,
+    /// J. Comput. Phys. 227; the full-support value is the dimension).
+    pub fn default_free_surface_div_r(dim: Dim) -> f64 {
+        match dim {
+            Dim::Two => 1.5,
+            Dim::Three => 2.4,
+        }
+    }
+
+    /// Defaults of the validated configuration for a given dimension and spacing.
+    pub fn defaults(dim: Dim, dx: f64) -> SolverParams {
+        let gravity = Vec3::new(0.0, 0.0, -9.81);
+        SolverParams {
+            dim,
+            dx,
+            h_over_dx: 1.3,
+            kernel: KernelKind::CubicSpline,
+            rho0: 1000.0,
+            nu: 1.0e-6,
+            gravity,
+            alpha: 0.01,
+            cfl: 0.2,
+            visc_number: 0.125,
+            force_number: 0.25,
+            dt_max: 1.0e-2,
+            dt_fixed: None,
+            ppe_tolerance: 1.0e-6,
+            ppe_max_iterations: 1000,
+            free_surface_div_r: Self::default_free_surface_div_r(dim),
+            wall_velocity: WallVelocity::NoSlip,
+        }
+    }
+}

@@ -1,0 +1,157 @@
+//! The stabilized pressure Poisson equation (Asai et al. 2012):
+//!
+//!   <lap p^{n+1}>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i) / dt^2
+//!
+//! alpha = 0 is the divergence-free form (Cummins & Rudman 1999); alpha = 1 is exactly the
+//! density-invariance form of Shao & Lo (2003), since substituting
+//! rho* = rho^n - dt rho0 div u* into lap p = (rho0 - rho*)/dt^2 gives the right-hand side above.
+//!
+//! Unknowns: the pressure of every particle. Rows:
+//! - fluid, interior:  sum_j (-L_ij)(p_i - p_j) = -rhs_i   (multiplied by -1 so the diagonal is
+//!   positive; L_ij from `operators.rs`; neighbours j are fluid or wall particles)
+//! - fluid, free surface, dry walls, inactive walls:  p_i = 0   (Dirichlet)
+//! - wall with a wet marker:  p_d - sum_j w_dj p_j = rho0 g . (x_d - x_v)   (virtual marker)
+//!
+//! The wall rows make the matrix non-symmetric, so it is solved with BiCGSTAB (`linalg.rs`).
+//! Off-diagonal values are stored aligned with the fluid neighbour list and with the marker
+//! rows, so the matrix costs one f64 per neighbour pair and no second index array.
+
+use crate::boundary::Markers;
+use crate::linalg::LinearOperator;
+use crate::neighbours::NeighbourList;
+use crate::operators::PairContext;
+use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Row {
+    Dirichlet,
+    Fluid,
+    Wall,
+}
+
+pub struct PpeSystem<'a> {
+    pub rows: Vec<Row>,
+    pub diag: Vec<f64>,
+    /// -(-L_ij) = L_ij for fluid rows, aligned with `fluid_nl.idx`.
+    pub fluid_vals: Vec<f64>,
+    pub fluid_nl: &'a NeighbourList,
+    pub markers: &'a Markers,
+    pub rhs: Vec<f64>,
+}
+
+/// Inputs of the assembly.
+pub struct PpeInputs<'a> {
+    pub parts: &'a Particles,
+    pub ctx: PairContext<'a>,
+    pub markers: &'a Markers,
+    /// <div u*>_i (fluid rows).
+    pub div_u_star: &'a [f64],
+    pub dt: f64,
+    pub rho0: f64,
+    pub alpha: f64,
+    pub gravity: crate::Vec3,
+}
+
+impl<'a> PpeSystem<'a> {
+    pub fn assemble(inp: &PpeInputs<'a>) -> PpeSystem<'a> {
+        let parts = inp.parts;
+        let n = parts.len();
+        let nl = inp.ctx.nl;
+        let rows: Vec<Row> = (0..n)
+            .into_par_iter()
+            .map(|i| match parts.kind[i] {
+                Kind::Fluid if !parts.surface[i] && !nl.of(i).is_empty() => Row::Fluid,
+                Kind::Fluid => Row::Dirichlet,
+                Kind::Wall if inp.markers.is_wet(i) => Row::Wall,
+                Kind::Wall => Row::Dirichlet,
+            })
+            .collect();
+        // Off-diagonal values of fluid rows, aligned with the neighbour list.
+        let fluid_vals: Vec<f64> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .flat_map_iter(|i| {
+                let fluid_row = rows[i] == Row::Fluid;
+                nl.of(i).iter().map(move |&j| {
+                    if fluid_row {
+                        inp.ctx.laplacian_coefficient(i, j as usize)
+                    } else {
+                        0.0
+                    }
+                })
+            })
+            .collect();
+        let diag: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| match rows[i] {
+                Row::Fluid => -fluid_vals[nl.off[i]..nl.off[i + 1]].iter().sum::<f64>(),
+                _ => 1.0,
+            })
+            .collect();
+        let dt = inp.dt;
+        let rhs: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| match rows[i] {
+                Row::Fluid => {
+                    let b = inp.rho0 / dt * inp.div_u_star[i]
+                        + inp.alpha * (inp.rho0 - parts.rho[i]) / (dt * dt);
+                    -b
+                }
+                Row::Wall => inp.markers.pressure_offset(parts, i, inp.rho0, inp.gravity),
+                Row::Dirichlet => 0.0,
+            })
+            .collect();
+        PpeSystem {
+            rows,
+            diag,
+            fluid_vals,
+            fluid_nl: nl,
+            markers: inp.markers,
+            rhs,
+        }
+    }
+
+    /// Heap bytes of the assembled system (without the shared neighbour lists).
+    pub fn bytes(&self) -> usize {
+        self.rows.capacity()
+            + (self.diag.capacity() + self.fluid_vals.capacity() + self.rhs.capacity()) * 8
+    }
+}
+
+impl LinearOperator for PpeSystem<'_> {
+    fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let nl = self.fluid_nl;
+        let m = self.markers;
+        y.par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, y)| {
+                *y = match self.rows[i] {
+                    Row::Dirichlet => x[i],
+                    Row::Fluid => {
+                        let mut s = self.diag[i] * x[i];
+                        for k in nl.off[i]..nl.off[i + 1] {
+                            s += self.fluid_vals[k] * x[nl.idx[k] as usize];
+                        }
+                        s
+                    }
+                    Row::Wall => {
+                        let mut s = x[i];
+                        for k in m.nl.off[i]..m.nl.off[i + 1] {
+                            s -= m.w[k] * x[m.nl.idx[k] as usize];
+                        }
+                        s
+                    }
+                }
+            });
+    }
+
+    fn diagonal(&self) -> Vec<f64> {
+        self.diag.clone()
+    }
+}

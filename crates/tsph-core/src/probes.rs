@@ -1,0 +1,91 @@
+//! Probes: values sampled from the particles at fixed places, every step.
+//!
+//! - point pressure (Pa): Shepard-normalised SPH interpolation over fluid and (virtual-marker)
+//!   wall particles, p(x) = sum_j V_j W(x - x_j) p_j / sum_j V_j W(x - x_j); a point where the
+//!   fluid share of the Shepard sum is below `DRY_FRACTION` is dry and reads 0;
+//! - water level (m) on a vertical line from z0 to z1 at (x, y): z0 + int_{z0}^{z1} c(z) dz, with
+//!   the fluid fraction c = sum_fluid V_j W / sum_all V_j W (0 where no particle is near);
+//! - force on a solid (N): the reaction of the pairwise pressure forces between fluid particles
+//!   i and the solid's wall particles d,
+//!   F = sum_i sum_d m_i m_d (p_i/rho_i^2 + p_d/rho_d^2) grad_i W_id
+//!   (minus the force the wall exerts on the fluid in the momentum equation; viscous forces
+//!   are not included).
+
+use crate::kernel::Kernel;
+use crate::neighbours::{CellGrid, NeighbourList};
+use crate::particles::{Kind, Particles};
+use crate::Vec3;
+
+/// Shepard sums at x: (sum_all V W, sum_fluid V W, sum_all V W p).
+fn shepard(parts: &Particles, grid: &CellGrid, kernel: &Kernel, x: Vec3) -> (f64, f64, f64) {
+    let r2 = kernel.support() * kernel.support();
+    let (mut all, mut fluid, mut p) = (0.0, 0.0, 0.0);
+    grid.for_candidates_near(x, |j| {
+        let d2 = (x - parts.pos[j]).length_squared();
+        if d2 < r2 {
+            let vw = parts.mass[j] / parts.rho[j] * kernel.w(d2.sqrt());
+            all += vw;
+            p += vw * parts.p[j];
+            if parts.kind[j] == Kind::Fluid {
+                fluid += vw;
+            }
+        }
+    });
+    (all, fluid, p)
+}
+
+/// Fluid share of the Shepard sum below which a pressure point is dry.
+pub const DRY_FRACTION: f64 = 0.1;
+
+/// Pressure at x (Pa); 0 where dry.
+pub fn pressure_at(parts: &Particles, grid: &CellGrid, kernel: &Kernel, x: Vec3) -> f64 {
+    let (all, fluid, p) = shepard(parts, grid, kernel, x);
+    if all <= 0.0 || fluid < DRY_FRACTION * all {
+        0.0
+    } else {
+        p / all
+    }
+}
+
+/// Water level (m) on the vertical line (x, y, z0..z1), sampled every `dz`.
+pub fn water_level(
+    parts: &Particles,
+    grid: &CellGrid,
+    kernel: &Kernel,
+    x: Vec3,
+    z1: f64,
+    dz: f64,
+) -> f64 {
+    let z0 = x.z;
+    let n = ((z1 - z0) / dz).ceil().max(1.0) as usize;
+    let step = (z1 - z0) / n as f64;
+    let mut depth = 0.0;
+    for k in 0..n {
+        let z = z0 + (k as f64 + 0.5) * step;
+        let (all, fluid, _) = shepard(parts, grid, kernel, Vec3::new(x.x, x.y, z));
+        if all > 0.0 {
+            depth += fluid / all * step;
+        }
+    }
+    z0 + depth
+}
+
+/// Pressure force (N) of the fluid on the wall particles of `body`.
+pub fn body_force(parts: &Particles, fluid_nl: &NeighbourList, kernel: &Kernel, body: i32) -> Vec3 {
+    let mut f = Vec3::ZERO;
+    for i in 0..parts.len() {
+        if parts.kind[i] != Kind::Fluid {
+            continue;
+        }
+        let ai = parts.p[i] / (parts.rho[i] * parts.rho[i]);
+        for &d in fluid_nl.of(i) {
+            let d = d as usize;
+            if parts.kind[d] == Kind::Wall && parts.body[d] == body {
+                let ad = parts.p[d] / (parts.rho[d] * parts.rho[d]);
+                f += kernel.grad_w(parts.pos[i] - parts.pos[d])
+                    * (parts.mass[i] * parts.mass[d] * (ai + ad));
+            }
+        }
+    }
+    f
+}

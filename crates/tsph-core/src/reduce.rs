@@ -1,0 +1,68 @@
+//! Deterministic parallel reductions.
+//!
+//! rayon's `sum()` splits work adaptively, so floating-point sums can differ from run to run.
+//! Here the index range is cut into fixed blocks, each block is summed sequentially, and the block
+//! sums are added in order: the result depends on neither the thread count nor the scheduling.
+
+use rayon::prelude::*;
+
+/// Block length of the fixed reduction tree.
+pub const BLOCK: usize = 4096;
+
+/// sum_{i < n} f(i), bit-reproducible.
+pub fn sum<F>(n: usize, f: F) -> f64
+where
+    F: Fn(usize) -> f64 + Sync,
+{
+    let nb = n.div_ceil(BLOCK);
+    let parts: Vec<f64> = (0..nb)
+        .into_par_iter()
+        .map(|b| {
+            let mut s = 0.0;
+            for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                s += f(i);
+            }
+            s
+        })
+        .collect();
+    parts.iter().sum()
+}
+
+/// Dot product a . b, bit-reproducible.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    debug_assert_eq!(a.len(), b.len());
+    sum(a.len(), |i| a[i] * b[i])
+}
+
+/// max_{i < n} f(i) (max is exact, so order does not matter); 0 for n = 0.
+pub fn max<F>(n: usize, f: F) -> f64
+where
+    F: Fn(usize) -> f64 + Sync + Send,
+{
+    (0..n).into_par_iter().map(f).reduce(|| 0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sums_are_independent_of_thread_count() {
+        let v: Vec<f64> = (0..100_003)
+            .map(|i| ((i as f64) * 0.37).sin() * 1e3)
+            .collect();
+        let s1 = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| dot(&v, &v));
+        let s2 = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap()
+            .install(|| dot(&v, &v));
+        assert_eq!(s1.to_bits(), s2.to_bits());
+        let exact: f64 = v.iter().map(|x| x * x).sum();
+        assert!((s1 - exact).abs() < 1e-9 * exact);
+    }
+}

@@ -1,0 +1,339 @@
+//! The one time-step skeleton of the stabilized ISPH method (projection method, method.md):
+//!
+//! 1. sort particles by cell (Morton order), rebuild cells and fluid neighbour lists;
+//! 2. summation density rho^n, free-surface flags from div r;
+//! 3. virtual markers of the active walls; wall velocities mirrored from u^n;
+//! 4. predictor  u*_i = u^n_i + dt (nu <lap u^n>_i + g);
+//! 5. wall velocities mirrored from u*; <div u*>_i by gradient A;
+//! 6. stabilized PPE  <lap p>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i)/dt^2, with p = 0
+//!    on the free surface and the virtual-marker rows for walls, BiCGSTAB warm-started from p^n;
+//! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i (gradient B);
+//! 8. x^{n+1}_i = x^n_i + dt u^{n+1}_i.
+//!
+//! The time step for step n is chosen from the state at t^n (CFL, viscous and force limits) or
+//! fixed. Anything that varies (more boundary types, inflow, multi-rank halos) plugs in around
+//! this skeleton; there is no second copy of it.
+
+use crate::boundary::Markers;
+use crate::diagnostics::{self, BlowUp};
+use crate::linalg::{self, SolveStats};
+use crate::neighbours::{CellGrid, NeighbourList};
+use crate::operators::PairContext;
+use crate::params::SolverParams;
+use crate::particles::{Kind, Particles};
+use crate::ppe::{PpeInputs, PpeSystem};
+use crate::reduce;
+use crate::Vec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct StepStats {
+    pub dt: f64,
+    pub ppe: SolveStatsRecord,
+    pub n_fluid: usize,
+    pub n_surface: usize,
+    pub u_max: f64,
+    /// Relative SPH volume error of the fluid (see [`fluid_volume_error`]).
+    pub volume_error: f64,
+    /// Wall seconds spent in each phase.
+    pub timing: PhaseTiming,
+}
+
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct SolveStatsRecord {
+    pub iterations: usize,
+    pub residual: f64,
+    pub converged: bool,
+}
+
+impl From<SolveStats> for SolveStatsRecord {
+    fn from(s: SolveStats) -> Self {
+        SolveStatsRecord {
+            iterations: s.iterations,
+            residual: s.residual,
+            converged: s.converged,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct PhaseTiming {
+    pub neighbours: f64,
+    pub operators: f64,
+    pub assembly: f64,
+    pub ppe: f64,
+}
+
+impl std::ops::AddAssign for PhaseTiming {
+    fn add_assign(&mut self, o: Self) {
+        self.neighbours += o.neighbours;
+        self.operators += o.operators;
+        self.assembly += o.assembly;
+        self.ppe += o.ppe;
+    }
+}
+
+/// The neighbour structures of the current configuration (kept for probes and outputs).
+#[derive(Default)]
+pub struct Neighbourhood {
+    pub grid: CellGrid,
+    pub fluid: NeighbourList,
+}
+
+impl Neighbourhood {
+    /// Sort `parts` by cell and rebuild cells and fluid neighbour lists.
+    pub fn rebuild(parts: &mut Particles, support: f64, params: &SolverParams) -> Neighbourhood {
+        let perm = CellGrid::sort_order(&parts.pos, support, params.dim);
+        parts.permute(&perm);
+        let grid = CellGrid::build(&parts.pos, support, params.dim);
+        let kind = &parts.kind;
+        let fluid = NeighbourList::build(&grid, &parts.pos, support, |i| kind[i] == Kind::Fluid);
+        Neighbourhood { grid, fluid }
+    }
+}
+
+/// Density and free-surface flags of the current configuration.
+pub fn update_density_and_surface(
+    parts: &mut Particles,
+    nb: &Neighbourhood,
+    params: &SolverParams,
+) {
+    let kernel = params.kernel();
+    let rho = {
+        let ctx = PairContext {
+            pos: &parts.pos,
+            mass: &parts.mass,
+            rho: &parts.rho,
+            nl: &nb.fluid,
+            kernel: &kernel,
+        };
+        ctx.density()
+    };
+    for (i, r) in rho.into_iter().enumerate() {
+        if parts.kind[i] == Kind::Fluid {
+            parts.rho[i] = r;
+        }
+    }
+    let divr = {
+        let ctx = PairContext {
+            pos: &parts.pos,
+            mass: &parts.mass,
+            rho: &parts.rho,
+            nl: &nb.fluid,
+            kernel: &kernel,
+        };
+        ctx.div_r()
+    };
+    let thr = params.free_surface_div_r;
+    parts
+        .surface
+        .par_iter_mut()
+        .zip(divr.par_iter().zip(parts.kind.par_iter()))
+        .for_each(|(s, (&d, &k))| *s = k == Kind::Fluid && d < thr);
+}
+
+/// Time step from the current state: min(C dx/u_max, C_v h^2/nu, C_f sqrt(h/|g|), dt_max), or
+/// the fixed one.
+pub fn choose_dt(parts: &Particles, params: &SolverParams) -> f64 {
+    if let Some(dt) = params.dt_fixed {
+        return dt;
+    }
+    let u_max = fluid_speed_max(parts);
+    let h = params.h();
+    let mut dt = params.dt_max;
+    if u_max > 0.0 {
+        dt = dt.min(params.cfl * params.dx / u_max);
+    }
+    if params.nu > 0.0 {
+        dt = dt.min(params.visc_number * h * h / params.nu);
+    }
+    let g = params.gravity.length();
+    if g > 0.0 {
+        dt = dt.min(params.force_number * (h / g).sqrt());
+    }
+    dt
+}
+
+pub fn fluid_speed_max(parts: &Particles) -> f64 {
+    reduce::max(parts.len(), |i| {
+        if parts.kind[i] == Kind::Fluid {
+            parts.vel[i].length()
+        } else {
+            0.0
+        }
+    })
+}
+
+/// Relative SPH volume error of the fluid: (sum_i m_i/rho_i - sum_i m_i/rho0) / sum_i m_i/rho0,
+/// with rho_i the summation density for interior particles and rho0 for free-surface particles
+/// (whose kernel support is truncated, so their summation density is not a compression measure).
+pub fn fluid_volume_error(parts: &Particles, rho0: f64) -> f64 {
+    let v = reduce::sum(parts.len(), |i| {
+        if parts.kind[i] != Kind::Fluid {
+            0.0
+        } else if parts.surface[i] {
+            parts.mass[i] / rho0
+        } else {
+            parts.mass[i] / parts.rho[i]
+        }
+    });
+    let v0 = reduce::sum(parts.len(), |i| {
+        if parts.kind[i] == Kind::Fluid {
+            parts.mass[i] / rho0
+        } else {
+            0.0
+        }
+    });
+    if v0 > 0.0 {
+        v / v0 - 1.0
+    } else {
+        0.0
+    }
+}
+
+/// The stabilized ISPH solver: parameters plus the state carried between steps.
+pub struct Solver {
+    pub params: SolverParams,
+    pub time: f64,
+    pub step: u64,
+    /// Neighbour structures of the configuration at the start of the last step.
+    pub nb: Neighbourhood,
+}
+
+impl Solver {
+    pub fn new(params: SolverParams) -> Solver {
+        Solver {
+            params,
+            time: 0.0,
+            step: 0,
+            nb: Neighbourhood::default(),
+        }
+    }
+
+    /// Advance one step. On a blow-up the particles are left unchanged.
+    pub fn step(&mut self, parts: &mut Particles) -> Result<StepStats, BlowUp> {
+        let prm = &self.params;
+        let kernel = prm.kernel();
+        let support = kernel.support();
+        let t0 = Instant::now();
+
+        // 1-2. Neighbours, density, free surface.
+        self.nb = Neighbourhood::rebuild(parts, support, prm);
+        let t_nb = t0.elapsed().as_secs_f64();
+        update_density_and_surface(parts, &self.nb, prm);
+        let dt = choose_dt(parts, prm);
+
+        // 3. Markers and wall velocities from u^n.
+        let markers = Markers::build(parts, &self.nb.grid, &self.nb.fluid, &kernel);
+        let t_mk = t0.elapsed().as_secs_f64();
+        let mut u = parts.vel.clone();
+        markers.mirror_velocity(parts, prm.wall_velocity, &mut u);
+
+        let ctx = PairContext {
+            pos: &parts.pos,
+            mass: &parts.mass,
+            rho: &parts.rho,
+            nl: &self.nb.fluid,
+            kernel: &kernel,
+        };
+        // 4. Predictor.
+        let lap_u = ctx.laplacian_vec(&u);
+        let mut u_star: Vec<Vec3> = (0..parts.len())
+            .into_par_iter()
+            .map(|i| {
+                if parts.kind[i] == Kind::Fluid {
+                    u[i] + (lap_u[i] * prm.nu + prm.gravity) * dt
+                } else {
+                    u[i]
+                }
+            })
+            .collect();
+        drop(lap_u);
+        // 5. Wall velocities from u*, divergence of u*.
+        markers.mirror_velocity(parts, prm.wall_velocity, &mut u_star);
+        let div_u = ctx.divergence(&u_star);
+        let t_ops = t0.elapsed().as_secs_f64();
+
+        // 6. PPE.
+        let sys = PpeSystem::assemble(&PpeInputs {
+            parts,
+            ctx,
+            markers: &markers,
+            div_u_star: &div_u,
+            dt,
+            rho0: prm.rho0,
+            alpha: prm.alpha,
+            gravity: prm.gravity,
+        });
+        let mut p: Vec<f64> = (0..parts.len())
+            .into_par_iter()
+            .map(|i| {
+                if sys.rows[i] == crate::ppe::Row::Dirichlet {
+                    0.0
+                } else {
+                    parts.p[i]
+                }
+            })
+            .collect();
+        let t_asm = t0.elapsed().as_secs_f64();
+        let stats = linalg::bicgstab(
+            &sys,
+            &sys.rhs,
+            &mut p,
+            prm.ppe_tolerance,
+            prm.ppe_max_iterations,
+        );
+        let t_ppe = t0.elapsed().as_secs_f64();
+        drop(sys);
+
+        // 7. Corrector (gradient B with the wall pressures of the solve).
+        let grad_p = ctx.gradient_b(&p);
+        let new_vel: Vec<Vec3> = (0..parts.len())
+            .into_par_iter()
+            .map(|i| {
+                if parts.kind[i] == Kind::Fluid {
+                    u_star[i] - grad_p[i] * (dt / prm.rho0)
+                } else {
+                    u_star[i]
+                }
+            })
+            .collect();
+        drop(grad_p);
+        drop(u_star);
+
+        diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time)?;
+
+        // 8. Move.
+        parts.p = p;
+        parts.vel = new_vel;
+        let kinds = &parts.kind;
+        let vel = &parts.vel;
+        parts.pos.par_iter_mut().enumerate().for_each(|(i, x)| {
+            if kinds[i] == Kind::Fluid {
+                *x += vel[i] * dt;
+            }
+        });
+        let t_end = t0.elapsed().as_secs_f64();
+
+        self.time += dt;
+        self.step += 1;
+        let n_fluid = parts.count(Kind::Fluid);
+        Ok(StepStats {
+            dt,
+            ppe: stats.into(),
+            n_fluid,
+            n_surface: parts.surface.iter().filter(|&&s| s).count(),
+            u_max: fluid_speed_max(parts),
+            volume_error: fluid_volume_error(parts, prm.rho0),
+            timing: PhaseTiming {
+                neighbours: t_nb + (t_mk - t_nb),
+                operators: (t_ops - t_mk) + (t_end - t_ppe),
+                assembly: t_asm - t_ops,
+                ppe: t_ppe - t_asm,
+            },
+        })
+    }
+}
