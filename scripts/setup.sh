@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # System libraries: VTK's offscreen rendering needs libGL/EGL and X render libraries.
-APT_PACKAGES=(libgl1 libegl1 libxrender1 libxext6 libsm6 libglu1-mesa libosmesa6)
+APT_PACKAGES=(libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libxrender1 libxext6 libsm6 libglu1-mesa libosmesa6 libxi6 libxxf86vm1 libxfixes3 libxkbcommon0)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
