@@ -33,7 +33,7 @@ mod tests {
     }
 
     #[test]
-    fn non_finite_float_is_an_error_and_keeps_old_file() {
+    fn serialize_error_keeps_old_file() {
         let d = tempfile::tempdir().unwrap();
         let path = d.path().join("s.json");
         write_json_atomic(&path, &1.5).unwrap();
