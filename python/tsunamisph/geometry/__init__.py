@@ -1,0 +1,1 @@
+"""Geometry: terrain surface and extruded buildings as triangle meshes, STL output, checks."""

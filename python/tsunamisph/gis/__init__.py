@@ -1,0 +1,1 @@
+"""GIS input: DEM and building readers, CRS choice, region clipping (stage ``gis``)."""

@@ -1,0 +1,1 @@
+"""Analysis model: boundary particles (nearest point, normal, body id), water, writers."""

@@ -1,0 +1,132 @@
+"""Initial water particles on the same lattice as the walls.
+
+For each water body, the lattice columns inside its outline (and the region) are filled from the
+ground up to the water surface: a site stands for the cube ``[z - dx/2, z + dx/2]`` and is kept
+when that cube lies below the surface (``z + dx/2 <= surface``). The surface is
+``surface_elevation``, or the ground plus ``depth`` for a block of uniform thickness.
+
+Clearance: a site is dropped when it is closer than ``clearance * dx`` to the terrain surface (exact
+distance, :func:`~tsunamisph.model.closest.closest_on_terrain`) or to any building prism. With the
+default 0.5 on flat ground this is exactly "cubes above the ground": fluid and wall particles are
+one spacing apart across the wall.
+
+Velocity: the stated vector, or the long-wave celerity ``c = sqrt(g h)`` along
+``long_wave_direction`` (shallow-water theory; the reference system's tsunami block, h = 4 m gives
+6.3 m/s), with ``h = depth`` or the mean water height of the block. Where bodies overlap, the
+first one in the configuration keeps the site.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+from tsunamisph.geometry.terrain import surface_height
+from tsunamisph.gis.dem import Terrain
+from tsunamisph.gis.footprints import Building
+from tsunamisph.model.closest import closest_on_terrain
+from tsunamisph.model.lattice import Lattice, expand_columns
+from tsunamisph.model.particles import Fluid
+from tsunamisph.prepare.config import WaterBodyConfig, WaterConfig, WaterKind
+
+
+def _building_clear(p: np.ndarray, buildings: list[Building], gap: float) -> np.ndarray:
+    """True where a site is at least ``gap`` away from every building prism."""
+    ok = np.ones(len(p), bool)
+    if gap <= 0 or not buildings or not len(p):
+        return ok
+    pts = shapely.points(p[:, 0], p[:, 1])
+    tree = shapely.STRtree(pts)
+    for b in buildings:
+        idx = tree.query(b.footprint, predicate="dwithin", distance=gap)
+        if idx.size == 0:
+            continue
+        d2 = shapely.distance(b.footprint, pts[idx])
+        above = np.maximum(p[idx, 2] - b.top, 0.0)
+        below = np.maximum(b.base - p[idx, 2], 0.0)
+        d = np.sqrt(d2**2 + above**2 + below**2)
+        ok[idx[d < gap]] = False
+    return ok
+
+
+def long_wave_velocity(body: WaterBodyConfig, h_mean: float, g: float) -> np.ndarray:
+    h = body.depth if body.depth is not None else h_mean
+    c = math.sqrt(g * max(h, 0.0))
+    d = np.asarray(body.long_wave_direction, float)
+    d /= np.linalg.norm(d)
+    return np.array([c * d[0], c * d[1], 0.0])
+
+
+def fill_body(
+    body: WaterBodyConfig,
+    index: int,
+    outline,
+    terrain: Terrain,
+    lat: Lattice,
+    buildings: list[Building],
+    cfg: WaterConfig,
+) -> tuple[Fluid, dict]:
+    """Water particles of one body, and a report entry (counts, velocity, heights)."""
+    dx = lat.dx
+    gap = cfg.clearance * dx
+    ii, jj = lat.columns_in(outline)
+    x, y = lat.centres(ii, jj)
+    f = surface_height(terrain, x, y)
+    if body.kind == WaterKind.block and body.depth is not None:
+        surface = f + body.depth
+    else:
+        surface = np.full(len(x), float(body.surface_elevation))
+    wet = surface > f
+    h_mean = float(np.mean((surface - f)[wet])) if wet.any() else 0.0
+    k0 = lat.k_from(f)
+    k1 = lat.k_to(surface - dx / 2)
+    col, k = expand_columns(k0, k1)
+    p = np.column_stack([x[col], y[col], lat.z(k)])
+    near = p[:, 2] - f[col] < gap + dx  # only these can be closer than gap to the ground
+    ok = np.ones(len(p), bool)
+    if near.any():
+        q, _ = closest_on_terrain(terrain, p[near])
+        below = p[near, 2] < f[col][near]
+        ok[near] = (np.linalg.norm(q - p[near], axis=1) >= gap) & ~below
+    ok &= _building_clear(p, buildings, gap)
+    owner = lat.owner[jj[col], ii[col]]
+    tops = np.array([-np.inf] + [b.top for b in sorted(buildings, key=lambda b: b.body)])
+    ok &= ~((owner > 0) & (p[:, 2] <= tops[owner]))
+    p = p[ok]
+    if body.kind == WaterKind.block and body.long_wave_direction is not None:
+        v = long_wave_velocity(body, h_mean, cfg.gravity)
+    else:
+        v = np.asarray(body.velocity, float)
+    vel = np.tile(v, (len(p), 1))
+    info = {
+        "name": body.name,
+        "kind": body.kind.value,
+        "particles": int(len(p)),
+        "velocity": [float(c) for c in v],
+        "mean_height": h_mean,
+    }
+    return Fluid(p, vel, np.full(len(p), index, np.int32)), info
+
+
+def fill_water(
+    bodies: list[tuple[WaterBodyConfig, object]],
+    terrain: Terrain,
+    lat: Lattice,
+    buildings: list[Building],
+    cfg: WaterConfig,
+) -> tuple[Fluid, list[dict]]:
+    """All water bodies; a lattice site taken by an earlier body is not filled again."""
+    parts, infos, taken = [], [], np.empty(0, np.int64)
+    for index, (body, outline) in enumerate(bodies):
+        fl, info = fill_body(body, index, outline, terrain, lat, buildings, cfg)
+        key = np.round(fl.position / lat.dx - 0.5).astype(np.int64)
+        lin = (key[:, 2] * (lat.ny + 1) + key[:, 1]) * (lat.nx + 1) + key[:, 0]
+        fresh = ~np.isin(lin, taken)
+        taken = np.concatenate([taken, lin[fresh]])
+        fl = Fluid(fl.position[fresh], fl.velocity[fresh], fl.source[fresh])
+        info["particles"] = int(len(fl))
+        parts.append(fl)
+        infos.append(info)
+    return Fluid.concat(parts), infos

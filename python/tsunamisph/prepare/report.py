@@ -1,0 +1,111 @@
+"""``report.json`` and the ``bodies`` list of ``model.json``."""
+
+from __future__ import annotations
+
+import numpy as np
+from pyproj import Transformer
+
+from tsunamisph import __version__ as _version
+from tsunamisph.gis.crs import crs_label
+from tsunamisph.model.particles import Boundary, Fluid
+from tsunamisph.prepare.inputs import Inputs
+
+
+def bodies(inp: Inputs) -> list[dict]:
+    out = [{"id": 0, "name": "terrain", "kind": "terrain"}]
+    for b in inp.buildings:
+        out.append(
+            {
+                "id": b.body,
+                "name": b.name,
+                "kind": "building",
+                "height": b.height,
+                "ground": b.ground,
+                "base": b.base,
+                "top": b.top,
+                "source_id": b.source_id,
+            }
+        )
+    return out
+
+
+def bounds(boundary: Boundary, fluid: Fluid, inp: Inputs) -> list[list[float]]:
+    pts = [a for a in (boundary.position, fluid.position) if len(a)]
+    lx, ly = inp.grid.length
+    zs = inp.terrain.z
+    if pts:
+        allp = np.vstack(pts)
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        zmin, zmax = float(min(lo[2], zs.min())), float(max(hi[2], zs.max()))
+    else:
+        zmin, zmax = float(zs.min()), float(zs.max())
+    return [[0.0, 0.0, zmin], [float(lx), float(ly), zmax]]
+
+
+def duplicate_sites(boundary: Boundary, fluid: Fluid, dx: float) -> int:
+    """Lattice sites used twice (by two bodies, or by a wall and the water): must be 0."""
+    p = np.vstack([boundary.position, fluid.position])
+    if not len(p):
+        return 0
+    key = np.round(p / dx - 0.5).astype(np.int64)
+    key -= key.min(axis=0)
+    span = key.max(axis=0) + 1
+    lin = (key[:, 2] * span[1] + key[:, 1]) * span[0] + key[:, 0]
+    return int(len(lin) - len(np.unique(lin)))
+
+
+def make_report(
+    inp: Inputs,
+    boundary: Boundary,
+    fluid: Fluid,
+    water: list[dict],
+    checks: dict,
+    timings: dict,
+    preview: str | None,
+    model_bounds,
+) -> dict:
+    g = inp.grid
+    lx, ly = g.length
+    to_ll = Transformer.from_crs(inp.crs, "EPSG:4326", always_xy=True)
+    lon, lat = to_ll.transform([g.x0, g.x0 + lx], [g.y0, g.y0 + ly])
+    counts = np.bincount(boundary.body, minlength=len(inp.buildings) + 1)
+    body_list = bodies(inp)
+    for entry in body_list:
+        entry["particles"] = int(counts[entry["id"]])
+    dx = inp.config.spacing
+    return {
+        "tsunamisph_version": _version,
+        "crs": crs_label(inp.crs),
+        "crs_name": inp.crs.name,
+        "origin": list(inp.origin),
+        "spacing": dx,
+        "terrain_resolution": g.res,
+        "layers": inp.config.boundary.layers,
+        "extent": {
+            "model": model_bounds,
+            "crs_bbox": [g.x0, g.y0, g.x0 + lx, g.y0 + ly],
+            "lonlat_bbox": [min(lon), min(lat), max(lon), max(lat)],
+            "region_area_m2": float(inp.region.area),
+        },
+        "terrain": {
+            "nodes": [g.ny + 1, g.nx + 1],
+            "z_min": float(inp.terrain.z.min()),
+            "z_max": float(inp.terrain.z.max()),
+            "filled_nodes": inp.terrain.filled_nodes,
+            "sources": inp.terrain.sources,
+        },
+        "particles": {
+            "boundary": len(boundary),
+            "terrain": int(counts[0]),
+            "buildings": int(counts[1:].sum()),
+            "fluid": len(fluid),
+            "total": len(boundary) + len(fluid),
+            "duplicate_sites": duplicate_sites(boundary, fluid, dx),
+        },
+        "bodies": body_list,
+        "water": water,
+        "mesh_checks": checks,
+        "preview": preview,
+        "timings_s": timings,
+        "warnings": inp.warnings,
+    }
