@@ -157,6 +157,36 @@ def build_tank_run(root: Path) -> Path:
     return root
 
 
+def write_depth_geotiff(path: Path, *, absolute: bool = True) -> Path:
+    """A synthetic max-depth map on a 1 m grid: 3 m deep at x <= 15 m, dry beyond x = 45 m.
+
+    ``absolute``: georeferenced in the model CRS (origin added), else in model coordinates.
+    """
+    import rasterio
+    from affine import Affine
+
+    x = np.arange(0.5, 60.0, 1.0)
+    depth = np.clip(3.0 - 0.1 * (x - 15.0), 0.0, 3.0)
+    band = np.tile(depth, (30, 1)).astype(np.float32)
+    band[:, x > 45.0] = -9999.0
+    west, north = (TOWN_ORIGIN[0], TOWN_ORIGIN[1] + 30.0) if absolute else (0.0, 30.0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        height=30,
+        width=60,
+        count=1,
+        dtype="float32",
+        crs="EPSG:6677",
+        transform=Affine(1.0, 0.0, west, 0.0, -1.0, north),
+        nodata=-9999.0,
+    ) as dst:
+        dst.write(band, 1)
+    return path
+
+
 @pytest.fixture(scope="session")
 def town_model(tmp_path_factory) -> Path:
     return build_town_model(tmp_path_factory.mktemp("town") / "prepared")

@@ -103,6 +103,13 @@ def execute(plan: RenderPlan, console: Console) -> dict[str, Any]:
             style = ContourStyle(clim=_clim(plan, first), style=plan.contour_style)  # type: ignore[arg-type]
             for spec in plan.contour_cameras:
                 renderers[spec.name] = stack.enter_context(ContourRenderer(scene, quality, style))
+        static = {}
+        if {"scene", "photoreal"} & plan.products:
+            from tsunamisph.render.merged import static_meshes
+
+            static = static_meshes(scene, settings, plan.out / "surface")
+            if "walls" in static:
+                outputs.add("surface", plan.out / "surface" / "walls.stl", 0.0)
         if "scene" in plan.products:
             tasks["scene"] = progress.add_task("merged scene", total=n)
         water_meshes: list[Path] = []
@@ -127,13 +134,13 @@ def execute(plan: RenderPlan, console: Console) -> dict[str, Any]:
                 progress.advance(tasks["contour"])
             if "scene" in plan.products and surface is not None:
                 t0 = time.perf_counter()
-                out = _merged_scene(plan, scene, surface, ref, settings)
+                out = _merged_scene(plan, surface, static, ref)
                 outputs.add("scene", out, time.perf_counter() - t0)
                 progress.advance(tasks["scene"])
         for renderer in renderers.values():
             renderer.close()
         if "photoreal" in plan.products:
-            _photoreal(plan, scene, settings, water_meshes, progress, outputs)
+            _photoreal(plan, scene, static, water_meshes, progress, outputs)
         if "video" in plan.products:
             _videos(plan, progress, outputs)
         if "drape" in plan.products and plan.map_path is not None:
@@ -177,19 +184,16 @@ def _surface(snapshot: Snapshot, settings: SurfaceSettings):
     return reconstruct_surface(snapshot.points[fluid], settings, attributes)
 
 
-def _merged_scene(
-    plan: RenderPlan, scene: StaticScene, surface, ref: SnapshotRef, settings: SurfaceSettings
-) -> Path:
-    from tsunamisph.render.merged import static_meshes, write_merged_scene
+def _merged_scene(plan: RenderPlan, surface, static, ref: SnapshotRef) -> Path:
+    from tsunamisph.render.merged import write_merged_scene
 
-    static = static_meshes(scene, settings, plan.out / "surface")
     return write_merged_scene(plan.out / "scene" / f"{ref.stem}.glb", surface, static)
 
 
 def _photoreal(
     plan: RenderPlan,
     scene: StaticScene,
-    settings: SurfaceSettings,
+    static,
     water: list[Path],
     progress: Progress,
     outputs: Outputs,
@@ -207,7 +211,7 @@ def _photoreal(
         job = PhotorealJob.build(
             plan=plan,
             scene=scene,
-            settings=settings,
+            static=static,
             camera=spec.name,
             water=water,
             poses=poses,
