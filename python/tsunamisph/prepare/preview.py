@@ -6,6 +6,7 @@ machine, or pyvista not installed) a matplotlib plan view is drawn instead, with
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -20,17 +21,22 @@ def _subsample(p: np.ndarray, n: int = _MAX_POINTS) -> np.ndarray:
 
 
 def _render_vtk(path: Path, terrain, buildings, water: np.ndarray, size) -> None:
+    if not os.environ.get("DISPLAY"):  # headless: go straight to EGL/OSMesa, not X first
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     import pyvista as pv
 
+    pv.OFF_SCREEN = True
     tv, tf = terrain
     surf = pv.PolyData(tv, np.hstack([np.full((len(tf), 1), 3), tf]).ravel())
     surf["elevation (m)"] = tv[:, 2]
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     pl.set_background("white")
+    zmin, zmax = float(tv[:, 2].min()), float(tv[:, 2].max())
     pl.add_mesh(
         surf,
         scalars="elevation (m)",
-        cmap="gist_earth",
+        cmap="terrain",
+        clim=(zmin - 1.0, zmax + 1.0) if zmax - zmin < 1.0 else (zmin, zmax),
         smooth_shading=True,
         scalar_bar_args={"title": "elevation (m)", "color": "black"},
     )
@@ -51,14 +57,9 @@ def _render_vtk(path: Path, terrain, buildings, water: np.ndarray, size) -> None
             render_points_as_spheres=False,
             opacity=0.8,
         )
-    lx, ly = tv[:, 0].max(), tv[:, 1].max()
-    zc = float(np.median(tv[:, 2]))
-    d = 1.1 * max(lx, ly)
-    pl.camera_position = [
-        (lx / 2 - 0.6 * d, -0.7 * d, zc + 0.8 * d),
-        (lx / 2, ly / 2, zc),
-        (0, 0, 1),
-    ]
+    pl.view_vector((-0.5, -1.0, 0.9), viewup=(0, 0, 1))
+    pl.reset_camera()
+    pl.camera.zoom(1.15)
     pl.screenshot(str(path))
     pl.close()
 
@@ -72,7 +73,7 @@ def _render_matplotlib(path: Path, terrain, buildings, water: np.ndarray, size) 
 
     tv, tf = terrain
     fig, ax = plt.subplots(figsize=(size[0] / 100, size[1] / 100), dpi=100)
-    t = ax.tripcolor(tv[:, 0], tv[:, 1], tf, tv[:, 2], cmap="gist_earth", shading="gouraud")
+    t = ax.tripcolor(tv[:, 0], tv[:, 1], tf, tv[:, 2], cmap="terrain", shading="gouraud")
     fig.colorbar(t, ax=ax, label="elevation (m)")
     polys = []
     for v, f in buildings:
