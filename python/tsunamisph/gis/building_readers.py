@@ -78,7 +78,7 @@ def _number(value) -> float | None:
 
 def read_vector(path: Path, cfg: BuildingsConfig) -> tuple[list[Footprint], CRS]:
     try:
-        meta, fids, geoms, fields = pyogrio.raw.read(path, layer=cfg.layer)
+        meta, _, geoms, fields = pyogrio.raw.read(path, layer=cfg.layer)
     except Exception as exc:  # pyogrio raises several DataSource/Layer errors
         raise InputError(f"cannot read the building file: {exc}", file=path) from None
     crs = _crs_or_stated(CRS.from_user_input(meta["crs"]) if meta.get("crs") else None, cfg, path)
@@ -104,11 +104,11 @@ def read_vector(path: Path, cfg: BuildingsConfig) -> tuple[list[Footprint], CRS]
             continue
         if g.geom_type not in ("Polygon", "MultiPolygon"):
             raise InputError(
-                f"feature {fids[k]} is a {g.geom_type}, not a polygon",
+                f"feature {k} is a {g.geom_type}, not a polygon",
                 file=path,
                 fix="give building footprints as polygons",
             )
-        fid = str(ids[k]) if ids is not None else f"{path.stem}-{fids[k]}"
+        fid = str(ids[k]) if ids is not None else f"{path.stem}-{k}"
         out.append(
             Footprint(
                 fid,
