@@ -30,7 +30,8 @@ def atomic_path(path: Path) -> Iterator[Path]:
             tmp.unlink()
 
 
-def write_json(path: Path, data: Any) -> None:
-    """Write ``data`` as indented JSON, atomically."""
+def write_json(path: Path, data: Any) -> Path:
+    """Write ``data`` as indented JSON, atomically; return ``path``."""
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    return path

@@ -82,6 +82,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="interpreter with bpy (default: $TSUNAMISPH_BLENDER_PYTHON, .venv-blender)",
     )
     p.add_argument(
+        "--facade-texture",
+        type=Path,
+        help="photoreal: image tiled on the building walls (9 x 9 m) instead of the "
+        "procedural storeys and windows",
+    )
+    p.add_argument(
         "--install-blender",
         action="store_true",
         help="create .venv-blender with bpy (about 375 MB download) and exit",
@@ -118,6 +124,7 @@ def main(args: argparse.Namespace) -> int:
         spacing=args.spacing,
         map_path=args.map,
         blender_python=args.blender_python,
+        facade_texture=args.facade_texture,
     )
     manifest = execute(plan, console)
     console.print(

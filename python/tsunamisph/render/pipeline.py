@@ -215,6 +215,7 @@ def _photoreal(
             camera=spec.name,
             water=water,
             poses=poses,
+            facade_texture=plan.facade_texture,
         )
         t0 = time.perf_counter()
         frames = run_blender(plan.blender_python, job, partial(progress.advance, task))

@@ -34,6 +34,7 @@ class RenderPlan:
     spacing: float | None = None
     map_path: Path | None = None
     blender_python: Path | None = None
+    facade_texture: Path | None = None
     notes: tuple[str, ...] = ()
 
     @property
@@ -74,6 +75,7 @@ def make_plan(
     spacing: float | None = None,
     map_path: Path | None = None,
     blender_python: Path | None = None,
+    facade_texture: Path | None = None,
 ) -> RenderPlan:
     """Check every input and decide what will be made (see ``tsunamisph render --help``)."""
     from tsunamisph.render.blender_env import find_blender_python, missing_blender_message
@@ -92,6 +94,10 @@ def make_plan(
         )
     if pressure_range_kpa is not None and pressure_range_kpa[1] <= pressure_range_kpa[0]:
         raise InputError("the pressure range must be increasing", field="--pressure-range")
+    if facade_texture is not None and not Path(facade_texture).is_file():
+        raise InputError(
+            "the facade texture does not exist", file=facade_texture, field="--facade-texture"
+        )
     notes: list[str] = []
     if "drape" in products:
         if map_path is None and (run.root / DEFAULT_MAP).is_file():
@@ -135,5 +141,6 @@ def make_plan(
         spacing=spacing,
         map_path=Path(map_path) if map_path is not None else None,
         blender_python=blender_python,
+        facade_texture=Path(facade_texture) if facade_texture is not None else None,
         notes=tuple(notes),
     )
