@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 from prepare_helpers import shared_data
+
+sys.path.insert(0, str(Path(__file__).parent / "fixtures"))  # make_gsi_fixtures (GSI plane)
 
 
 @pytest.fixture(scope="session")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from prepare_helpers import flat_config, run
 from scipy.spatial import cKDTree
 
-from prepare_helpers import flat_config, run
 from tsunamisph.geometry.terrain import surface_height, terrain_mesh
 from tsunamisph.gis.dem import Terrain
 from tsunamisph.gis.region import Grid

@@ -147,9 +147,15 @@ def _warp_group(group: list[_Raster], grid: Grid, resampling: str) -> np.ndarray
     crs = group[0].crs
     gx1, gy1 = grid.x0 + grid.length[0], grid.y0 + grid.length[1]
     w, s, e, n = transform_bounds(grid.crs, crs, grid.x0, grid.y0, gx1, gy1, densify_pts=21)
-    px = max(group[0].res)
-    bounds = (w - 3 * px, s - 3 * px, e + 3 * px, n + 3 * px)
     datasets = [r.open() for r in group]
+    # snap the window to the sources' pixel lattice: merge() then copies pixels, no resampling
+    t = datasets[0].transform
+    pxx, pxy = abs(t.a), abs(t.e)
+    left = t.c + (np.floor((w - t.c) / pxx) - 3) * pxx
+    right = t.c + (np.ceil((e - t.c) / pxx) + 3) * pxx
+    top = t.f - (np.floor((t.f - n) / pxy) - 3) * pxy
+    bottom = t.f - (np.ceil((t.f - s) / pxy) + 3) * pxy
+    bounds = (left, bottom, right, top)
     try:
         data, transform = rasterio.merge.merge(
             datasets, bounds=bounds, nodata=np.nan, dtype="float64", masked=False
@@ -178,14 +184,31 @@ def _warp_group(group: list[_Raster], grid: Grid, resampling: str) -> np.ndarray
 
 
 def _tin_on_grid(tin: Tin, grid: Grid) -> np.ndarray:
+    """Linear interpolation on the TIN's own triangles (zero-area ones dropped).
+
+    matplotlib refuses some published TINs (duplicate or overlapping triangles); those are then
+    interpolated on the Delaunay triangulation of the same vertices (scipy), which is the same
+    surface wherever the TIN itself is Delaunay.
+    """
     t = Transformer.from_crs(tin.crs, grid.crs, always_xy=True)
     x, y = t.transform(tin.vertices[:, 0], tin.vertices[:, 1])
-    interp = LinearTriInterpolator(Triangulation(x, y, tin.triangles), tin.vertices[:, 2])
+    x, y = np.asarray(x), np.asarray(y)
+    tri = tin.triangles
+    area = (x[tri[:, 1]] - x[tri[:, 0]]) * (y[tri[:, 2]] - y[tri[:, 0]]) - (
+        x[tri[:, 2]] - x[tri[:, 0]]
+    ) * (y[tri[:, 1]] - y[tri[:, 0]])
+    tri = tri[np.abs(area) > 1e-6]
     xs = grid.x0 + grid.res * np.arange(grid.nx + 1)
     ys = grid.y0 + grid.res * np.arange(grid.ny + 1)
     gx, gy = np.meshgrid(xs, ys)
-    z = interp(gx, gy)
-    return np.flipud(np.ma.filled(z.astype(np.float64), np.nan))  # north-up like rasters
+    try:
+        interp = LinearTriInterpolator(Triangulation(x, y, tri), tin.vertices[:, 2])
+        z = np.ma.filled(interp(gx, gy).astype(np.float64), np.nan)
+    except (RuntimeError, ValueError):
+        from scipy.interpolate import LinearNDInterpolator
+
+        z = LinearNDInterpolator(np.column_stack([x, y]), tin.vertices[:, 2])(gx, gy)
+    return np.flipud(z)  # north-up like rasters
 
 
 def _apply_nodata(z: np.ndarray, cfg: TerrainConfig, warnings: list[str]) -> int:
@@ -250,7 +273,8 @@ def read_terrain(cfg: TerrainConfig, grid: Grid, warnings: list[str]) -> Terrain
     z = np.full((grid.ny + 1, grid.nx + 1), np.nan)
     groups: dict[tuple, list[_Raster]] = {}
     for r in inside:
-        groups.setdefault((r.crs.to_wkt(), round(r.res[0], 12), round(r.res[1], 12)), []).append(r)
+        key = (r.crs.to_wkt(), f"{r.res[0]:.6g}", f"{r.res[1]:.6g}")  # tiles of one product
+        groups.setdefault(key, []).append(r)
     for group in groups.values():
         part = _warp_group(group, grid, cfg.resampling.value)
         z = np.where(np.isfinite(z), z, part)
