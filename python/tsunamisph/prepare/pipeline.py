@@ -48,9 +48,10 @@ def prepare(
         config = load_config(source)
     out = Path(out)
     check_target(out, overwrite)
-    with Steps(progress) as steps:
-        with steps.step("read and check inputs"):
-            inp = load_inputs(config, source)
+    steps = Steps(progress)
+    with steps.step("read and check inputs"):  # before the display: errors print alone
+        inp = load_inputs(config, source)
+    with steps:
         with steps.step("terrain and building meshes"):
             meshes = build_meshes(inp.terrain, inp.buildings)
         lat = make_lattice(inp.region, inp.grid.length, config.spacing, inp.buildings)
