@@ -18,10 +18,10 @@ from tsunamisph.errors import InputError
 COMMANDS: list[tuple[str, str]] = [
     ("prepare", "tsunamisph.prepare.cli"),
     ("run", "tsunamisph.run.cli"),
-    ("post", "tsunamisph.post.cli"),
+    # ("post", "tsunamisph.post.cli"),
     ("render", "tsunamisph.render.cli"),
-    ("demo", "tsunamisph.demo"),
-    ("bench", "tsunamisph.bench"),
+    # ("demo", "tsunamisph.demo"),
+    # ("bench", "tsunamisph.bench"),
     ("schema", "tsunamisph.run.schema_cli"),
 ]
 

@@ -4,8 +4,15 @@
 //! 1. each active wall particle d (within the kernel support of some fluid particle) has a
 //!    virtual marker mirrored into the fluid across its nearest wall-surface point x_w:
 //!    x_v = 2 x_w - x_d;
-//! 2. marker values are Shepard-normalised SPH sums over fluid particles:
-//!    phi_v = sum_j w_dj phi_j,  w_dj = V_j W(x_v - x_j) / sum_k V_k W(x_v - x_k);
+//! 2. marker values are normalised SPH sums over fluid particles j,
+//!    phi_v = sum_j w_dj phi_j:
+//!    - velocity: Shepard weights w_dj = V_j W(x_v - x_j) / S_f, S_f = sum_k V_k W(x_v - x_k);
+//!    - pressure: w_dj = V_j W(x_v - x_j) / (S_f + max(0, 1 - S_a)), S_a the same sum over
+//!      fluid and wall particles. Where the marker's support is cut by walls only (S_a = 1)
+//!      this is the Shepard value; where it is cut by the free surface, the missing part of the
+//!      support is air at p = 0, so the marker pressure falls to 0 towards the surface instead of
+//!      carrying the deeper pressures up to it (plain Shepard interpolation there pushes surface
+//!      particles off the walls);
 //! 3. velocity: no-slip u_d = 2 u_w - u_v; slip: u_d = u_v - 2 ((u_v - u_w) . n) n;
 //! 4. pressure (non-homogeneous Neumann dp/dn = rho (g - a_w) . n):
 //!    p_d = p_v + rho0 (g - a_w) . (x_d - x_v).
@@ -32,8 +39,10 @@ pub struct Markers {
     pub x_v: Vec<Vec3>,
     /// Fluid neighbours of each marker (CSR rows indexed by particle).
     pub nl: NeighbourList,
-    /// Normalised weights w_dj aligned with `nl.idx`.
+    /// Pressure weights w_dj aligned with `nl.idx`.
     pub w: Vec<f64>,
+    /// Velocity (Shepard) weights aligned with `nl.idx`.
+    pub wu: Vec<f64>,
 }
 
 impl Markers {
@@ -68,35 +77,62 @@ impl Markers {
         let nl = NeighbourList::build_for_points(grid, &parts.pos, &x_v, kernel.support(), |j| {
             parts.kind[j] == Kind::Fluid
         });
-        let w: Vec<f64> = (0..n)
+        let support2 = kernel.support() * kernel.support();
+        let vw = |j: usize, x: Vec3| {
+            parts.mass[j] / parts.rho[j] * kernel.w((x - parts.pos[j]).length())
+        };
+        let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..n)
             .into_par_iter()
-            .flat_map_iter(|d| {
+            .with_min_len(256)
+            .map(|d| {
                 let nb = nl.of(d);
-                let raw: Vec<f64> = nb
-                    .iter()
-                    .map(|&j| {
-                        let j = j as usize;
-                        parts.mass[j] / parts.rho[j] * kernel.w((x_v[d] - parts.pos[j]).length())
-                    })
-                    .collect();
-                let s: f64 = raw.iter().sum();
-                let scale = if s >= DRY_SHEPARD { 1.0 / s } else { 0.0 };
-                raw.into_iter().map(move |v| v * scale)
+                if nb.is_empty() {
+                    return (Vec::new(), Vec::new());
+                }
+                let x = x_v[d];
+                let raw: Vec<f64> = nb.iter().map(|&j| vw(j as usize, x)).collect();
+                let s_f: f64 = raw.iter().sum();
+                if s_f < DRY_SHEPARD {
+                    return (vec![0.0; raw.len()], vec![0.0; raw.len()]);
+                }
+                let mut s_w = 0.0;
+                grid.for_candidates_near(x, |j| {
+                    if parts.kind[j] == Kind::Wall && (x - parts.pos[j]).length_squared() < support2
+                    {
+                        s_w += vw(j, x);
+                    }
+                });
+                let air = (1.0 - s_f - s_w).max(0.0);
+                let wp = raw.iter().map(|v| v / (s_f + air)).collect();
+                let wu = raw.iter().map(|v| v / s_f).collect();
+                (wp, wu)
             })
             .collect();
-        Markers { x_v, nl, w }
+        let mut w = Vec::with_capacity(nl.idx.len());
+        let mut wu = Vec::with_capacity(nl.idx.len());
+        for (a, b) in rows {
+            w.extend(a);
+            wu.extend(b);
+        }
+        Markers { x_v, nl, w, wu }
     }
 
-    /// Marker interpolation phi_v for wall row d.
+    /// Marker velocity u_v of wall row d (Shepard weights).
     #[inline]
-    pub fn interpolate<T>(&self, d: usize, phi: &[T]) -> T
-    where
-        T: Copy + Default + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
-    {
-        let (a, b) = (self.nl.off[d], self.nl.off[d + 1]);
-        let mut s = T::default();
-        for k in a..b {
-            s = s + phi[self.nl.idx[k] as usize] * self.w[k];
+    pub fn marker_velocity(&self, d: usize, u: &[Vec3]) -> Vec3 {
+        let mut s = Vec3::ZERO;
+        for k in self.nl.off[d]..self.nl.off[d + 1] {
+            s += u[self.nl.idx[k] as usize] * self.wu[k];
+        }
+        s
+    }
+
+    /// Marker pressure p_v of wall row d (pressure weights).
+    #[inline]
+    pub fn marker_pressure(&self, d: usize, p: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for k in self.nl.off[d]..self.nl.off[d + 1] {
+            s += p[self.nl.idx[k] as usize] * self.w[k];
         }
         s
     }
@@ -113,7 +149,7 @@ impl Markers {
             .into_par_iter()
             .filter(|&d| parts.kind[d] == Kind::Wall)
             .map(|d| {
-                let uv = self.interpolate(d, u);
+                let uv = self.marker_velocity(d, u);
                 let n = parts.normal[d];
                 let ud = match mode {
                     WallVelocity::NoSlip => -uv,
@@ -136,6 +172,6 @@ impl Markers {
     }
 
     pub fn bytes(&self) -> usize {
-        self.x_v.capacity() * 24 + self.nl.bytes() + self.w.capacity() * 8
+        self.x_v.capacity() * 24 + self.nl.bytes() + (self.w.capacity() + self.wu.capacity()) * 8
     }
 }

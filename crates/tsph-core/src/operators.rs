@@ -5,6 +5,9 @@
 //! - div r:        sum_j V_j (x_j - x_i) . grad W_ij          (= d for full support)
 //! - gradient A:   <div u>_i = (1/rho_i) sum_j m_j (u_j - u_i) . grad W_ij
 //! - gradient B:   <grad p>_i = rho_i sum_j m_j (p_j/rho_j^2 + p_i/rho_i^2) grad W_ij
+//! - corrected gradient (free-surface rows): <grad p>_i = B_i^{-1} sum_j V_j (p_j - p_i) grad W_ij,
+//!   B_i = sum_j V_j (x_j - x_i) (x) grad W_ij (Bonet & Lok 1999, CMAME 180), exact for linear
+//!   fields also where the support is truncated by the free surface
 //! - Laplacian:    <lap phi>_i = sum_j L_ij (phi_i - phi_j),
 //!                 L_ij = m_j (rho_i + rho_j)/(rho_i rho_j) (r_ij . grad W_ij)/(r_ij^2 + eta^2),
 //!                 eta^2 = 1e-4 h^2   (L_ij <= 0)
@@ -97,6 +100,36 @@ impl<'a> PairContext<'a> {
             }
             s * ri
         })
+    }
+
+    /// Kernel-gradient-corrected gradient of phi at row i (the identity on y in 2D, where the
+    /// lattice has no y extent). Returns None where B_i is ill-conditioned (too few neighbours).
+    pub fn corrected_gradient(&self, i: usize, phi: &[f64], two_d: bool) -> Option<Vec3> {
+        let xi = self.pos[i];
+        let mut b = glam::DMat3::ZERO;
+        let mut g = Vec3::ZERO;
+        for &j in self.nl.of(i) {
+            let j = j as usize;
+            let gw = self.kernel.grad_w(xi - self.pos[j]);
+            let v = self.mass[j] / self.rho[j];
+            let d = self.pos[j] - xi;
+            // B = sum V (x_j - x_i) (x) grad W, as columns: B[col c] = sum V d * gw[c]
+            b += glam::DMat3::from_cols(d * gw.x, d * gw.y, d * gw.z) * v;
+            g += gw * (v * (phi[j] - phi[i]));
+        }
+        if two_d {
+            b.y_axis = Vec3::Y;
+            b.x_axis.y = 0.0;
+            b.z_axis.y = 0.0;
+        }
+        // B^T is what multiplies: (sum V (phi_j - phi_i) gw)_c = sum_a grad_a phi B[a][c] ->
+        // g = B^T grad phi.
+        let bt = b.transpose();
+        let det = bt.determinant();
+        if !(det.abs() > 0.05) {
+            return None;
+        }
+        Some(bt.inverse() * g)
     }
 
     /// The Laplacian coefficient L_ij (<= 0) for the pair (i, j).

@@ -47,8 +47,9 @@ pub struct SolverParams {
     pub ppe_tolerance: f64,
     /// Iteration limit of the PPE solve.
     pub ppe_max_iterations: usize,
-    /// Free-surface threshold on the position divergence div r (-): particles below it get p = 0.
-    pub free_surface_div_r: f64,
+    /// Free-surface threshold on rho_i / rho0 (-): fluid particles whose summation density
+    /// (fluid and wall neighbours) is below it get the Dirichlet condition p = 0.
+    pub free_surface_density: f64,
     pub wall_velocity: WallVelocity,
 }
 
@@ -61,14 +62,12 @@ impl SolverParams {
         Kernel::new(self.kernel, self.h(), self.dim)
     }
 
-    /// Free-surface default threshold on div r: 1.5 in 2D, 2.4 in 3D (Lee et al. 2008,
-    /// J. Comput. Phys. 227; the full-support value is the dimension).
-    pub fn default_free_surface_div_r(dim: Dim) -> f64 {
-        match dim {
-            Dim::Two => 1.5,
-            Dim::Three => 2.4,
-        }
-    }
+    /// Default free-surface threshold on rho/rho0. The density test is used rather than
+    /// div r < 1.5 (2D) / 2.4 (3D) (Lee et al. 2008) because at a wall that rises above the
+    /// water the wall particles fill the support: on the initial lattice of the 2D still-water
+    /// tank the top-row particle at the wall has div r = 1.60 (not flagged) but
+    /// rho/rho0 = 0.82, while the second row has rho/rho0 = 0.99 (docs/validation.md).
+    pub const DEFAULT_FREE_SURFACE_DENSITY: f64 = 0.95;
 
     /// Defaults of the validated configuration for a given dimension and spacing.
     pub fn defaults(dim: Dim, dx: f64) -> SolverParams {
@@ -89,7 +88,7 @@ impl SolverParams {
             dt_fixed: None,
             ppe_tolerance: 1.0e-6,
             ppe_max_iterations: 1000,
-            free_surface_div_r: Self::default_free_surface_div_r(dim),
+            free_surface_density: Self::DEFAULT_FREE_SURFACE_DENSITY,
             wall_velocity: WallVelocity::NoSlip,
         }
     }

@@ -1,13 +1,14 @@
 //! The one time-step skeleton of the stabilized ISPH method (projection method, method.md):
 //!
 //! 1. sort particles by cell (Morton order), rebuild cells and fluid neighbour lists;
-//! 2. summation density rho^n, free-surface flags from div r;
+//! 2. summation density rho^n, free-surface flags from rho^n / rho0;
 //! 3. virtual markers of the active walls; wall velocities mirrored from u^n;
 //! 4. predictor  u*_i = u^n_i + dt (nu <lap u^n>_i + g);
 //! 5. wall velocities mirrored from u*; <div u*>_i by gradient A;
 //! 6. stabilized PPE  <lap p>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i)/dt^2, with p = 0
 //!    on the free surface and the virtual-marker rows for walls, BiCGSTAB warm-started from p^n;
-//! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i (gradient B);
+//! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i (gradient B; corrected gradient on
+//!    free-surface particles);
 //! 8. x^{n+1}_i = x^n_i + dt u^{n+1}_i.
 //!
 //! The time step for step n is chosen from the state at t^n (CFL, viscous and force limits) or
@@ -117,22 +118,12 @@ pub fn update_density_and_surface(
             parts.rho[i] = r;
         }
     }
-    let divr = {
-        let ctx = PairContext {
-            pos: &parts.pos,
-            mass: &parts.mass,
-            rho: &parts.rho,
-            nl: &nb.fluid,
-            kernel: &kernel,
-        };
-        ctx.div_r()
-    };
-    let thr = params.free_surface_div_r;
+    let thr = params.free_surface_density * params.rho0;
     parts
         .surface
         .par_iter_mut()
-        .zip(divr.par_iter().zip(parts.kind.par_iter()))
-        .for_each(|(s, (&d, &k))| *s = k == Kind::Fluid && d < thr);
+        .zip(parts.rho.par_iter().zip(parts.kind.par_iter()))
+        .for_each(|(s, (&r, &k))| *s = k == Kind::Fluid && r < thr);
 }
 
 /// Time step from the current state: min(C dx/u_max, C_v h^2/nu, C_f sqrt(h/|g|), dt_max), or
@@ -199,8 +190,9 @@ pub struct Solver {
     pub params: SolverParams,
     pub time: f64,
     pub step: u64,
-    /// Neighbour structures of the configuration at the start of the last step.
+    /// Neighbour structures of the current configuration (valid when `fresh`).
     pub nb: Neighbourhood,
+    fresh: bool,
 }
 
 impl Solver {
@@ -210,25 +202,39 @@ impl Solver {
             time: 0.0,
             step: 0,
             nb: Neighbourhood::default(),
+            fresh: false,
         }
+    }
+
+    /// Sort the particles, rebuild the neighbour structures and update density and free-surface
+    /// flags for the current positions (no-op if already done). Probes and outputs call this
+    /// so that they see the state the next step starts from.
+    pub fn refresh(&mut self, parts: &mut Particles) {
+        if !self.fresh {
+            let support = self.params.kernel().support();
+            self.nb = Neighbourhood::rebuild(parts, support, &self.params);
+            update_density_and_surface(parts, &self.nb, &self.params);
+            self.fresh = true;
+        }
+    }
+
+    /// Mark the neighbour structures stale (after particles were added or removed).
+    pub fn invalidate(&mut self) {
+        self.fresh = false;
     }
 
     /// Advance one step. On a blow-up the particles are left unchanged.
     pub fn step(&mut self, parts: &mut Particles) -> Result<StepStats, BlowUp> {
+        let t0 = Instant::now();
+        // 1-2. Neighbours, density, free surface.
+        self.refresh(parts);
+        let t_nb = t0.elapsed().as_secs_f64();
         let prm = &self.params;
         let kernel = prm.kernel();
-        let support = kernel.support();
-        let t0 = Instant::now();
-
-        // 1-2. Neighbours, density, free surface.
-        self.nb = Neighbourhood::rebuild(parts, support, prm);
-        let t_nb = t0.elapsed().as_secs_f64();
-        update_density_and_surface(parts, &self.nb, prm);
         let dt = choose_dt(parts, prm);
 
         // 3. Markers and wall velocities from u^n.
         let markers = Markers::build(parts, &self.nb.grid, &self.nb.fluid, &kernel);
-        let t_mk = t0.elapsed().as_secs_f64();
         let mut u = parts.vel.clone();
         markers.mirror_velocity(parts, prm.wall_velocity, &mut u);
 
@@ -290,15 +296,23 @@ impl Solver {
         drop(sys);
 
         // 7. Corrector (gradient B with the wall pressures of the solve).
+        // Interior: gradient B (momentum-conserving). Free-surface rows: the corrected gradient,
+        // because there half of the support is missing and gradient B would hold up only about
+        // half of the hydrostatic gradient (the surface layer then sinks at ~g/2).
         let grad_p = ctx.gradient_b(&p);
+        let two_d = prm.dim == crate::dim::Dim::Two;
         let new_vel: Vec<Vec3> = (0..parts.len())
             .into_par_iter()
             .map(|i| {
-                if parts.kind[i] == Kind::Fluid {
-                    u_star[i] - grad_p[i] * (dt / prm.rho0)
-                } else {
-                    u_star[i]
+                if parts.kind[i] != Kind::Fluid {
+                    return u_star[i];
                 }
+                let g = if parts.surface[i] {
+                    ctx.corrected_gradient(i, &p, two_d).unwrap_or(grad_p[i])
+                } else {
+                    grad_p[i]
+                };
+                u_star[i] - g * (dt / prm.rho0)
             })
             .collect();
         drop(grad_p);
@@ -317,9 +331,13 @@ impl Solver {
             }
         });
         let t_end = t0.elapsed().as_secs_f64();
+        let rho0 = prm.rho0;
 
         self.time += dt;
         self.step += 1;
+        self.fresh = false;
+        self.refresh(parts);
+        let t_nb2 = t0.elapsed().as_secs_f64() - t_end;
         let n_fluid = parts.count(Kind::Fluid);
         Ok(StepStats {
             dt,
@@ -327,10 +345,10 @@ impl Solver {
             n_fluid,
             n_surface: parts.surface.iter().filter(|&&s| s).count(),
             u_max: fluid_speed_max(parts),
-            volume_error: fluid_volume_error(parts, prm.rho0),
+            volume_error: fluid_volume_error(parts, rho0),
             timing: PhaseTiming {
-                neighbours: t_nb + (t_mk - t_nb),
-                operators: (t_ops - t_mk) + (t_end - t_ppe),
+                neighbours: t_nb + t_nb2,
+                operators: (t_ops - t_nb) + (t_end - t_ppe),
                 assembly: t_asm - t_ops,
                 ppe: t_ppe - t_asm,
             },

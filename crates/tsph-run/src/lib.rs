@@ -1,1 +1,7 @@
-//! placeholder
+//! tsunamisph case files, model building and the run loop.
+
+pub mod build;
+pub mod case;
+pub mod probes;
+pub mod runner;
+pub mod validate;

@@ -1,0 +1,284 @@
+//! The case file: a typed TOML schema. Unknown keys are rejected, enums are names, every field
+//! documents its unit. `tsunamisph schema` prints the JSON schema generated from these types and
+//! `docs/case-reference.md` is generated from it (a test checks it for drift).
+//!
+//! Vectors have as many components as the case has dimensions: `[x, z]` in 2D (the x-z plane,
+//! z up), `[x, y, z]` in 3D.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use tsph_core::kernel::KernelKind;
+use tsph_core::params::WallVelocity;
+
+/// A simulation case.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Case name (used in outputs).
+    pub name: String,
+    /// Spatial dimension: 2 (x-z plane) or 3.
+    pub dimension: usize,
+    /// Particle spacing dx (m).
+    pub spacing: f64,
+    /// Simulated end time (s).
+    pub end_time: f64,
+    /// Interval between particle snapshots (s).
+    pub output_interval: f64,
+    #[serde(default)]
+    pub physics: Physics,
+    #[serde(default)]
+    pub numerics: Numerics,
+    #[serde(default)]
+    pub run: RunControl,
+    /// Water bodies at t = 0.
+    #[serde(default)]
+    pub fluid: Vec<FluidBox>,
+    /// The tank: the computational domain, with the faces that are walls.
+    pub tank: Tank,
+    /// Solid boxes (obstacles, building stand-ins), filled with wall particles near their faces.
+    #[serde(default)]
+    pub obstacle: Vec<Obstacle>,
+    /// Probes sampled every step into probes.csv.
+    #[serde(default)]
+    pub probe: Vec<Probe>,
+}
+
+/// Physical constants.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct Physics {
+    /// Reference density rho0 (kg/m^3).
+    pub rho0: f64,
+    /// Kinematic viscosity nu (m^2/s).
+    pub nu: f64,
+    /// Gravity magnitude |g| (m/s^2), acting along -z.
+    pub gravity: f64,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            rho0: 1000.0,
+            nu: 1.0e-6,
+            gravity: 9.81,
+        }
+    }
+}
+
+/// Time-step choice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeStepMode {
+    /// dt = min(cfl dx/u_max, visc_number h^2/nu, force_number sqrt(h/g), dt_max) every step.
+    Adaptive,
+    /// dt = `dt` (s) every step.
+    Fixed,
+}
+
+/// Numerical parameters (defaults are the validated ones, see docs/validation.md).
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct Numerics {
+    /// Smoothing kernel.
+    pub kernel: KernelKind,
+    /// Smoothing length over particle spacing h/dx (-); support radius 2h.
+    pub h_over_dx: f64,
+    /// Density-invariance relaxation alpha of the stabilized PPE (-): 0 = divergence-free
+    /// (Cummins & Rudman), 1 = density-invariant (Shao & Lo).
+    pub alpha: f64,
+    /// Time-step mode.
+    pub time_step: TimeStepMode,
+    /// Fixed time step (s), used when time_step = "fixed".
+    pub dt: Option<f64>,
+    /// Largest time step (s) in adaptive mode.
+    pub dt_max: f64,
+    /// Courant number (-): dt <= cfl dx / u_max.
+    pub cfl: f64,
+    /// Viscous number (-): dt <= visc_number h^2 / nu.
+    pub visc_number: f64,
+    /// Force number (-): dt <= force_number sqrt(h / g).
+    pub force_number: f64,
+    /// PPE relative residual tolerance (-).
+    pub ppe_tolerance: f64,
+    /// PPE iteration limit.
+    pub ppe_max_iterations: usize,
+    /// Free-surface threshold on rho/rho0 (-): fluid particles below it get p = 0.
+    pub free_surface_density: f64,
+    /// Wall velocity condition.
+    pub wall_velocity: WallVelocity,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Numerics {
+            kernel: KernelKind::CubicSpline,
+            h_over_dx: 1.3,
+            alpha: 0.01,
+            time_step: TimeStepMode::Adaptive,
+            dt: None,
+            dt_max: 1.0e-2,
+            cfl: 0.2,
+            visc_number: 0.125,
+            force_number: 0.25,
+            ppe_tolerance: 1.0e-6,
+            ppe_max_iterations: 1000,
+            free_surface_density: tsph_core::params::SolverParams::DEFAULT_FREE_SURFACE_DENSITY,
+            wall_velocity: WallVelocity::NoSlip,
+        }
+    }
+}
+
+/// Run control: checkpoints and blow-up limits.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunControl {
+    /// Write a checkpoint every this many steps (0 = never by step count).
+    pub checkpoint_every_steps: u64,
+    /// Write a checkpoint at least every this many wall-clock minutes (0 = never by time).
+    pub checkpoint_every_minutes: f64,
+    /// Stop when the PPE has not reached its tolerance in this many consecutive steps.
+    pub max_unconverged_steps: u32,
+    /// Stop when more than this fraction of the fluid particles leaves the domain in one step.
+    pub max_lost_fraction: f64,
+}
+
+impl Default for RunControl {
+    fn default() -> Self {
+        RunControl {
+            checkpoint_every_steps: 1000,
+            checkpoint_every_minutes: 10.0,
+            max_unconverged_steps: 20,
+            max_lost_fraction: 0.01,
+        }
+    }
+}
+
+/// A rectangular block of water.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FluidBox {
+    /// Name (for messages).
+    pub name: String,
+    /// Lower corner (m).
+    pub min: Vec<f64>,
+    /// Upper corner (m).
+    pub max: Vec<f64>,
+    /// Initial velocity (m/s).
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+    /// Start from the hydrostatic pressure of the block (Pa) instead of 0.
+    #[serde(default = "yes")]
+    pub hydrostatic: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A tank face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Face {
+    XMin,
+    XMax,
+    YMin,
+    YMax,
+    ZMin,
+    ZMax,
+}
+
+impl Face {
+    pub const ALL: [Face; 6] = [
+        Face::XMin,
+        Face::XMax,
+        Face::YMin,
+        Face::YMax,
+        Face::ZMin,
+        Face::ZMax,
+    ];
+
+    /// (axis 0..3, is the upper face)
+    pub fn axis_side(self) -> (usize, bool) {
+        match self {
+            Face::XMin => (0, false),
+            Face::XMax => (0, true),
+            Face::YMin => (1, false),
+            Face::YMax => (1, true),
+            Face::ZMin => (2, false),
+            Face::ZMax => (2, true),
+        }
+    }
+}
+
+/// The computational domain box; faces listed in `walls` are solid, the others are open
+/// (particles leaving through them are removed and counted).
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Tank {
+    /// Lower corner of the inner (wet) side (m).
+    pub min: Vec<f64>,
+    /// Upper corner of the inner side (m).
+    pub max: Vec<f64>,
+    /// Solid faces; in 2D only x_min, x_max, z_min, z_max exist.
+    pub walls: Vec<Face>,
+}
+
+/// A solid box.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Name (force probes refer to it).
+    pub name: String,
+    /// Lower corner (m).
+    pub min: Vec<f64>,
+    /// Upper corner (m).
+    pub max: Vec<f64>,
+}
+
+/// A probe.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Probe {
+    /// Pressure (Pa) at a point: probes.csv column `<name>`.
+    Pressure(PressureProbe),
+    /// Water level (m) on a vertical line: probes.csv column `<name>`.
+    Level(LevelProbe),
+    /// Pressure force (N) on a solid: columns `<name>_fx`, `<name>_fy`, `<name>_fz`.
+    Force(ForceProbe),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PressureProbe {
+    pub name: String,
+    /// Sensor position (m).
+    pub position: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LevelProbe {
+    pub name: String,
+    /// Bottom of the vertical line (m); the level is reported as an elevation z (m).
+    pub position: Vec<f64>,
+    /// Top of the line, z (m).
+    pub top: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ForceProbe {
+    pub name: String,
+    /// Name of an obstacle.
+    pub body: String,
+}
+
+impl Probe {
+    pub fn name(&self) -> &str {
+        match self {
+            Probe::Pressure(p) => &p.name,
+            Probe::Level(p) => &p.name,
+            Probe::Force(p) => &p.name,
+        }
+    }
+}

@@ -1,0 +1,79 @@
+//! The case's probes, resolved to 3D and sampled from the solver state.
+
+use crate::build::{vec3, Model};
+use crate::case::{Case, Probe};
+use tsph_core::particles::Particles;
+use tsph_core::probes;
+use tsph_core::step::Solver;
+use tsph_core::Vec3;
+
+enum Resolved {
+    Pressure(Vec3),
+    Level { bottom: Vec3, top: f64 },
+    Force(i32),
+}
+
+pub struct ProbeSet {
+    probes: Vec<Resolved>,
+    /// probes.csv columns after `time`.
+    pub columns: Vec<String>,
+}
+
+impl ProbeSet {
+    pub fn new(case: &Case, model: &Model) -> ProbeSet {
+        let mut probes = Vec::new();
+        let mut columns = Vec::new();
+        for p in &case.probe {
+            match p {
+                Probe::Pressure(pp) => {
+                    probes.push(Resolved::Pressure(vec3(&pp.position)));
+                    columns.push(pp.name.clone());
+                }
+                Probe::Level(lp) => {
+                    probes.push(Resolved::Level {
+                        bottom: vec3(&lp.position),
+                        top: lp.top,
+                    });
+                    columns.push(lp.name.clone());
+                }
+                Probe::Force(fp) => {
+                    let body = model
+                        .body_names
+                        .iter()
+                        .position(|n| *n == fp.body)
+                        .expect("validated body") as i32;
+                    probes.push(Resolved::Force(body));
+                    for c in ["fx", "fy", "fz"] {
+                        columns.push(format!("{}_{c}", fp.name));
+                    }
+                }
+            }
+        }
+        ProbeSet { probes, columns }
+    }
+
+    /// One row of values (the solver must be refreshed for `parts`).
+    pub fn sample(&self, parts: &Particles, solver: &Solver) -> Vec<f64> {
+        let kernel = solver.params.kernel();
+        let grid = &solver.nb.grid;
+        let mut row = Vec::with_capacity(self.columns.len());
+        for p in &self.probes {
+            match p {
+                Resolved::Pressure(x) => row.push(probes::pressure_at(parts, grid, &kernel, *x)),
+                Resolved::Level { bottom, top } => row.push(probes::water_level(
+                    parts,
+                    grid,
+                    &kernel,
+                    *bottom,
+                    *top,
+                    0.25 * solver.params.dx,
+                )),
+                Resolved::Force(b) => {
+                    let f = probes::body_force(parts, &solver.nb.fluid, &kernel, *b);
+                    row.extend([f.x, f.y, f.z]);
+                }
+            }
+        }
+        row
+    }
+}

@@ -1,0 +1,388 @@
+//! The run loop: steps the solver to the end time, samples probes every step, writes snapshots,
+//! tables and checkpoints atomically, resumes from a checkpoint, and stops a blow-up with a
+//! diagnosis while keeping the last good snapshot and checkpoint.
+//!
+//! Run folder layout: docs/formats.md.
+
+use crate::build::{self, Model};
+use crate::case::Case;
+use crate::probes::ProbeSet;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tsph_core::diagnostics::BlowUp;
+use tsph_core::particles::{Kind, Particles};
+use tsph_core::step::{PhaseTiming, Solver};
+use tsph_core::Vec3;
+use tsph_io::{checkpoint, json, memory, vtu, Pvd, Table};
+
+/// Everything a checkpoint must hold to continue bit-identically.
+#[derive(Serialize, Deserialize)]
+pub struct RunState {
+    pub particles: Particles,
+    pub time: f64,
+    pub step: u64,
+    pub next_output: f64,
+    pub output_index: u64,
+    pub probes: Table,
+    pub steps: Table,
+    pub pvd: Pvd,
+    pub ppe_iterations_sum: u64,
+    pub ppe_iterations_max: u64,
+    pub unconverged_streak: u32,
+    pub n_removed: u64,
+    pub wall_clock_before: f64,
+    pub timing: PhaseTiming,
+    pub initial_fluid: u64,
+}
+
+/// Progress report handed to the caller after every step.
+#[derive(Clone, Debug, Serialize)]
+pub struct ProgressInfo {
+    pub time: f64,
+    pub end_time: f64,
+    pub step: u64,
+    pub dt: f64,
+    pub ppe_iterations: usize,
+    pub n_fluid: usize,
+    pub wall_seconds: f64,
+}
+
+/// Receives progress; returning false stops the run (it is checkpointed as "interrupted").
+pub trait Progress {
+    fn update(&mut self, info: &ProgressInfo) -> bool;
+}
+
+impl Progress for () {
+    fn update(&mut self, _: &ProgressInfo) -> bool {
+        true
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    pub case: String,
+    pub status: String,
+    pub message: String,
+    pub dimension: usize,
+    pub spacing: f64,
+    pub n_fluid: usize,
+    pub n_wall: usize,
+    pub n_removed: u64,
+    pub steps: u64,
+    pub simulated_seconds: f64,
+    pub wall_clock_seconds: f64,
+    /// (fluid + wall particles) x steps / wall-clock second.
+    pub particle_steps_per_second: f64,
+    pub ppe_iterations_mean: f64,
+    pub ppe_iterations_max: u64,
+    pub peak_memory_bytes: u64,
+    /// Relative SPH volume error of the fluid at the end (see tsph_core::step).
+    pub volume_drift: f64,
+    pub threads: usize,
+    /// Wall seconds spent per phase (neighbours, operators, assembly, ppe).
+    pub timing: PhaseTiming,
+    pub blow_up: Option<BlowUp>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    #[error("{0}")]
+    Checkpoint(#[from] checkpoint::CheckpointError),
+    #[error("{0}")]
+    Case(#[from] crate::validate::CaseError),
+    #[error("{0}")]
+    Thread(String),
+}
+
+pub struct RunDir {
+    pub root: PathBuf,
+}
+
+impl RunDir {
+    pub fn new(root: &Path) -> RunDir {
+        RunDir {
+            root: root.to_path_buf(),
+        }
+    }
+    pub fn case(&self) -> PathBuf {
+        self.root.join("case.toml")
+    }
+    pub fn checkpoint(&self) -> PathBuf {
+        self.root.join("checkpoints").join("latest.ckpt")
+    }
+    pub fn snapshot(&self, index: u64) -> (PathBuf, String) {
+        let rel = format!("snapshots/snap_{index:06}.vtu");
+        (self.root.join(&rel), rel)
+    }
+}
+
+fn write_tables(dir: &RunDir, st: &RunState) -> std::io::Result<()> {
+    st.probes.write_csv(&dir.root.join("probes.csv"))?;
+    st.steps.write_csv(&dir.root.join("steps.csv"))?;
+    st.pvd.write(&dir.root.join("particles.pvd"))
+}
+
+fn write_snapshot(dir: &RunDir, st: &mut RunState) -> std::io::Result<()> {
+    let (path, rel) = dir.snapshot(st.output_index);
+    vtu::write_snapshot(&path, &st.particles, st.time, st.step)?;
+    st.pvd.push(st.time, rel);
+    st.output_index += 1;
+    Ok(())
+}
+
+/// Remove particles outside the domain box; returns how many fluid particles left.
+fn remove_outside(parts: &mut Particles, domain: (Vec3, Vec3)) -> u64 {
+    let keep: Vec<bool> = parts
+        .pos
+        .iter()
+        .map(|x| x.is_finite() && x.cmpge(domain.0).all() && x.cmple(domain.1).all())
+        .collect();
+    let gone = keep
+        .iter()
+        .zip(&parts.kind)
+        .filter(|(k, &kind)| !**k && kind == Kind::Fluid)
+        .count();
+    if keep.iter().any(|k| !k) {
+        parts.retain(&keep);
+    }
+    gone as u64
+}
+
+/// Run `case` into `dir`. With `resume`, continue from `dir`'s checkpoint.
+pub fn run(
+    case: &Case,
+    dir: &Path,
+    resume: bool,
+    progress: &mut dyn Progress,
+) -> Result<Summary, RunError> {
+    let dir = RunDir::new(dir);
+    std::fs::create_dir_all(&dir.root)?;
+    let model: Model = build::build(case);
+    let probes = ProbeSet::new(case, &model);
+    let mut solver = Solver::new(model.params.clone());
+    let mut st = if resume {
+        let st: RunState = checkpoint::load(&dir.checkpoint())?;
+        solver.time = st.time;
+        solver.step = st.step;
+        st
+    } else {
+        let toml_text =
+            toml::to_string_pretty(case).map_err(|e| std::io::Error::other(e.to_string()))?;
+        tsph_io::write_atomic(&dir.case(), toml_text.as_bytes())?;
+        let mut columns = vec!["time".to_string()];
+        columns.extend(probes.columns.iter().cloned());
+        let steps_cols = [
+            "step",
+            "time",
+            "dt",
+            "ppe_iterations",
+            "ppe_residual",
+            "n_fluid",
+            "n_surface",
+            "u_max",
+            "volume_drift",
+        ];
+        let initial_fluid = model.particles.count(Kind::Fluid) as u64;
+        let mut st = RunState {
+            particles: model.particles,
+            time: 0.0,
+            step: 0,
+            next_output: case.output_interval,
+            output_index: 0,
+            probes: Table::new(columns),
+            steps: Table::new(steps_cols.iter().map(|s| s.to_string()).collect()),
+            pvd: Pvd::new(),
+            ppe_iterations_sum: 0,
+            ppe_iterations_max: 0,
+            unconverged_streak: 0,
+            n_removed: 0,
+            wall_clock_before: 0.0,
+            timing: PhaseTiming::default(),
+            initial_fluid,
+        };
+        solver.refresh(&mut st.particles);
+        let mut row = vec![0.0];
+        row.extend(probes.sample(&st.particles, &solver));
+        st.probes.push_row(row);
+        write_snapshot(&dir, &mut st)?;
+        write_tables(&dir, &st)?;
+        st
+    };
+    // A resumed run drops whatever the interrupted run wrote after its checkpoint.
+    st.pvd.truncate_after(st.time);
+
+    let t_start = Instant::now();
+    let mut last_ckpt = Instant::now();
+    let ctl = &case.run;
+    let mut status = "completed".to_string();
+    let mut message = String::new();
+    let mut blow_up = None;
+    let end = case.end_time;
+    let eps = 1e-9 * case.end_time;
+    let mut volume_drift = 0.0;
+    while st.time < end - eps {
+        solver.refresh(&mut st.particles);
+        let stats = match solver.step(&mut st.particles) {
+            Ok(s) => s,
+            Err(b) => {
+                status = "blown_up".into();
+                message = b.to_string();
+                blow_up = Some(b);
+                break;
+            }
+        };
+        st.time = solver.time;
+        st.step = solver.step;
+        volume_drift = stats.volume_error;
+        st.timing += stats.timing;
+        st.ppe_iterations_sum += stats.ppe.iterations as u64;
+        st.ppe_iterations_max = st.ppe_iterations_max.max(stats.ppe.iterations as u64);
+        st.unconverged_streak = if stats.ppe.converged {
+            0
+        } else {
+            st.unconverged_streak + 1
+        };
+        let gone = remove_outside(&mut st.particles, model.domain);
+        if gone > 0 {
+            st.n_removed += gone;
+            solver.invalidate();
+            solver.refresh(&mut st.particles);
+        }
+        let n_fluid = st.particles.count(Kind::Fluid);
+        let lost_limit = (ctl.max_lost_fraction * st.initial_fluid as f64).max(1.0);
+        let mut failure = None;
+        if gone as f64 > lost_limit {
+            failure = Some(("particles left the domain", format!("{gone} fluid particles left the domain in one step (limit {lost_limit:.0}); the walls leak or the flow blew up")));
+        } else if st.unconverged_streak > ctl.max_unconverged_steps {
+            failure = Some(("ppe not converging", format!("the pressure solve missed its tolerance in {} consecutive steps (last residual {:.2e} after {} iterations); reduce cfl or raise ppe_max_iterations", st.unconverged_streak, stats.ppe.residual, stats.ppe.iterations)));
+        }
+        if let Some((check, detail)) = failure {
+            let b = BlowUp {
+                step: st.step,
+                time: st.time,
+                check: check.into(),
+                detail,
+                location: None,
+            };
+            status = "blown_up".into();
+            message = b.to_string();
+            blow_up = Some(b);
+            break;
+        }
+        let mut row = vec![st.time];
+        row.extend(probes.sample(&st.particles, &solver));
+        st.probes.push_row(row);
+        st.steps.push_row(vec![
+            st.step as f64,
+            st.time,
+            stats.dt,
+            stats.ppe.iterations as f64,
+            stats.ppe.residual,
+            n_fluid as f64,
+            stats.n_surface as f64,
+            stats.u_max,
+            stats.volume_error,
+        ]);
+        let finished = st.time >= end - eps;
+        if st.time >= st.next_output - eps || finished {
+            write_snapshot(&dir, &mut st)?;
+            while st.next_output <= st.time + eps {
+                st.next_output += case.output_interval;
+            }
+            write_tables(&dir, &st)?;
+        }
+        let by_steps = ctl.checkpoint_every_steps > 0 && st.step % ctl.checkpoint_every_steps == 0;
+        let by_time = ctl.checkpoint_every_minutes > 0.0
+            && last_ckpt.elapsed().as_secs_f64() > 60.0 * ctl.checkpoint_every_minutes;
+        let wall = st.wall_clock_before + t_start.elapsed().as_secs_f64();
+        let keep_going = progress.update(&ProgressInfo {
+            time: st.time,
+            end_time: end,
+            step: st.step,
+            dt: stats.dt,
+            ppe_iterations: stats.ppe.iterations,
+            n_fluid,
+            wall_seconds: wall,
+        });
+        if by_steps || by_time || finished || !keep_going {
+            save_checkpoint(&dir, &mut st, t_start)?;
+            last_ckpt = Instant::now();
+        }
+        if !keep_going {
+            status = "interrupted".into();
+            message = format!(
+                "stopped at t = {:.6} s; continue with: tsunamisph run --resume {}",
+                st.time,
+                dir.root.display()
+            );
+            break;
+        }
+    }
+    if status == "blown_up" {
+        // The state is the last good one (a failed step is not applied): keep it visible.
+        write_snapshot(&dir, &mut st)?;
+        write_tables(&dir, &st)?;
+        json::write_json_atomic(&dir.root.join("diagnosis.json"), &blow_up)?;
+    }
+    let wall = st.wall_clock_before + t_start.elapsed().as_secs_f64();
+    let n_fluid = st.particles.count(Kind::Fluid);
+    let n_wall = st.particles.count(Kind::Wall);
+    let summary = Summary {
+        case: case.name.clone(),
+        status,
+        message,
+        dimension: case.dimension,
+        spacing: case.spacing,
+        n_fluid,
+        n_wall,
+        n_removed: st.n_removed,
+        steps: st.step,
+        simulated_seconds: st.time,
+        wall_clock_seconds: wall,
+        particle_steps_per_second: if wall > 0.0 {
+            (n_fluid + n_wall) as f64 * st.step as f64 / wall
+        } else {
+            0.0
+        },
+        ppe_iterations_mean: if st.step > 0 {
+            st.ppe_iterations_sum as f64 / st.step as f64
+        } else {
+            0.0
+        },
+        ppe_iterations_max: st.ppe_iterations_max,
+        peak_memory_bytes: memory::peak_memory_bytes().unwrap_or(0),
+        volume_drift,
+        threads: rayon::current_num_threads(),
+        timing: st.timing,
+        blow_up,
+    };
+    json::write_json_atomic(&dir.root.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+fn save_checkpoint(dir: &RunDir, st: &mut RunState, t_start: Instant) -> Result<(), RunError> {
+    let before = st.wall_clock_before;
+    st.wall_clock_before = before + t_start.elapsed().as_secs_f64();
+    let r = checkpoint::save(&dir.checkpoint(), st);
+    st.wall_clock_before = before;
+    Ok(r?)
+}
+
+/// Run inside a rayon pool of `threads` threads (None: all cores).
+pub fn run_with_threads(
+    case: &Case,
+    dir: &Path,
+    resume: bool,
+    threads: Option<usize>,
+    progress: &mut (dyn Progress + Send),
+) -> Result<Summary, RunError> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n);
+    }
+    let pool = b.build().map_err(|e| RunError::Thread(e.to_string()))?;
+    pool.install(|| run(case, dir, resume, progress))
+}

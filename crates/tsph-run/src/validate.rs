@@ -1,0 +1,348 @@
+//! Reading and checking a case before anything runs: one clear message naming the file, the
+//! field and the fix.
+
+use crate::case::{Case, Face, Probe};
+use std::path::Path;
+
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+#[error("{file}: {field}: {message}{}", fix.as_ref().map(|f| format!(" (fix: {f})")).unwrap_or_default())]
+pub struct CaseError {
+    pub file: String,
+    /// Dotted path of the offending key ("" when the whole file is at fault).
+    pub field: String,
+    pub message: String,
+    pub fix: Option<String>,
+}
+
+impl CaseError {
+    fn new(
+        file: &str,
+        field: impl Into<String>,
+        message: impl Into<String>,
+        fix: Option<&str>,
+    ) -> Self {
+        CaseError {
+            file: file.into(),
+            field: field.into(),
+            message: message.into(),
+            fix: fix.map(Into::into),
+        }
+    }
+}
+
+/// Parse and check a case file.
+pub fn load_case(path: &Path) -> Result<Case, CaseError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        CaseError::new(
+            &file,
+            "",
+            format!("cannot read the case file: {e}"),
+            Some("check the path"),
+        )
+    })?;
+    parse_case(&text, &file)
+}
+
+/// Parse and check case text (`file` names it in messages).
+pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
+    let case: Case = toml::from_str(text).map_err(|e| {
+        let msg = e.message().to_string();
+        let line = e
+            .span()
+            .map(|s| {
+                format!(
+                    " (line {})",
+                    text[..s.start.min(text.len())].lines().count().max(1)
+                )
+            })
+            .unwrap_or_default();
+        let field = if msg.contains("unknown field") {
+            "unknown key"
+        } else {
+            "syntax"
+        };
+        CaseError::new(
+            file,
+            field,
+            format!("{msg}{line}"),
+            Some("see docs/case-reference.md for the keys and their types"),
+        )
+    })?;
+    check_case(&case, file)?;
+    Ok(case)
+}
+
+fn positive(file: &str, field: &str, v: f64) -> Result<(), CaseError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(CaseError::new(
+            file,
+            field,
+            format!("must be a positive number, got {v}"),
+            Some("give a value > 0"),
+        ))
+    }
+}
+
+fn vector(file: &str, field: &str, v: &[f64], dim: usize) -> Result<(), CaseError> {
+    if v.len() != dim {
+        let form = if dim == 2 { "[x, z]" } else { "[x, y, z]" };
+        return Err(CaseError::new(
+            file,
+            field,
+            format!("has {} components, a {dim}D case needs {dim}", v.len()),
+            Some(&format!("write it as {form}")),
+        ));
+    }
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(CaseError::new(
+            file,
+            field,
+            "has a non-finite component",
+            None,
+        ));
+    }
+    Ok(())
+}
+
+fn boxed(file: &str, field: &str, lo: &[f64], hi: &[f64], dim: usize) -> Result<(), CaseError> {
+    vector(file, &format!("{field}.min"), lo, dim)?;
+    vector(file, &format!("{field}.max"), hi, dim)?;
+    if lo.iter().zip(hi).any(|(a, b)| a >= b) {
+        return Err(CaseError::new(
+            file,
+            field,
+            "min must be below max in every component",
+            Some("swap or correct the corners"),
+        ));
+    }
+    Ok(())
+}
+
+fn overlap(a: (&[f64], &[f64]), b: (&[f64], &[f64]), tol: f64) -> bool {
+    (0..a.0.len()).all(|k| a.0[k] < b.1[k] - tol && b.0[k] < a.1[k] - tol)
+}
+
+fn inside(p: &[f64], lo: &[f64], hi: &[f64]) -> bool {
+    (0..p.len()).all(|k| p[k] >= lo[k] && p[k] <= hi[k])
+}
+
+/// Semantic checks (types are already checked by serde).
+pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
+    let d = c.dimension;
+    if d != 2 && d != 3 {
+        return Err(CaseError::new(
+            file,
+            "dimension",
+            format!("must be 2 or 3, got {d}"),
+            None,
+        ));
+    }
+    positive(file, "spacing", c.spacing)?;
+    positive(file, "end_time", c.end_time)?;
+    positive(file, "output_interval", c.output_interval)?;
+    positive(file, "physics.rho0", c.physics.rho0)?;
+    if !(c.physics.nu >= 0.0) {
+        return Err(CaseError::new(file, "physics.nu", "must be >= 0", None));
+    }
+    if !(c.physics.gravity >= 0.0) {
+        return Err(CaseError::new(
+            file,
+            "physics.gravity",
+            "is the magnitude |g| and must be >= 0",
+            Some("gravity acts along -z; give 9.81"),
+        ));
+    }
+    let n = &c.numerics;
+    positive(file, "numerics.h_over_dx", n.h_over_dx)?;
+    if !(0.0..=1.0).contains(&n.alpha) {
+        return Err(CaseError::new(
+            file,
+            "numerics.alpha",
+            format!("must be in [0, 1], got {}", n.alpha),
+            Some("0.01 is the validated default"),
+        ));
+    }
+    positive(file, "numerics.cfl", n.cfl)?;
+    positive(file, "numerics.dt_max", n.dt_max)?;
+    positive(file, "numerics.ppe_tolerance", n.ppe_tolerance)?;
+    if n.ppe_max_iterations == 0 {
+        return Err(CaseError::new(
+            file,
+            "numerics.ppe_max_iterations",
+            "must be at least 1",
+            None,
+        ));
+    }
+    if n.time_step == crate::case::TimeStepMode::Fixed {
+        match n.dt {
+            Some(dt) => positive(file, "numerics.dt", dt)?,
+            None => {
+                return Err(CaseError::new(
+                    file,
+                    "numerics.dt",
+                    "is required when time_step = \"fixed\"",
+                    Some("add dt = <seconds>"),
+                ))
+            }
+        }
+    }
+    let t = &c.tank;
+    boxed(file, "tank", &t.min, &t.max, d)?;
+    for (k, f) in t.walls.iter().enumerate() {
+        if d == 2 && matches!(f, Face::YMin | Face::YMax) {
+            return Err(CaseError::new(
+                file,
+                &format!("tank.walls[{k}]"),
+                "y faces do not exist in 2D",
+                Some("use x_min, x_max, z_min, z_max"),
+            ));
+        }
+    }
+    if c.fluid.is_empty() {
+        return Err(CaseError::new(
+            file,
+            "fluid",
+            "the case has no water",
+            Some("add a [[fluid]] block with min and max"),
+        ));
+    }
+    for (k, fb) in c.fluid.iter().enumerate() {
+        let field = format!("fluid[{k}] ({})", fb.name);
+        boxed(file, &field, &fb.min, &fb.max, d)?;
+        if let Some(v) = &fb.velocity {
+            vector(file, &format!("{field}.velocity"), v, d)?;
+        }
+        if (0..d).any(|a| ((fb.max[a] - fb.min[a]) / c.spacing).round() < 1.0) {
+            return Err(CaseError::new(
+                file,
+                &field,
+                "is thinner than one particle spacing: it would hold no particle",
+                Some("enlarge the box or reduce the spacing"),
+            ));
+        }
+        if !inside(&fb.min, &t.min, &t.max) || !inside(&fb.max, &t.min, &t.max) {
+            return Err(CaseError::new(
+                file,
+                &field,
+                "reaches outside the tank",
+                Some("keep fluid boxes within tank.min..tank.max"),
+            ));
+        }
+        for (l, other) in c.fluid.iter().enumerate().take(k) {
+            if overlap((&fb.min, &fb.max), (&other.min, &other.max), 1e-9) {
+                return Err(CaseError::new(
+                    file,
+                    &field,
+                    format!("overlaps fluid[{l}] ({})", other.name),
+                    Some("fluid boxes must not overlap"),
+                ));
+            }
+        }
+    }
+    for (k, ob) in c.obstacle.iter().enumerate() {
+        let field = format!("obstacle[{k}] ({})", ob.name);
+        boxed(file, &field, &ob.min, &ob.max, d)?;
+        for fb in &c.fluid {
+            if overlap((&fb.min, &fb.max), (&ob.min, &ob.max), 1e-9) {
+                return Err(CaseError::new(
+                    file,
+                    &field,
+                    format!("overlaps fluid box '{}'", fb.name),
+                    Some("cut the fluid box around the obstacle"),
+                ));
+            }
+        }
+        for (l, other) in c.obstacle.iter().enumerate().take(k) {
+            if overlap((&ob.min, &ob.max), (&other.min, &other.max), 1e-9) {
+                return Err(CaseError::new(
+                    file,
+                    &field,
+                    format!("overlaps obstacle[{l}] ({})", other.name),
+                    Some("merge them into one box or separate them"),
+                ));
+            }
+            if ob.name == other.name {
+                return Err(CaseError::new(
+                    file,
+                    &field,
+                    "has the same name as another obstacle",
+                    None,
+                ));
+            }
+        }
+    }
+    let mut names: Vec<&str> = Vec::new();
+    for (k, p) in c.probe.iter().enumerate() {
+        let field = format!("probe[{k}] ({})", p.name());
+        if names.contains(&p.name()) {
+            return Err(CaseError::new(
+                file,
+                &field,
+                "duplicate probe name",
+                Some("give every probe its own name"),
+            ));
+        }
+        names.push(p.name());
+        match p {
+            Probe::Pressure(pp) => {
+                vector(file, &format!("{field}.position"), &pp.position, d)?;
+                if !inside(&pp.position, &t.min, &t.max) {
+                    return Err(CaseError::new(
+                        file,
+                        &format!("{field}.position"),
+                        "is outside the tank",
+                        Some("place probes within tank.min..tank.max"),
+                    ));
+                }
+            }
+            Probe::Level(lp) => {
+                vector(file, &format!("{field}.position"), &lp.position, d)?;
+                let top = *lp.position.last().unwrap();
+                if !inside(&lp.position, &t.min, &t.max) || !(lp.top > top) {
+                    return Err(CaseError::new(
+                        file,
+                        &field,
+                        "the line must start inside the tank and have top above its start",
+                        None,
+                    ));
+                }
+            }
+            Probe::Force(fp) => {
+                if !c.obstacle.iter().any(|o| o.name == fp.body) {
+                    return Err(CaseError::new(
+                        file,
+                        &format!("{field}.body"),
+                        format!("no obstacle is named '{}'", fp.body),
+                        Some("use the name of an [[obstacle]]"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Apply command-line overrides (spacing, end time) and re-check the case.
+pub fn apply_overrides(
+    case: &mut Case,
+    file: &str,
+    spacing: Option<f64>,
+    end_time: Option<f64>,
+) -> Result<(), CaseError> {
+    if let Some(dx) = spacing {
+        case.spacing = dx;
+    }
+    if let Some(t) = end_time {
+        case.end_time = t;
+    }
+    check_case(case, file).map_err(|mut e| {
+        if spacing.is_some() || end_time.is_some() {
+            e.message
+                .push_str(" (after the --spacing/--t-end overrides)");
+        }
+        e
+    })
+}

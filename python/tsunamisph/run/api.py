@@ -1,0 +1,95 @@
+"""Python API of the run stage: the same thing ``tsunamisph run`` does, returning the summary."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from tsunamisph.errors import InputError
+
+CaseSummary = dict[str, Any]
+ProgressCallback = Callable[[dict[str, Any]], bool | None]
+
+
+def _core():
+    try:
+        from tsunamisph import _core
+    except ImportError as exc:  # pragma: no cover - only without a built extension
+        raise InputError(
+            "the Rust extension tsunamisph._core is not built",
+            fix="run `make setup` (or `pip install -e .`) in the project folder",
+        ) from exc
+    return _core
+
+
+def _case_error(exc: Exception) -> InputError:
+    file, field, message, fix = exc.args
+    return InputError(message, file=file, field=field or None, fix=fix)
+
+
+def load_case(path: str | Path) -> dict[str, Any]:
+    """Parse and check a case file; returns it as a dict (defaults filled in)."""
+    core = _core()
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("the case file does not exist", file=path, fix="check the path")
+    try:
+        return json.loads(core.load_case(str(path)))
+    except core.CaseFileError as exc:
+        raise _case_error(exc) from None
+
+
+def run(
+    case: str | Path | None,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    spacing: float | None = None,
+    t_end: float | None = None,
+    threads: int | None = None,
+    progress: ProgressCallback | None = None,
+) -> CaseSummary:
+    """Run ``case`` into the folder ``out`` (or, with ``resume``, continue the run in ``out``
+    from its last checkpoint, using the ``case.toml`` stored there).
+
+    ``progress`` is called after every step with a dict (time, end_time, step, dt,
+    ppe_iterations, n_fluid, wall_seconds); returning False stops the run with a checkpoint.
+    Returns the content of ``out/summary.json``.
+    """
+    core = _core()
+    out = Path(out)
+    if resume:
+        case_path = out / "case.toml"
+        if not (out / "checkpoints" / "latest.ckpt").is_file():
+            raise InputError(
+                "there is no checkpoint to resume from",
+                file=out / "checkpoints" / "latest.ckpt",
+                fix="resume a run folder written by `tsunamisph run`",
+            )
+    else:
+        if case is None:
+            raise InputError("no case file given", fix="tsunamisph run CASE.toml --out DIR")
+        case_path = Path(case)
+    if not case_path.is_file():
+        raise InputError("the case file does not exist", file=case_path, fix="check the path")
+    if threads is not None and threads < 1:
+        raise InputError("must be at least 1", field="--threads")
+
+    callback = None
+    if progress is not None:
+
+        def callback(text: str) -> bool:
+            keep = progress(json.loads(text))
+            return True if keep is None else bool(keep)
+
+    try:
+        text = core.run_case(
+            str(case_path), str(out), resume, spacing, t_end, threads, callback
+        )
+    except core.CaseFileError as exc:
+        raise _case_error(exc) from None
+    except core.RunFailure as exc:
+        raise InputError(str(exc), file=out) from None
+    return json.loads(text)

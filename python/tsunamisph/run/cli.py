@@ -1,0 +1,87 @@
+"""``tsunamisph run CASE.toml --out DIR`` with a progress bar (simulated time, steps/s, ETA)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+from tsunamisph.run.api import run
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run a case file with the stabilized ISPH solver")
+    p.add_argument("case", nargs="?", type=Path, help="case file (TOML)")
+    p.add_argument("--out", type=Path, help="output folder (default: out/<case name>)")
+    p.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--spacing", type=float, help="override the particle spacing (m)")
+    p.add_argument("--t-end", type=float, help="override the end time (s)")
+    p.add_argument("--threads", type=int, help="worker threads (default: all cores)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    console = Console(stderr=True)
+    if args.resume is not None:
+        out = args.resume
+    else:
+        if args.case is None:
+            console.print("[red]error:[/red] give a case file, or --resume DIR")
+            return 2
+        out = args.out or Path("out") / args.case.stem
+
+    with Progress(
+        TextColumn("[bold]run[/bold]"),
+        BarColumn(),
+        TextColumn("t = {task.fields[t]:.4f} / {task.fields[t_end]:.4f} s"),
+        TextColumn("{task.fields[rate]:.1f} steps/s"),
+        TextColumn("PPE {task.fields[ppe]} it"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=False,
+    ) as bar:
+        task = bar.add_task("run", total=1.0, t=0.0, t_end=0.0, rate=0.0, ppe=0)
+        state = {"last": 0.0, "t0": time.monotonic(), "step0": None}
+
+        def progress(info: dict) -> bool:
+            now = time.monotonic()
+            if state["step0"] is None:
+                state["step0"] = info["step"]
+            if now - state["last"] > 0.25 or info["time"] >= info["end_time"]:
+                state["last"] = now
+                elapsed = max(now - state["t0"], 1e-9)
+                bar.update(
+                    task,
+                    completed=info["time"] / info["end_time"],
+                    t=info["time"],
+                    t_end=info["end_time"],
+                    rate=(info["step"] - state["step0"]) / elapsed,
+                    ppe=info["ppe_iterations"],
+                )
+            return True
+
+        summary = run(
+            args.case,
+            out,
+            resume=args.resume is not None,
+            spacing=args.spacing,
+            t_end=args.t_end,
+            threads=args.threads,
+            progress=progress,
+        )
+    status = summary["status"]
+    colour = {"completed": "green", "interrupted": "yellow"}.get(status, "red")
+    console.print(
+        f"[{colour}]{status}[/{colour}]: {summary['steps']} steps, "
+        f"t = {summary['simulated_seconds']:.4f} s, {summary['n_fluid']} fluid + "
+        f"{summary['n_wall']} wall particles, "
+        f"{summary['particle_steps_per_second'] / 1e6:.3f} M particle-steps/s, "
+        f"PPE {summary['ppe_iterations_mean']:.1f} it (max {summary['ppe_iterations_max']})"
+    )
+    if summary.get("message"):
+        console.print(summary["message"], highlight=False)
+    console.print(f"results in {out}/ (summary.json, probes.csv, particles.pvd)")
+    return 0 if status == "completed" else 1
