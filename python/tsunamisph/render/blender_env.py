@@ -92,10 +92,19 @@ def install_blender(env_dir: Path | None = None) -> Path:
     """Create ``env_dir`` (default ``.venv-blender``) with bpy; return its interpreter."""
     env_dir = Path(env_dir) if env_dir is not None else default_env_dir()
     python = env_dir / "bin" / "python"
+    steps = [
+        [str(python), "-m", "pip", "install", "--upgrade", "pip"],
+        [str(python), "-m", "pip", "install", BPY_REQUIREMENT],
+    ]
     if not python.is_file():
-        subprocess.run([str(base_python()), "-m", "venv", str(env_dir)], check=True)
-    subprocess.run([str(python), "-m", "pip", "install", "--upgrade", "pip"], check=True)
-    subprocess.run([str(python), "-m", "pip", "install", BPY_REQUIREMENT], check=True)
+        steps.insert(0, [str(base_python()), "-m", "venv", str(env_dir)])
+    for step in steps:
+        if subprocess.run(step, check=False).returncode != 0:
+            raise InputError(
+                f"`{' '.join(step)}` failed (its output is above)",
+                field="--install-blender",
+                fix="check that PyPI can be reached and that there is 1 GB of free disk",
+            )
     if not has_bpy(python):
         raise InputError(
             "bpy was installed but does not import",
