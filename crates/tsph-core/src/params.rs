@@ -83,7 +83,7 @@ impl SolverParams {
             alpha: 0.01,
             cfl: 0.2,
             visc_number: 0.125,
-            force_number: 0.25,
+            force_number: 0.025,
             dt_max: 1.0e-2,
             dt_fixed: None,
             ppe_tolerance: 1.0e-6,

@@ -3,8 +3,8 @@
 //! - point pressure (Pa): Shepard-normalised SPH interpolation over fluid and (virtual-marker)
 //!   wall particles, p(x) = sum_j V_j W(x - x_j) p_j / sum_j V_j W(x - x_j); a point where the
 //!   fluid share of the Shepard sum is below `DRY_FRACTION` is dry and reads 0;
-//! - water level (m) on a vertical line from z0 to z1 at (x, y): z0 + int_{z0}^{z1} c(z) dz, with
-//!   the fluid fraction c = sum_fluid V_j W / sum_all V_j W (0 where no particle is near);
+//! - water level (m) on a vertical line from z0 to z1 at (x, y): the highest z where the fluid
+//!   colour c = sum_fluid V_j W(x - x_j) crosses 1/2;
 //! - force on a solid (N): the reaction of the pairwise pressure forces between fluid particles
 //!   i and the solid's wall particles d,
 //!   F = sum_i sum_d m_i m_d (p_i/rho_i^2 + p_d/rho_d^2) grad_i W_id
@@ -47,7 +47,10 @@ pub fn pressure_at(parts: &Particles, grid: &CellGrid, kernel: &Kernel, x: Vec3)
     }
 }
 
-/// Water level (m) on the vertical line (x, y, z0..z1), sampled every `dz`.
+/// Water level (m) on the vertical line (x, y, z0..z1), sampled every `dz`: scanning down from
+/// the top, the first height where the fluid colour c(z) = sum_fluid V_j W reaches 1/2 (linear
+/// interpolation between samples); z0 where it never does. Splashes thinner than the kernel
+/// (c < 1/2) do not count; a layer thinner than about h may read as dry.
 pub fn water_level(
     parts: &Particles,
     grid: &CellGrid,
@@ -59,15 +62,20 @@ pub fn water_level(
     let z0 = x.z;
     let n = ((z1 - z0) / dz).ceil().max(1.0) as usize;
     let step = (z1 - z0) / n as f64;
-    let mut depth = 0.0;
-    for k in 0..n {
-        let z = z0 + (k as f64 + 0.5) * step;
-        let (all, fluid, _) = shepard(parts, grid, kernel, Vec3::new(x.x, x.y, z));
-        if all > 0.0 {
-            depth += fluid / all * step;
+    let colour = |z: f64| shepard(parts, grid, kernel, Vec3::new(x.x, x.y, z)).1;
+    let mut above = colour(z1);
+    for k in (0..n).rev() {
+        let z = z0 + k as f64 * step;
+        let c = colour(z);
+        if c >= 0.5 {
+            if above >= 0.5 {
+                return z + step;
+            }
+            return z + step * (c - 0.5) / (c - above);
         }
+        above = c;
     }
-    z0 + depth
+    z0
 }
 
 /// Pressure force (N) of the fluid on the wall particles of `body`.

@@ -96,7 +96,10 @@ pub struct Numerics {
     pub cfl: f64,
     /// Viscous number (-): dt <= visc_number h^2 / nu.
     pub visc_number: f64,
-    /// Force number (-): dt <= force_number sqrt(h / g).
+    /// Force number (-): dt <= force_number sqrt(h / g). The default 0.025 is a stability
+    /// limit found on the still-water tank: with 0.25 the free surface develops spurious
+    /// velocities up to 0.7 m/s in 0.5 m of water, with 0.025 they stay near 0.1 m/s
+    /// (docs/validation.md).
     pub force_number: f64,
     /// PPE relative residual tolerance (-).
     pub ppe_tolerance: f64,
@@ -119,7 +122,7 @@ impl Default for Numerics {
             dt_max: 1.0e-2,
             cfl: 0.2,
             visc_number: 0.125,
-            force_number: 0.25,
+            force_number: 0.025,
             ppe_tolerance: 1.0e-6,
             ppe_max_iterations: 1000,
             free_surface_density: tsph_core::params::SolverParams::DEFAULT_FREE_SURFACE_DENSITY,
