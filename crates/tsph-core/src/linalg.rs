@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 /// y = A x, plus the diagonal of A for the Jacobi preconditioner.
 pub trait LinearOperator: Sync {
-    fn len(&self) -> usize;
+    fn n_rows(&self) -> usize;
     fn apply(&self, x: &[f64], y: &mut [f64]);
     fn diagonal(&self) -> Vec<f64>;
 }
@@ -64,7 +64,7 @@ pub fn bicgstab(
     tol: f64,
     max_iter: usize,
 ) -> SolveStats {
-    let n = a.len();
+    let n = a.n_rows();
     let bnorm = norm(b);
     if bnorm == 0.0 {
         x.par_iter_mut().for_each(|v| *v = 0.0);
@@ -163,7 +163,7 @@ pub fn cg(
     tol: f64,
     max_iter: usize,
 ) -> SolveStats {
-    let n = a.len();
+    let n = a.n_rows();
     let bnorm = norm(b);
     if bnorm == 0.0 {
         x.par_iter_mut().for_each(|v| *v = 0.0);
@@ -238,7 +238,7 @@ mod tests {
     }
 
     impl LinearOperator for Grid2 {
-        fn len(&self) -> usize {
+        fn n_rows(&self) -> usize {
             self.n * self.n
         }
         fn apply(&self, x: &[f64], y: &mut [f64]) {
@@ -286,7 +286,7 @@ mod tests {
     #[test]
     fn bicgstab_solves_a_nonsymmetric_system() {
         let (a, b, exact) = problem(0.8);
-        let mut x = vec![0.0; a.len()];
+        let mut x = vec![0.0; a.n_rows()];
         let s = bicgstab(&a, &b, &mut x, 1e-10, 2000);
         assert!(s.converged, "{s:?}");
         assert!(max_err(&x, &exact) < 1e-7, "{}", max_err(&x, &exact));
@@ -299,10 +299,10 @@ mod tests {
     fn cg_solves_a_spd_system() {
         // Symmetric: no convection and unit scaling.
         let (mut a, _, exact) = problem(0.0);
-        a.scale = vec![1.0; a.len()];
-        let mut b = vec![0.0; a.len()];
+        a.scale = vec![1.0; a.n_rows()];
+        let mut b = vec![0.0; a.n_rows()];
         a.apply(&exact, &mut b);
-        let mut x = vec![0.0; a.len()];
+        let mut x = vec![0.0; a.n_rows()];
         let s = cg(&a, &b, &mut x, 1e-10, 2000);
         assert!(s.converged, "{s:?}");
         assert!(max_err(&x, &exact) < 1e-7);
@@ -311,7 +311,7 @@ mod tests {
     #[test]
     fn iteration_limit_is_reported() {
         let (a, b, _) = problem(0.8);
-        let mut x = vec![0.0; a.len()];
+        let mut x = vec![0.0; a.n_rows()];
         let s = bicgstab(&a, &b, &mut x, 1e-14, 3);
         assert!(!s.converged);
         assert_eq!(s.iterations, 3);

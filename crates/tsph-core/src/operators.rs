@@ -9,8 +9,8 @@
 //!   B_i = sum_j V_j (x_j - x_i) (x) grad W_ij (Bonet & Lok 1999, CMAME 180), exact for linear
 //!   fields also where the support is truncated by the free surface
 //! - Laplacian:    <lap phi>_i = sum_j L_ij (phi_i - phi_j),
-//!                 L_ij = m_j (rho_i + rho_j)/(rho_i rho_j) (r_ij . grad W_ij)/(r_ij^2 + eta^2),
-//!                 eta^2 = 1e-4 h^2   (L_ij <= 0)
+//!   L_ij = m_j (rho_i + rho_j)/(rho_i rho_j) (r_ij . grad W_ij)/(r_ij^2 + eta^2),
+//!   eta^2 = 1e-4 h^2   (L_ij <= 0)
 //!
 //! Each operator evaluates the rows of the particles that have a neighbour list (the fluid) and
 //! returns zero elsewhere. Wall particles enter as neighbours with their virtual-marker values.
@@ -126,7 +126,7 @@ impl<'a> PairContext<'a> {
         // g = B^T grad phi.
         let bt = b.transpose();
         let det = bt.determinant();
-        if !(det.abs() > 0.05) {
+        if det.is_nan() || det.abs() <= 0.05 {
             return None;
         }
         Some(bt.inverse() * g)

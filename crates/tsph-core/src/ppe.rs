@@ -120,7 +120,7 @@ impl<'a> PpeSystem<'a> {
 }
 
 impl LinearOperator for PpeSystem<'_> {
-    fn len(&self) -> usize {
+    fn n_rows(&self) -> usize {
         self.rows.len()
     }
 
