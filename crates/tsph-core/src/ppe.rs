@@ -155,3 +155,123 @@ impl LinearOperator for PpeSystem<'_> {
         self.diag.clone()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::{Kernel, KernelKind};
+    use crate::neighbours::CellGrid;
+    use crate::Vec3;
+
+    /// A perturbed 2D block of fluid (no walls) with a compressive velocity field.
+    fn block() -> (Particles, NeighbourList, Kernel) {
+        let dx = 0.1;
+        let kernel = Kernel::new(KernelKind::CubicSpline, 1.3 * dx, crate::dim::Dim::Two);
+        let mut p = Particles::default();
+        for k in 0..12 {
+            for i in 0..12 {
+                let jitter = 0.05 * dx * (((i * 7 + k * 13) % 11) as f64 / 11.0 - 0.5);
+                let x = Vec3::new(i as f64 * dx + jitter, 0.0, k as f64 * dx - jitter);
+                p.push_fluid(x, -0.3 * x, 1000.0, 1000.0 * dx * dx);
+            }
+        }
+        let perm = CellGrid::sort_order(&p.pos, kernel.support(), crate::dim::Dim::Two);
+        p.permute(&perm);
+        let grid = CellGrid::build(&p.pos, kernel.support(), crate::dim::Dim::Two);
+        let nl = NeighbourList::build(&grid, &p.pos, kernel.support(), |_| true);
+        let rho = PairContext {
+            pos: &p.pos,
+            mass: &p.mass,
+            rho: &p.rho,
+            nl: &nl,
+            kernel: &kernel,
+        }
+        .density();
+        p.rho = rho;
+        (p, nl, kernel)
+    }
+
+    #[test]
+    fn alpha_zero_and_one_give_the_two_classical_forms() {
+        let (p, nl, kernel) = block();
+        let markers = Markers::default();
+        let ctx = PairContext {
+            pos: &p.pos,
+            mass: &p.mass,
+            rho: &p.rho,
+            nl: &nl,
+            kernel: &kernel,
+        };
+        let div = ctx.divergence(&p.vel);
+        let (dt, rho0) = (1e-3, 1000.0);
+        let rhs = |alpha: f64| {
+            PpeSystem::assemble(&PpeInputs {
+                parts: &p,
+                ctx,
+                markers: &markers,
+                div_u_star: &div,
+                dt,
+                rho0,
+                alpha,
+                gravity: Vec3::ZERO,
+            })
+            .rhs
+        };
+        let (r0, r1) = (rhs(0.0), rhs(1.0));
+        let mut checked = 0;
+        for i in 0..p.len() {
+            if nl.of(i).is_empty() {
+                continue;
+            }
+            // alpha = 0: Cummins & Rudman, lap p = (rho0/dt) div u*  (rows store -rhs).
+            assert!(
+                (-r0[i] - rho0 / dt * div[i]).abs() <= 1e-9 * (rho0 / dt * div[i]).abs().max(1.0)
+            );
+            // alpha = 1: Shao & Lo, lap p = (rho0 - rho*)/dt^2 with rho* = rho - dt rho0 div u*.
+            let rho_star = p.rho[i] - dt * rho0 * div[i];
+            let shao_lo = (rho0 - rho_star) / (dt * dt);
+            assert!(
+                (-r1[i] - shao_lo).abs() <= 1e-9 * shao_lo.abs().max(1.0),
+                "{} vs {}",
+                -r1[i],
+                shao_lo
+            );
+            checked += 1;
+        }
+        assert!(checked > 100);
+    }
+
+    #[test]
+    fn fluid_rows_have_a_positive_diagonal_equal_to_minus_the_offdiagonal_sum() {
+        let (p, nl, kernel) = block();
+        let markers = Markers::default();
+        let ctx = PairContext {
+            pos: &p.pos,
+            mass: &p.mass,
+            rho: &p.rho,
+            nl: &nl,
+            kernel: &kernel,
+        };
+        let div = ctx.divergence(&p.vel);
+        let sys = PpeSystem::assemble(&PpeInputs {
+            parts: &p,
+            ctx,
+            markers: &markers,
+            div_u_star: &div,
+            dt: 1e-3,
+            rho0: 1000.0,
+            alpha: 0.01,
+            gravity: Vec3::ZERO,
+        });
+        // A constant pressure is in the null space of every fluid row (the Laplacian of a constant).
+        let ones = vec![1.0; p.len()];
+        let mut y = vec![0.0; p.len()];
+        sys.apply(&ones, &mut y);
+        for i in 0..p.len() {
+            if sys.rows[i] == Row::Fluid {
+                assert!(sys.diag[i] > 0.0);
+                assert!(y[i].abs() < 1e-9 * sys.diag[i]);
+            }
+        }
+    }
+}
