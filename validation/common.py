@@ -1,0 +1,181 @@
+"""Shared helpers of the validation checks: paths, cached runs, reading run folders.
+
+A run is cached: ``run_case`` writes the case copy it runs (with any ``numerics`` overrides) into
+its result folder and skips the run when that folder already holds a ``summary.json`` with
+status ``completed`` for the same case text, spacing and end time (``TSUNAMISPH_RERUN=1`` forces
+the run).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import os
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+CASES = REPO / "cases"
+RESULTS = REPO / "validation" / "results"
+PLOTS = REPO / "docs" / "validation"
+THREADS = int(os.environ.get("TSUNAMISPH_THREADS", "2"))
+G = 9.81
+RHO0 = 1000.0
+
+
+def shared_data() -> Path:
+    """The experiment folder: ``$TSUNAMISPH_SHARED_DATA`` or ``<repo>/../shared/data``."""
+    env = os.environ.get("TSUNAMISPH_SHARED_DATA")
+    return Path(env) if env else REPO.parent / "shared" / "data"
+
+
+def set_keys(text: str, table: str, values: dict[str, object]) -> str:
+    """Return the TOML ``text`` with ``key = value`` set in ``[table]`` (the table is appended
+    when missing, a key is replaced when present; ``table = ""`` is the top level, whose keys
+    must already be present). Values are written with ``repr`` (numbers, lists of numbers,
+    strings in double quotes)."""
+
+    def lit(v: object) -> str:
+        return f'"{v}"' if isinstance(v, str) else repr(v)
+
+    header = f"[{table}]"
+    lines = text.splitlines()
+    if table == "":
+        lines = ["[]"] + lines
+    if header not in [ln.strip() for ln in lines]:
+        lines += ["", header] + [f"{k} = {lit(v)}" for k, v in values.items()]
+        return "\n".join(lines) + "\n"
+    out, inside, pending = [], False, dict(values)
+    for ln in lines:
+        s = ln.strip()
+        if s.startswith("["):
+            if inside and pending:
+                out += [f"{k} = {lit(v)}" for k, v in pending.items()]
+                pending = {}
+            inside = s == header
+        elif inside:
+            m = re.match(r"(\w+)\s*=", s)
+            if m and m.group(1) in pending:
+                ln = f"{m.group(1)} = {lit(pending.pop(m.group(1)))}"
+        out.append(ln)
+    if inside and pending:
+        out += [f"{k} = {lit(v)}" for k, v in pending.items()]
+    if table == "":
+        out = out[1:]
+    return "\n".join(out) + "\n"
+
+
+def run_case(
+    case: Path,
+    out: Path,
+    *,
+    spacing: float | None = None,
+    t_end: float | None = None,
+    edits: dict[str, dict[str, object]] | None = None,
+) -> dict:
+    """Run ``case`` (with ``edits``: table -> {key: value}) into ``out``; returns summary.json.
+
+    The case actually run is ``out.parent / (out.name + ".toml")``."""
+    from tsunamisph.run import run
+
+    text = case.read_text()
+    for table, values in (edits or {}).items():
+        text = set_keys(text, table, values)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    case_copy = out.parent / f"{out.name}.toml"
+    case_copy.write_text(text)
+    key = hashlib.sha256(f"{text}|{spacing}|{t_end}".encode()).hexdigest()
+    stamp = out / "validation_key.txt"
+    summary_path = out / "summary.json"
+    if (
+        os.environ.get("TSUNAMISPH_RERUN") != "1"
+        and stamp.is_file()
+        and stamp.read_text() == key
+        and summary_path.is_file()
+        and json.loads(summary_path.read_text()).get("status") == "completed"
+    ):
+        print(f"  [cached] {out.relative_to(REPO)}", flush=True)
+        return json.loads(summary_path.read_text())
+    if out.exists():
+        import shutil
+
+        shutil.rmtree(out)
+    t0 = time.time()
+    rel = out.relative_to(REPO)
+    print(f"  running {case.name} dx={spacing} t_end={t_end} -> {rel}", flush=True)
+    summary = run(case_copy, out, spacing=spacing, t_end=t_end, threads=THREADS)
+    stamp.write_text(key)
+    print(
+        f"  done in {time.time() - t0:.0f} s: {summary['steps']} steps, status {summary['status']}",
+        flush=True,
+    )
+    return summary
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """A CSV with a header row as a dict of float columns."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    head, body = rows[0], np.array(rows[1:], dtype=float)
+    return {name: body[:, i] for i, name in enumerate(head)}
+
+
+def snapshots(run_dir: Path) -> list[Path]:
+    """The run's snapshot files in time order."""
+    return sorted((run_dir / "snapshots").glob("snap_*.vtu"))
+
+
+def read_snapshot(path: Path) -> dict[str, np.ndarray]:
+    """One VTU snapshot (meshio): ``points`` (N,3), point arrays, and ``time`` (s)."""
+    import meshio
+
+    mesh = meshio.read(path)
+    data = {}
+    for k, v in mesh.point_data.items():
+        v = np.asarray(v)
+        data[k] = v.reshape(-1) if v.ndim == 2 and v.shape[1] == 1 else v
+    data["points"] = np.asarray(mesh.points)
+    t = mesh.field_data.get("TIME")
+    data["time"] = float(np.ravel(t)[0]) if t is not None else float("nan")
+    return data
+
+
+def rms(a: np.ndarray) -> float:
+    """Root mean square of ``a`` (nan ignored)."""
+    return float(np.sqrt(np.nanmean(np.square(a))))
+
+
+def save_metrics(check: str, metrics: dict) -> None:
+    """Write ``validation/results/<check>/metrics.json`` (with the solver build stamp)."""
+    import tsunamisph
+
+    so = next(Path(tsunamisph.__file__).parent.glob("_core*.so"), None)
+    metrics = dict(metrics)
+    if so is not None:
+        metrics["solver_build"] = {
+            "file": so.name,
+            "mtime": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(so.stat().st_mtime)),
+            "sha256": hashlib.sha256(so.read_bytes()).hexdigest()[:16],
+        }
+    d = RESULTS / check
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float) + "\n")
+
+
+def figure():
+    """matplotlib.pyplot with the Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stdout, flush=True)

@@ -1,0 +1,159 @@
+"""SPHERIC test 2 (Kleefsman et al. 2005): 3D dam break hitting a box, cases/spheric_test2.toml.
+
+Reference: ../shared/data/spheric_test2/test_case_2_exp_data.dat (columns Time, P1..P8 (Pa),
+H1..H4 (m), ~1 kHz). Column mapping (NOTES.txt, confirmed by the first-wetting times of the data:
+its "H1" column is wet at 0.22 s, "H2" at 0.37 s, "H3" at 0.92 s):
+
+=========================  ==================  ============
+numerical probe (x, m)     data column         role
+=========================  ==================  ============
+H1 (x = 0.496, box lee)    "H3"                secondary
+H2 (x = 0.992)             "H2"                primary
+H3 (x = 1.488)             "H1"                secondary
+H4 (x = 2.638, reservoir)  "H4"                primary
+P1, P3 (box front face)    "P1", "P3"          primary
+=========================  ==================  ============
+
+Metrics over 0 <= t <= 2 s (the simulated signal, sampled every step, is interpolated linearly
+onto the experiment's times):
+
+- arrival time: the first time the signal exceeds 0.02 m (H1..H3) or 500 Pa (P1, P3); for the
+  reservoir probe H4 the first time it falls below 0.3 m (drawdown time);
+- peak value and its time (H1..H3, P1, P3; for H4 the minimum over the window);
+- RMS error sqrt(mean (s_sim - s_exp)^2), and RMS / max|s_exp| (relative).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from validation.common import (
+    CASES,
+    PLOTS,
+    RESULTS,
+    figure,
+    read_csv,
+    run_case,
+    save_metrics,
+    shared_data,
+)
+
+SPACINGS = [0.04, 0.055]
+#: The runs close the tank roof (z_max becomes a wall at z = 1 m, above the water everywhere in
+#: the experiment except for the impact jet): with the roof open as in cases/spheric_test2.toml
+#: the run panics when the first splash particle leaves the domain (Particles::retain asserts,
+#: docs/validation.md "Solver bug found").
+LID = {"tank": {"walls": ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"]}}
+QUICK = (0.055, 1.0)
+T_WINDOW = 2.0
+#: numerical probe -> (data column, unit threshold, mode)
+PROBES = {
+    "H2": ("H2", 0.02, "rise"),
+    "H4": ("H4", 0.3, "fall"),
+    "H1": ("H3", 0.02, "rise"),
+    "H3": ("H1", 0.02, "rise"),
+    "P1": ("P1", 500.0, "rise"),
+    "P3": ("P3", 500.0, "rise"),
+}
+
+
+def load_experiment() -> dict[str, np.ndarray]:
+    """The data file as columns named time, P1..P8, H1..H4."""
+    path = shared_data() / "spheric_test2" / "test_case_2_exp_data.dat"
+    a = np.loadtxt(path, skiprows=1)
+    names = ["time"] + [f"P{i}" for i in range(1, 9)] + [f"H{i}" for i in range(1, 5)]
+    return {n: a[:, i] for i, n in enumerate(names)}
+
+
+def event_time(t: np.ndarray, s: np.ndarray, thr: float, mode: str) -> float:
+    """First time s > thr (mode "rise") or s < thr ("fall"); nan if never."""
+    hit = s > thr if mode == "rise" else s < thr
+    return float(t[np.argmax(hit)]) if hit.any() else float("nan")
+
+
+def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> dict:
+    """Arrival, peak (minimum for "fall") and RMS error of one probe over [0, t_max]."""
+    m = t_exp <= min(t_max, t_sim[-1])
+    te, se = t_exp[m], s_exp[m]
+    si = np.interp(te, t_sim, s_sim)
+    pick = np.argmax if mode == "rise" else np.argmin
+    ks = pick(s_sim[t_sim <= te[-1]])
+    ke = pick(se)
+    rms = float(np.sqrt(np.mean((si - se) ** 2)))
+    return {
+        "arrival_sim": event_time(t_sim, s_sim, thr, mode),
+        "arrival_exp": event_time(te, se, thr, mode),
+        "peak_sim": float(s_sim[ks]),
+        "peak_time_sim": float(t_sim[ks]),
+        "peak_exp": float(se[ke]),
+        "peak_time_exp": float(te[ke]),
+        "rms": rms,
+        "rms_rel": rms / float(np.max(np.abs(se))),
+        "t_max": float(te[-1]),
+    }
+
+
+def main(quick: bool = False) -> dict:
+    exp = load_experiment()
+    runs = [QUICK] if quick else [(dx, T_WINDOW) for dx in SPACINGS]
+    metrics, sims = {}, {}
+    for dx, t_end in runs:
+        run_dir = RESULTS / "spheric_test2" / f"dx{dx}"
+        summary = run_case(
+            CASES / "spheric_test2.toml", run_dir, spacing=dx, t_end=t_end, edits=LID
+        )
+        pr = read_csv(run_dir / "probes.csv")
+        sims[dx] = pr
+        fx = pr["F_box_fx"]
+        m = {
+            "dx": dx,
+            "n_fluid": summary["n_fluid"],
+            "n_wall": summary["n_wall"],
+            "steps": summary["steps"],
+            "wall_clock_s": summary["wall_clock_seconds"],
+            "volume_drift": summary["volume_drift"],
+            "force_fx_peak_abs": float(np.max(np.abs(fx))),
+            "force_fx_peak_time": float(pr["time"][np.argmax(np.abs(fx))]),
+            "probes": {},
+        }
+        for name, (col, thr, mode) in PROBES.items():
+            c = compare(pr["time"], pr[name], exp["time"], exp[col], thr, mode, t_end)
+            c["data_column"] = col
+            m["probes"][name] = c
+            unit = "m" if name[0] == "H" else "Pa"
+            print(
+                f"SPHERIC 2 dx={dx} {name} (data {col}): arrival {c['arrival_sim']:.3f} s vs "
+                f"{c['arrival_exp']:.3f} s; {'peak' if mode == 'rise' else 'min'} "
+                f"{c['peak_sim']:.4g} {unit} at {c['peak_time_sim']:.3f} s vs "
+                f"{c['peak_exp']:.4g} {unit} at {c['peak_time_exp']:.3f} s; RMS "
+                f"{c['rms']:.4g} {unit} ({100 * c['rms_rel']:.1f} % of max|exp|) over "
+                f"0..{c['t_max']:.2f} s",
+                flush=True,
+            )
+        print(
+            f"SPHERIC 2 dx={dx}: {summary['n_fluid']} fluid, {summary['steps']} steps, "
+            f"{summary['wall_clock_seconds']:.0f} s wall, volume drift "
+            f"{100 * summary['volume_drift']:+.3f} %, peak |Fx| on the box "
+            f"{m['force_fx_peak_abs']:.1f} N at {m['force_fx_peak_time']:.3f} s",
+            flush=True,
+        )
+        metrics[f"dx{dx}"] = m
+    plt = figure()
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))
+    t_max = max(t for _, t in runs)
+    me = exp["time"] <= t_max
+    for ax, (name, (col, _, _)) in zip(axes.ravel(), PROBES.items(), strict=True):
+        ax.plot(exp["time"][me], exp[col][me], "k-", lw=0.8, label=f"experiment ({col} column)")
+        for dx, pr in sims.items():
+            ax.plot(pr["time"], pr[name], lw=0.9, label=f"tsunamisph dx={dx} m")
+        unit = "level (m)" if name[0] == "H" else "pressure (Pa)"
+        ax.set(title=f"{name}", xlabel="t (s)", ylabel=unit)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("SPHERIC test 2 (Kleefsman et al. 2005)")
+    fig.tight_layout()
+    PLOTS.mkdir(parents=True, exist_ok=True)
+    fig.savefig(PLOTS / "spheric_test2.png", dpi=110)
+    plt.close(fig)
+    save_metrics("spheric_test2", metrics)
+    return metrics
