@@ -5,8 +5,14 @@
 //! Particles sit at cell centres of one global lattice of spacing dx anchored at the tank's
 //! lower corner, so fluid and walls never overlap and the walls have the lattice spacing.
 //! Walls are `layers` = ceil(2h/dx) particles thick, enough for full kernel support.
+//!
+//! With a `[model]` (a prepared GIS model, see [`crate::model`] and docs/case-reference-model.md)
+//! the lattice is the model's (anchored at the model origin), its boundary particles become walls
+//! with their own surface points, normals and bodies, its water particles become fluid, and the
+//! tank is optional.
 
 use crate::case::{Case, Face, TimeStepMode};
+use crate::model::{self, ModelData};
 use tsph_core::dim::Dim;
 use tsph_core::kernel::Kernel;
 use tsph_core::params::SolverParams;
@@ -21,8 +27,51 @@ pub fn vec3(v: &[f64]) -> Vec3 {
     }
 }
 
-/// Body ids: 0 = tank, 1.. = obstacles in case order.
+/// Body ids: 0 = tank, 1.. = obstacles in case order, then the model's bodies in model.json
+/// order (model body k has id [`model_body_offset`] + k).
 pub const TANK_BODY: i32 = 0;
+
+/// Solver body id of model body 0.
+pub fn model_body_offset(case: &Case) -> i32 {
+    1 + case.obstacle.len() as i32
+}
+
+/// Body names indexed by solver body id: "tank", the obstacles, the model's bodies.
+pub fn body_names(case: &Case, model: Option<&ModelData>) -> Vec<String> {
+    let mut names = vec!["tank".to_string()];
+    names.extend(case.obstacle.iter().map(|o| o.name.clone()));
+    if let Some(m) = model {
+        names.extend(m.info.bodies.iter().map(|b| b.name.clone()));
+    }
+    names
+}
+
+/// The domain box outside which particles are removed: the tank grown by the wall thickness plus
+/// one spacing; with a model also the box of its particles grown by the same margin on the sides
+/// and the bottom and by its height (at least 10 spacings) upwards, for splashes. 2D: y in [-1, 1].
+pub fn domain_box(case: &Case, model: Option<&ModelData>) -> (Vec3, Vec3) {
+    let params = solver_params(case);
+    let dx = params.dx;
+    let margin = Vec3::splat(wall_layers(&params) as f64 * dx + dx);
+    let mut lo = Vec3::splat(f64::INFINITY);
+    let mut hi = Vec3::splat(f64::NEG_INFINITY);
+    if let Some(t) = &case.tank {
+        lo = vec3(&t.min) - margin;
+        hi = vec3(&t.max) + margin;
+    }
+    if let Some(m) = model {
+        let (a, b) = m.bounds();
+        let mut up = margin;
+        up.z += (b.z - a.z).max(10.0 * dx);
+        lo = lo.min(a - margin);
+        hi = hi.max(b + up);
+    }
+    if params.dim == Dim::Two {
+        lo.y = -1.0;
+        hi.y = 1.0;
+    }
+    (lo, hi)
+}
 
 pub fn solver_params(case: &Case) -> SolverParams {
     let dim = Dim::from_usize(case.dimension).expect("checked dimension");
@@ -129,21 +178,58 @@ pub struct Model {
     pub domain: (Vec3, Vec3),
 }
 
+/// Build the particles of a checked case (a case from [`crate::validate::load_case`]; a model
+/// that fails its checks panics here with the check's message).
 pub fn build(case: &Case) -> Model {
+    let data = case
+        .model
+        .as_ref()
+        .map(|_| model::load(case, &case.name).unwrap_or_else(|e| panic!("the case's model: {e}")));
+    build_with(case, data.as_ref())
+}
+
+/// [`build`] with the model already read.
+pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
     let params = solver_params(case);
     let dim = params.dim;
     let dx = params.dx;
     let mass = particle_mass(&params);
     let rho0 = params.rho0;
     let layers = wall_layers(&params);
-    let (tmin, tmax) = (vec3(&case.tank.min), vec3(&case.tank.max));
+    let g = case.physics.gravity;
+    // Without a tank only the model's walls bound the water: an "empty" tank at the model
+    // origin with no wall faces builds nothing.
+    let no_tank = crate::case::Tank {
+        min: vec![0.0; case.dimension],
+        max: vec![dx; case.dimension],
+        walls: Vec::new(),
+    };
+    let tank = case.tank.as_ref().unwrap_or(&no_tank);
+    let (tmin, tmax) = (vec3(&tank.min), vec3(&tank.max));
+    // One lattice for everything: the model's (origin 0 in model coordinates) when there is a
+    // model, else the tank's lower corner.
     let lattice = Lattice {
-        origin: tmin,
+        origin: if data.is_some() { Vec3::ZERO } else { tmin },
         dx,
         dim,
     };
     let mut parts = Particles::default();
-    let g = case.physics.gravity;
+
+    if let Some(m) = data {
+        // Model water first (then the case's blocks), velocity as prepared.
+        let p0 = case
+            .model
+            .as_ref()
+            .filter(|r| r.hydrostatic)
+            .map(|_| model::hydrostatic_pressure(&m.fluid_pos, dx, rho0, g));
+        for (k, (x, u)) in m.fluid_pos.iter().zip(&m.fluid_vel).enumerate() {
+            parts.push_fluid(*x, *u, rho0, mass);
+            if let Some(p) = &p0 {
+                let last = parts.len() - 1;
+                parts.p[last] = p[k];
+            }
+        }
+    }
 
     for fb in &case.fluid {
         let (lo, hi) = (vec3(&fb.min), vec3(&fb.max));
@@ -165,7 +251,7 @@ pub fn build(case: &Case) -> Model {
         &[0, 2]
     };
     let grow = layers as f64 * dx;
-    let is_wall = |f: Face| case.tank.walls.contains(&f);
+    let is_wall = |f: Face| tank.walls.contains(&f);
     let mut gmin = tmin;
     let mut gmax = tmax;
     for &a in axes {
@@ -193,10 +279,8 @@ pub fn build(case: &Case) -> Model {
 
     // Obstacles: lattice points inside the box within `layers` of an exposed face. A face lying
     // on a tank wall is not exposed (the obstacle stands on it).
-    let mut body_names = vec!["tank".to_string()];
-    for ob in &case.obstacle {
-        let body = body_names.len() as i32;
-        body_names.push(ob.name.clone());
+    for (k, ob) in case.obstacle.iter().enumerate() {
+        let body = 1 + k as i32;
         let (lo, hi) = (vec3(&ob.min), vec3(&ob.max));
         let mut exposed = Vec::new();
         for &a in axes {
@@ -228,17 +312,26 @@ pub fn build(case: &Case) -> Model {
             parts.push_wall(x, wp, n, body, rho0, mass);
         }
     }
-    let margin = Vec3::splat(grow + dx);
-    let mut domain = (tmin - margin, tmax + margin);
-    if dim == Dim::Two {
-        domain.0.y = -1.0;
-        domain.1.y = 1.0;
+    if let Some(m) = data {
+        // The model's walls, as prepared: the surface point and normal carry the true geometry
+        // for the virtual markers; wall particles have the lattice mass like the fluid.
+        let offset = model_body_offset(case);
+        for k in 0..m.wall_pos.len() {
+            parts.push_wall(
+                m.wall_pos[k],
+                m.wall_point[k],
+                m.wall_normal[k],
+                offset + m.wall_body[k],
+                rho0,
+                mass,
+            );
+        }
     }
     Model {
         particles: parts,
         params,
-        body_names,
-        domain,
+        body_names: body_names(case, data),
+        domain: domain_box(case, data),
     }
 }
 

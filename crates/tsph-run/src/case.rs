@@ -33,8 +33,14 @@ pub struct Case {
     /// Water bodies at t = 0.
     #[serde(default)]
     pub fluid: Vec<FluidBox>,
-    /// The tank: the computational domain, with the faces that are walls.
-    pub tank: Tank,
+    /// The tank: the computational domain, with the faces that are walls. Required without a
+    /// `[model]`; with a model it is optional (see [`ModelRef`]).
+    #[serde(default)]
+    pub tank: Option<Tank>,
+    /// A prepared analysis model (`tsunamisph prepare` output): terrain and building wall
+    /// particles, optionally its water particles.
+    #[serde(default)]
+    pub model: Option<ModelRef>,
     /// Solid boxes (obstacles, building stand-ins), filled with wall particles near their faces.
     #[serde(default)]
     pub obstacle: Vec<Obstacle>,
@@ -226,6 +232,33 @@ pub struct Tank {
     pub walls: Vec<Face>,
 }
 
+/// A prepared model (the folder written by `tsunamisph prepare`, docs/formats.md), see
+/// docs/case-reference-model.md.
+///
+/// * Its boundary particles become wall particles with their surface point, normal and body;
+///   model body `k` gets the solver body id `1 + n_obstacles + k` (0 is the tank, then the
+///   obstacles), and keeps its model.json name (force probes refer to it, e.g. "bldg-000001").
+/// * All particles of the case then sit on the model's lattice `((i + 1/2) dx, ...)` in model
+///   coordinates: `spacing` must equal the model's, and tank corners must lie on multiples of dx.
+/// * Without a `[tank]` the domain is the box of all model particles grown by the wall thickness
+///   plus one spacing on every side, and by the box height upwards (room for splashes); every side
+///   is open: water leaving it (over the terrain's edge) is removed and counted (`n_removed`).
+///   With a `[tank]`, its walls are added and the domain covers both.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ModelRef {
+    /// The prepare output folder (the one holding `model/model.json`); a relative path is relative
+    /// to the case file's folder. Loading a case file stores it as an absolute path.
+    pub path: String,
+    /// Take the model's water particles (`model/fluid/*.npy`, position and velocity) as fluid.
+    #[serde(default = "yes")]
+    pub fluid: bool,
+    /// Start the model's water from hydrostatic pressure (Pa): p = rho0 g (z_top + dx/2 - z),
+    /// z_top the highest water particle of the same lattice column; false: p = 0.
+    #[serde(default = "yes")]
+    pub hydrostatic: bool,
+}
+
 /// A solid box.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -272,7 +305,7 @@ pub struct LevelProbe {
 #[serde(deny_unknown_fields)]
 pub struct ForceProbe {
     pub name: String,
-    /// Name of an obstacle.
+    /// Name of an obstacle or of a model body (model.json "bodies" name, e.g. "terrain").
     pub body: String,
 }
 

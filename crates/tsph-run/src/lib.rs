@@ -2,6 +2,7 @@
 
 pub mod build;
 pub mod case;
+pub mod model;
 pub mod probes;
 pub mod runner;
 pub mod validate;

@@ -69,8 +69,20 @@ pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
             Some("see docs/case-reference.md for the keys and their types"),
         )
     })?;
+    let mut case = case;
+    resolve_model_path(&mut case, file);
     check_case(&case, file)?;
     Ok(case)
+}
+
+/// Make `[model].path` absolute: a relative path is relative to the folder of the case file
+/// `file`. The stored case (run/case.toml) then finds the model from any folder (resume).
+pub fn resolve_model_path(case: &mut Case, file: &str) {
+    if let Some(m) = case.model.as_mut() {
+        let dir = crate::model::resolve_dir(m, file);
+        let dir = dir.canonicalize().unwrap_or(dir);
+        m.path = dir.display().to_string();
+    }
 }
 
 fn positive(file: &str, field: &str, v: f64) -> Result<(), CaseError> {
@@ -144,10 +156,10 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
     positive(file, "end_time", c.end_time)?;
     positive(file, "output_interval", c.output_interval)?;
     positive(file, "physics.rho0", c.physics.rho0)?;
-    if !(c.physics.nu >= 0.0) {
+    if c.physics.nu.is_nan() || c.physics.nu < 0.0 {
         return Err(CaseError::new(file, "physics.nu", "must be >= 0", None));
     }
-    if !(c.physics.gravity >= 0.0) {
+    if c.physics.gravity.is_nan() || c.physics.gravity < 0.0 {
         return Err(CaseError::new(
             file,
             "physics.gravity",
@@ -189,19 +201,82 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
             }
         }
     }
-    let t = &c.tank;
-    boxed(file, "tank", &t.min, &t.max, d)?;
-    for (k, f) in t.walls.iter().enumerate() {
-        if d == 2 && matches!(f, Face::YMin | Face::YMax) {
-            return Err(CaseError::new(
-                file,
-                &format!("tank.walls[{k}]"),
-                "y faces do not exist in 2D",
-                Some("use x_min, x_max, z_min, z_max"),
-            ));
+    if let Some(t) = &c.tank {
+        boxed(file, "tank", &t.min, &t.max, d)?;
+        for (k, f) in t.walls.iter().enumerate() {
+            if d == 2 && matches!(f, Face::YMin | Face::YMax) {
+                return Err(CaseError::new(
+                    file,
+                    format!("tank.walls[{k}]"),
+                    "y faces do not exist in 2D",
+                    Some("use x_min, x_max, z_min, z_max"),
+                ));
+            }
+        }
+    } else if c.model.is_none() {
+        return Err(CaseError::new(
+            file,
+            "tank",
+            "the case has neither a [tank] nor a [model]",
+            Some("add a [tank] with min, max and walls, or a [model] with path"),
+        ));
+    }
+    // The model: read and check every array now, so that nothing runs on a broken model.
+    let model = match &c.model {
+        Some(_) => Some(crate::model::load(c, file)?),
+        None => None,
+    };
+    if let (Some(_), Some(t)) = (&model, &c.tank) {
+        // Tank walls are built on the model's lattice: their faces must lie between sites.
+        for (name, v) in [("tank.min", &t.min), ("tank.max", &t.max)] {
+            if v.iter()
+                .any(|x| ((x / c.spacing).round() - x / c.spacing).abs() > 1e-6)
+            {
+                return Err(CaseError::new(
+                    file,
+                    name,
+                    format!(
+                        "with a [model] the tank corners must be multiples of the spacing {} m \
+                         (walls on the model's lattice), got {v:?}",
+                        c.spacing
+                    ),
+                    Some("round the corners to multiples of the spacing"),
+                ));
+            }
         }
     }
-    if c.fluid.is_empty() {
+    // The region fluid boxes and probes must lie in: the tank, else the model's domain box.
+    let (rlo, rhi, region) = match (&c.tank, &model) {
+        (Some(t), _) => (t.min.clone(), t.max.clone(), "the tank"),
+        (None, Some(m)) => {
+            let (lo, hi) = crate::build::domain_box(c, Some(m));
+            (
+                lo.to_array().to_vec(),
+                hi.to_array().to_vec(),
+                "the model's domain",
+            )
+        }
+        (None, None) => unreachable!("checked above"),
+    };
+    let has_model_water = model.as_ref().is_some_and(|m| !m.fluid_pos.is_empty());
+    if let Some(m) = &model {
+        let model_json = m.dir.join("model").join("model.json");
+        for (k, ob) in c.obstacle.iter().enumerate() {
+            if m.info.bodies.iter().any(|b| b.name == ob.name) {
+                return Err(CaseError::new(
+                    file,
+                    format!("obstacle[{k}] ({})", ob.name),
+                    format!(
+                        "has the name of a body of the model {}",
+                        model_json.display()
+                    ),
+                    Some("rename the obstacle"),
+                ));
+            }
+        }
+    }
+    let body_names = crate::build::body_names(c, model.as_ref());
+    if c.fluid.is_empty() && !has_model_water {
         return Err(CaseError::new(
             file,
             "fluid",
@@ -223,12 +298,12 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
                 Some("enlarge the box or reduce the spacing"),
             ));
         }
-        if !inside(&fb.min, &t.min, &t.max) || !inside(&fb.max, &t.min, &t.max) {
+        if !inside(&fb.min, &rlo, &rhi) || !inside(&fb.max, &rlo, &rhi) {
             return Err(CaseError::new(
                 file,
                 &field,
-                "reaches outside the tank",
-                Some("keep fluid boxes within tank.min..tank.max"),
+                format!("reaches outside {region}"),
+                Some(&format!("keep fluid boxes within {rlo:?}..{rhi:?}")),
             ));
         }
         for (l, other) in c.fluid.iter().enumerate().take(k) {
@@ -289,34 +364,34 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
         match p {
             Probe::Pressure(pp) => {
                 vector(file, &format!("{field}.position"), &pp.position, d)?;
-                if !inside(&pp.position, &t.min, &t.max) {
+                if !inside(&pp.position, &rlo, &rhi) {
                     return Err(CaseError::new(
                         file,
-                        &format!("{field}.position"),
-                        "is outside the tank",
-                        Some("place probes within tank.min..tank.max"),
+                        format!("{field}.position"),
+                        format!("is outside {region}"),
+                        Some(&format!("place probes within {rlo:?}..{rhi:?}")),
                     ));
                 }
             }
             Probe::Level(lp) => {
                 vector(file, &format!("{field}.position"), &lp.position, d)?;
                 let top = *lp.position.last().unwrap();
-                if !inside(&lp.position, &t.min, &t.max) || !(lp.top > top) {
+                if !inside(&lp.position, &rlo, &rhi) || lp.top.is_nan() || lp.top <= top {
                     return Err(CaseError::new(
                         file,
                         &field,
-                        "the line must start inside the tank and have top above its start",
+                        format!("the line must start inside {region} and have top above its start"),
                         None,
                     ));
                 }
             }
             Probe::Force(fp) => {
-                if !c.obstacle.iter().any(|o| o.name == fp.body) {
+                if fp.body == "tank" || !body_names.contains(&fp.body) {
                     return Err(CaseError::new(
                         file,
-                        &format!("{field}.body"),
-                        format!("no obstacle is named '{}'", fp.body),
-                        Some("use the name of an [[obstacle]]"),
+                        format!("{field}.body"),
+                        format!("no obstacle or model body is named '{}'", fp.body),
+                        Some("use the name of an [[obstacle]] or of a model.json body"),
                     ));
                 }
             }

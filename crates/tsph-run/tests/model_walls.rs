@@ -1,0 +1,304 @@
+//! A case referencing a prepared model: the test writes a tiny model folder itself (a floor of
+//! 3 particle layers, one box building, a water block resting on the floor, as `tsunamisph
+//! prepare` would write them), runs still water in it, and checks that no water leaks through
+//! the floor or into the building and that the floor pressure is hydrostatic. It also checks
+//! that a broken model is refused with one clear message.
+mod common;
+
+use npyz::WriterBuilder;
+use std::path::Path;
+use tsph_run::validate;
+
+const DX: f64 = 0.05;
+/// Floor surface z = 0; the floor spans x, y in [-LAT, L + LAT] (under the tank walls too).
+const LX: f64 = 0.8;
+const LY: f64 = 0.5;
+const LAT: f64 = 0.15;
+/// Building: x in [0.5, 0.7], y in [0.15, 0.35], z from the floor to 0.5 m.
+const B_MIN: [f64; 3] = [0.5, 0.15, 0.0];
+const B_MAX: [f64; 3] = [0.7, 0.35, 0.5];
+/// Water depth (m).
+const H: f64 = 0.35;
+
+fn write_f64(path: &Path, rows: &[[f64; 3]]) {
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[rows.len() as u64, 3])
+        .writer(f)
+        .begin_nd()
+        .unwrap();
+    w.extend(rows.iter().flatten().copied()).unwrap();
+    w.finish().unwrap();
+}
+
+fn write_i32(path: &Path, v: &[i32]) {
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[v.len() as u64])
+        .writer(f)
+        .begin_nd()
+        .unwrap();
+    w.extend(v.iter().copied()).unwrap();
+    w.finish().unwrap();
+}
+
+fn c(i: i64) -> f64 {
+    (i as f64 + 0.5) * DX
+}
+
+fn in_building(x: [f64; 3]) -> bool {
+    (0..3).all(|a| x[a] > B_MIN[a] && x[a] < B_MAX[a])
+}
+
+/// Write the model folder; returns (n_boundary, n_fluid).
+fn write_model(dir: &Path, spacing: f64) -> (usize, usize) {
+    let n = |v: f64| (v / DX).round() as i64;
+    let (mut pos, mut sp, mut nor, mut body) = (vec![], vec![], vec![], vec![]);
+    // Floor: 3 layers below z = 0, body 0 "terrain".
+    for k in -3..0 {
+        for j in n(-LAT)..n(LY + LAT) {
+            for i in n(-LAT)..n(LX + LAT) {
+                let x = [c(i), c(j), c(k)];
+                if in_building([x[0], x[1], 0.5 * DX]) {
+                    continue; // the building's sites (it reaches below the floor)
+                }
+                pos.push(x);
+                sp.push([x[0], x[1], 0.0]);
+                nor.push([0.0, 0.0, 1.0]);
+                body.push(0);
+            }
+        }
+    }
+    // Building, body 1: sites inside the box from 3 layers below the floor to the roof, kept
+    // within 3 layers of a side wall or the roof; nearest face point and its outward normal.
+    for k in -3..n(B_MAX[2]) {
+        for j in n(B_MIN[1])..n(B_MAX[1]) {
+            for i in n(B_MIN[0])..n(B_MAX[0]) {
+                let x = [c(i), c(j), c(k)];
+                let faces = [
+                    (x[0] - B_MIN[0], 0, -1.0),
+                    (B_MAX[0] - x[0], 0, 1.0),
+                    (x[1] - B_MIN[1], 1, -1.0),
+                    (B_MAX[1] - x[1], 1, 1.0),
+                    (B_MAX[2] - x[2], 2, 1.0),
+                ];
+                let (d, a, s) = faces
+                    .iter()
+                    .copied()
+                    .min_by(|p, q| p.0.total_cmp(&q.0))
+                    .unwrap();
+                if d > 3.0 * DX {
+                    continue;
+                }
+                let mut q = x;
+                q[a] = if s > 0.0 { B_MAX[a] } else { B_MIN[a] };
+                let mut nv = [0.0; 3];
+                nv[a] = s;
+                pos.push(x);
+                sp.push(q);
+                nor.push(nv);
+                body.push(1);
+            }
+        }
+    }
+    // Water: the tank interior up to H, outside the building, at rest.
+    let mut fluid = vec![];
+    for k in 0..n(H) {
+        for j in 0..n(LY) {
+            for i in 0..n(LX) {
+                let x = [c(i), c(j), c(k)];
+                if !in_building(x) {
+                    fluid.push(x);
+                }
+            }
+        }
+    }
+    let b = dir.join("model/boundary");
+    let f = dir.join("model/fluid");
+    std::fs::create_dir_all(&b).unwrap();
+    std::fs::create_dir_all(&f).unwrap();
+    write_f64(&b.join("position.npy"), &pos);
+    write_f64(&b.join("surface_point.npy"), &sp);
+    write_f64(&b.join("normal.npy"), &nor);
+    write_i32(&b.join("body.npy"), &body);
+    write_f64(&f.join("position.npy"), &fluid);
+    write_f64(&f.join("velocity.npy"), &vec![[0.0; 3]; fluid.len()]);
+    let json = serde_json::json!({
+        "format": "tsunamisph-model", "version": 1, "crs": "EPSG:6677",
+        "origin": [0.0, 0.0, 0.0], "spacing": spacing, "dimension": 3, "layers": 3,
+        "bounds": [[-LAT, -LAT, -3.0 * DX], [LX + LAT, LY + LAT, B_MAX[2]]],
+        "bodies": [
+            {"id": 0, "name": "terrain", "kind": "terrain"},
+            {"id": 1, "name": "bldg-000001", "kind": "building", "height": 0.5,
+             "ground": 0.0, "base": -0.15, "top": 0.5}
+        ],
+        "n_boundary": pos.len(), "n_fluid": fluid.len()
+    });
+    std::fs::write(dir.join("model/model.json"), json.to_string()).unwrap();
+    (pos.len(), fluid.len())
+}
+
+/// The case, next to the model folder `prep/` (relative path).
+fn case_text(end_time: f64) -> String {
+    format!(
+        r#"
+name = "model-still-water"
+dimension = 3
+spacing = {DX}
+end_time = {end_time}
+output_interval = 0.25
+
+[model]
+path = "prep"
+fluid = true
+
+[tank]
+min = [0.0, 0.0, 0.0]
+max = [{LX}, {LY}, 0.6]
+walls = ["x_min", "x_max", "y_min", "y_max"]
+
+[[probe]]
+type = "pressure"
+name = "p_floor"
+position = [0.2, 0.25, {z}]
+
+[[probe]]
+type = "force"
+name = "f_bldg"
+body = "bldg-000001"
+"#,
+        z = DX
+    )
+}
+
+#[test]
+fn model_walls_hold_still_water() {
+    let root = common::tmpdir("modelwalls");
+    let (nb, nf) = write_model(&root.join("prep"), DX);
+    let case_path = root.join("case.toml");
+    std::fs::write(&case_path, case_text(1.0)).unwrap();
+    let case = validate::load_case(&case_path).unwrap_or_else(|e| panic!("{e}"));
+    // The relative model path is stored absolute (the run folder's case.toml finds it).
+    let stored = case.model.as_ref().unwrap().path.clone();
+    assert!(Path::new(&stored).is_absolute(), "{stored}");
+
+    let model = tsph_run::build::build(&case);
+    assert_eq!(model.body_names[1], "terrain");
+    assert_eq!(model.body_names[2], "bldg-000001");
+    let n_tank = model.particles.len() - nb - nf;
+    eprintln!("model: {nb} boundary, {nf} fluid, {n_tank} tank-wall particles");
+
+    let out = root.join("run");
+    let t0 = std::time::Instant::now();
+    let s = tsph_run::runner::run(&case, &out, false, &mut ()).unwrap();
+    eprintln!(
+        "run: {} steps in {:.1} s, status {}",
+        s.steps,
+        t0.elapsed().as_secs_f64(),
+        s.status
+    );
+    assert_eq!(s.status, "completed", "{}", s.message);
+    assert_eq!(s.n_removed, 0);
+    assert_eq!(s.n_fluid, nf);
+
+    // No leak: every fluid particle above the floor surface and outside the building.
+    let mut snaps: Vec<_> = std::fs::read_dir(out.join("snapshots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    snaps.sort();
+    let last = tsph_io::vtu::read_snapshot_arrays(snaps.last().unwrap()).unwrap();
+    let (mut below, mut inside, mut zmin) = (0, 0, f64::INFINITY);
+    for (p, k) in last.points.iter().zip(&last.kind) {
+        if *k == 0 {
+            zmin = zmin.min(p[2]);
+            below += (p[2] < 0.0) as usize;
+            inside += in_building(*p) as usize;
+        }
+    }
+    eprintln!("leak check: {below} below the floor, {inside} inside the building, lowest fluid z = {zmin:.4} m");
+    assert_eq!(below, 0, "fluid below the floor (lowest z {zmin})");
+    assert_eq!(inside, 0, "fluid inside the building");
+
+    // Hydrostatic floor pressure: mean over the last 0.4 s vs rho0 g (H - z_probe).
+    let expect = 1000.0 * 9.81 * (H - DX);
+    let p: Vec<f64> = common::probe(&out, "p_floor")
+        .into_iter()
+        .filter(|(t, _)| *t > 0.6)
+        .map(|(_, v)| v)
+        .collect();
+    let mean = p.iter().sum::<f64>() / p.len() as f64;
+    eprintln!(
+        "floor pressure {mean:.1} Pa vs rho0 g (H - z) = {expect:.1} Pa ({:+.2} %); volume drift {:.2e}",
+        100.0 * (mean - expect) / expect,
+        s.volume_drift
+    );
+    assert!(
+        (mean - expect).abs() < 0.04 * expect,
+        "floor pressure {mean} vs {expect}"
+    );
+    // The force probe on the model building reads something (water pushes on its walls).
+    let fx = common::probe(&out, "f_bldg_fx");
+    assert!(fx.iter().all(|(_, v)| v.is_finite()));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn broken_models_are_refused_with_one_message() {
+    let root = common::tmpdir("modelbad");
+    let case_path = root.join("case.toml");
+    std::fs::write(&case_path, case_text(0.1)).unwrap();
+    // Missing folder.
+    let e = validate::load_case(&case_path).unwrap_err();
+    assert_eq!(e.field, "model.path", "{e}");
+    assert!(e.message.contains("does not exist"), "{e}");
+
+    // Spacing mismatch: both spacings named.
+    write_model(&root.join("prep"), 0.1);
+    let e = validate::load_case(&case_path).unwrap_err();
+    assert!(
+        e.file.ends_with("model.json") && e.field == "spacing",
+        "{e}"
+    );
+    assert!(
+        e.message.contains("0.1 m") && e.message.contains("0.05 m"),
+        "{e}"
+    );
+
+    // Wrong shape.
+    write_model(&root.join("prep"), DX);
+    let b = root.join("prep/model/boundary");
+    write_f64(&b.join("normal.npy"), &[[0.0, 0.0, 1.0]; 3]);
+    let e = validate::load_case(&case_path).unwrap_err();
+    assert!(e.file.ends_with("normal.npy") && e.field == "shape", "{e}");
+
+    // NaN.
+    write_model(&root.join("prep"), DX);
+    let mut sp = read_rows(&b.join("position.npy"));
+    sp[7][1] = f64::NAN;
+    write_f64(&b.join("surface_point.npy"), &sp);
+    let e = validate::load_case(&case_path).unwrap_err();
+    assert!(
+        e.file.ends_with("surface_point.npy") && e.field == "row 7",
+        "{e}"
+    );
+    eprintln!("{e}");
+
+    // Missing file.
+    write_model(&root.join("prep"), DX);
+    std::fs::remove_file(b.join("body.npy")).unwrap();
+    let e = validate::load_case(&case_path).unwrap_err();
+    assert!(e.file.ends_with("body.npy"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+fn read_rows(path: &Path) -> Vec<[f64; 3]> {
+    let f = std::fs::File::open(path).unwrap();
+    let v: Vec<f64> = npyz::NpyFile::new(std::io::BufReader::new(f))
+        .unwrap()
+        .into_vec()
+        .unwrap();
+    v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
