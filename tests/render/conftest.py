@@ -187,6 +187,23 @@ def write_depth_geotiff(path: Path, *, absolute: bool = True) -> Path:
     return path
 
 
+def build_dam_break_2d(root: Path) -> Path:
+    """A 2D case (x-z plane, y = 0): a 0.4 x 0.3 m water column in a 1.6 m wide basin."""
+    root.mkdir(parents=True)
+    dx = 0.02
+    xs, zs = np.arange(dx / 2, 0.4, dx), np.arange(dx / 2, 0.3, dx)
+    fluid = np.array([[x, 0.0, z] for x in xs for z in zs])
+    floor = np.array([[x, 0.0, -dx / 2] for x in np.arange(-dx / 2, 1.6 + dx, dx)])
+    points = np.concatenate([fluid, floor])
+    kind = np.concatenate([np.zeros(len(fluid)), np.ones(len(floor))]).astype(np.uint8)
+    pressure = np.concatenate([RHO * G * (0.3 - fluid[:, 2]), np.zeros(len(floor))])
+    body = np.concatenate([-np.ones(len(fluid)), np.zeros(len(floor))]).astype(np.int32)
+    write_snapshot(root / "snapshots/snap_000000.vtu", 0.0, 0, points, kind, pressure, body)
+    write_pvd(root, [(0.0, "snapshots/snap_000000.vtu")])
+    (root / "case.toml").write_text(f'name = "dam"\ndimension = 2\nspacing = {dx}\n')
+    return root
+
+
 @pytest.fixture(scope="session")
 def town_model(tmp_path_factory) -> Path:
     return build_town_model(tmp_path_factory.mktemp("town") / "prepared")

@@ -81,3 +81,14 @@ def test_surface_style_colours_the_mesh(town_run, monkeypatch, style):
     image = read_rgb(town_run / "render" / "contour" / "birds-eye" / "snap_000002.png")
     assert np.median(chroma_distance(image.reshape(-1, 3), _palette())) < 0.5
     assert (chroma_distance(image.reshape(-1, 3), _palette()) < 0.05).sum() > 2000
+
+
+def test_2d_case_is_seen_from_the_side(tmp_path, monkeypatch):
+    from conftest import build_dam_break_2d
+
+    run = build_dam_break_2d(tmp_path / "dam")
+    assert run_cli(f"{run} --what contour --camera birds-eye --size 320x180", monkeypatch) == 0
+    image = read_rgb(run / "render" / "contour" / "birds-eye" / "snap_000000.png")
+    coloured = chroma_distance(image.reshape(-1, 3), _palette()) < 0.05
+    saturated = np.ptp(image.reshape(-1, 3), axis=1) > 80
+    assert (coloured & saturated).sum() > 1500, "the water column is not visible side-on"

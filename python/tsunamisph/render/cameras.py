@@ -133,6 +133,12 @@ def camera_pose(spec: CameraSpec, scene: StaticScene, aspect: float, phase: floa
     if spec.view == "custom":
         assert spec.position is not None and spec.focal_point is not None
         return CameraPose(spec.position, spec.focal_point, up, spec.view_angle_deg)
+    if high[1] - low[1] <= 1e-6 * float(np.linalg.norm(high - low)):
+        # A 2D case (the x-z plane): every named view becomes the side view, looking along +y.
+        half = 0.55 * max(high[2] - low[2], (high[0] - low[0]) / aspect)
+        distance = half / math.tan(fov / 2) / spec.zoom
+        position = (float(centre[0]), float(centre[1] - distance), float(centre[2]))
+        return CameraPose(position, tuple(float(v) for v in centre), up, spec.view_angle_deg)
     if spec.view == "birds-eye":
         half = 0.55 * max(high[1] - low[1], (high[0] - low[0]) / aspect)
         height = half / math.tan(fov / 2) / spec.zoom
