@@ -20,7 +20,7 @@ COMMANDS: list[tuple[str, str]] = [
     ("run", "tsunamisph.run.cli"),
     # ("post", "tsunamisph.post.cli"),
     ("render", "tsunamisph.render.cli"),
-    # ("demo", "tsunamisph.demo"),
+    ("demo", "tsunamisph.demo"),
     # ("bench", "tsunamisph.bench"),
     ("schema", "tsunamisph.run.schema_cli"),
 ]

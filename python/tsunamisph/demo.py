@@ -1,0 +1,263 @@
+"""``tsunamisph demo``: the whole chain on the bundled Merewether clip.
+
+prepare (``data/demo_merewether/prepare.toml``) -> ``DIR/prepare``; a run case referencing it
+(``[model]``) -> ``DIR/run/case.toml``, run into ``DIR/run``; one pressure-contour picture of the
+last snapshot -> ``DIR/run/render``.
+
+Sizes (measured on 2 cores, see the module constants): the full demo keeps the configuration's
+1 m spacing (about 92 000 particles) and simulates ``FULL_END_TIME`` seconds, a few minutes;
+``--tiny`` cuts the region to a 60 m x 40 m strip on the sea side at 2 m spacing and simulates
+``TINY_END_TIME`` seconds (seconds of wall clock, for the test suite).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+
+from tsunamisph.errors import InputError
+
+DATA = Path(__file__).resolve().parent / "data" / "demo_merewether"
+CONFIG = DATA / "prepare.toml"
+
+#: Simulated time (s) and snapshot interval (s) of the full demo.
+FULL_END_TIME = 3.0
+FULL_OUTPUT_INTERVAL = 0.5
+#: --tiny: spacing (m), simulated time (s), snapshot interval (s), region and water strip
+#: (EPSG:32756, like the bundled configuration: the east (sea) side of the clip).
+TINY_SPACING = 2.0
+TINY_END_TIME = 0.6
+TINY_OUTPUT_INTERVAL = 0.2
+TINY_REGION = (382489.0, 6354471.0, 382569.0, 6354531.0)
+TINY_WATER = (382549.0, 6354471.0, 382569.0, 6354531.0)
+#: Pressure/level/force probes at the seaward fronts of this many buildings.
+N_PROBED = 3
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="prepare, run and render the bundled Merewether demo (a few minutes on 2 cores)",
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("out/demo"), help="output folder (default: out/demo)"
+    )
+    p.add_argument(
+        "--tiny", action="store_true", help="a tiny version that runs in seconds (for tests)"
+    )
+    p.add_argument("--threads", type=int, help="worker threads (default: all cores)")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    console = Console(stderr=True)
+    result = run_demo(args.out, tiny=args.tiny, threads=args.threads, console=console)
+    out = Console()
+    out.print(f"[bold]demo finished[/bold] in {result['wall_seconds']:.0f} s")
+    for key, label in [
+        ("prepare", "analysis model"),
+        ("case", "run case"),
+        ("run", "run folder (summary.json, probes.csv, particles.pvd)"),
+        ("picture", "pressure contours"),
+    ]:
+        if result.get(key):
+            out.print(f"  {label}: {result[key]}")
+    return 0 if result["status"] == "completed" else 1
+
+
+def _config(tiny: bool):
+    from tsunamisph.prepare.config import load_config
+
+    cfg = load_config(CONFIG)
+    if tiny:
+        cfg.spacing = TINY_SPACING
+        cfg.region.bbox = TINY_REGION
+        cfg.water.bodies[0].bbox = TINY_WATER
+        cfg.output.preview = False
+    return cfg
+
+
+def _front_probes(prep: Path, dx: float) -> list[dict[str, Any]]:
+    """Pressure (1 m above the ground), level and force probes in front of the seaward (east,
+    +x) wall of the N_PROBED buildings nearest the sea: the probe sits one spacing in front of
+    the middle of that wall's surface points."""
+    info = json.loads((prep / "model" / "model.json").read_text())
+    b = prep / "model" / "boundary"
+    sp = np.load(b / "surface_point.npy")
+    nrm = np.load(b / "normal.npy")
+    body = np.load(b / "body.npy")
+    fronts = []
+    for k, entry in enumerate(info["bodies"]):
+        if entry.get("kind") != "building":
+            continue
+        east = (body == k) & (nrm[:, 0] > 0.9)
+        if not east.any():
+            continue
+        pts = sp[east]
+        x = pts[:, 0].max()
+        y = float(np.median(pts[:, 1]))
+        fronts.append((x, y, entry))
+    fronts.sort(key=lambda f: -f[0])
+    probes = []
+    for x, y, entry in fronts[:N_PROBED]:
+        name = entry["name"]
+        ground = float(entry.get("ground", 0.0))
+        top = float(entry.get("top", ground + 10.0))
+        px = float(x) + dx
+        probes.append({"type": "pressure", "name": f"p_{name}", "position": [px, y, ground + 1.0]})
+        probes.append(
+            {"type": "level", "name": f"level_{name}", "position": [px, y, ground], "top": top}
+        )
+        probes.append({"type": "force", "name": f"force_{name}", "body": name})
+    return probes
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+def write_case(
+    path: Path,
+    prep: Path,
+    *,
+    spacing: float,
+    end_time: float,
+    interval: float,
+    probes: list[dict[str, Any]],
+) -> None:
+    """The run case: the prepared model's walls and water, no tank (open domain around the
+    model, see docs/case-reference-model.md)."""
+    lines = [
+        "# tsunamisph demo: run case written by `tsunamisph demo`",
+        'name = "demo-merewether"',
+        "dimension = 3",
+        f"spacing = {_toml_value(spacing)}   # m, the prepare configuration's",
+        f"end_time = {_toml_value(end_time)}   # s",
+        f"output_interval = {_toml_value(interval)}   # s",
+        "",
+        "[model]",
+        f"path = {_toml_value(str(prep.resolve()))}",
+        "fluid = true",
+        "",
+        "[run]",
+        "checkpoint_every_steps = 0",
+        "checkpoint_every_minutes = 5.0",
+    ]
+    for p in probes:
+        lines += ["", "[[probe]]"] + [f"{k} = {_toml_value(v)}" for k, v in p.items()]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _clear(folder: Path, marker: str) -> None:
+    """Remove an earlier demo product (only a folder that holds the demo's marker file)."""
+    if folder.exists():
+        if not (folder / marker).exists() and any(folder.iterdir()):
+            raise InputError(
+                "exists and is not a demo output folder",
+                file=folder,
+                fix="choose another --out or remove the folder",
+            )
+        shutil.rmtree(folder)
+
+
+def run_demo(
+    out: str | Path,
+    *,
+    tiny: bool = False,
+    threads: int | None = None,
+    console: Console | None = None,
+) -> dict[str, Any]:
+    """Prepare, run and render the demo into ``out``; returns paths, status and timings."""
+    from tsunamisph.prepare import prepare
+    from tsunamisph.run.api import run
+
+    console = console or Console(stderr=True)
+    out = Path(out)
+    prep, run_dir = out / "prepare", out / "run"
+    t0 = time.perf_counter()
+    cfg = _config(tiny)
+    _clear(prep, "model/model.json")
+    _clear(run_dir, "case.toml")
+    console.print(f"[bold]demo[/bold] 1/3 prepare {CONFIG.name} (dx = {cfg.spacing} m) -> {prep}")
+    report = prepare(cfg, prep, overwrite=True)
+    t_prep = time.perf_counter() - t0
+
+    end_time = TINY_END_TIME if tiny else FULL_END_TIME
+    interval = TINY_OUTPUT_INTERVAL if tiny else FULL_OUTPUT_INTERVAL
+    case_path = run_dir / "case.toml"
+    probes = _front_probes(prep, cfg.spacing)
+    # The run writes its own case.toml into the run folder: keep the written one next to it.
+    src_case = out / "case.toml"
+    write_case(
+        src_case, prep, spacing=cfg.spacing, end_time=end_time, interval=interval, probes=probes
+    )
+    console.print(f"[bold]demo[/bold] 2/3 run {end_time} s -> {run_dir}")
+    last = [time.perf_counter()]
+
+    def progress(info: dict[str, Any]) -> None:
+        now = time.perf_counter()
+        if now - last[0] > 10.0:
+            last[0] = now
+            console.print(
+                f"  t = {info['time']:.3f} / {info['end_time']:.3f} s, step {info['step']}, "
+                f"{info['n_fluid']} water particles, {info['wall_seconds']:.0f} s"
+            )
+
+    t1 = time.perf_counter()
+    summary = run(src_case, run_dir, threads=threads, progress=progress)
+    t_run = time.perf_counter() - t1
+
+    console.print(f"[bold]demo[/bold] 3/3 render pressure contours -> {run_dir / 'render'}")
+    t2 = time.perf_counter()
+    picture = None
+    try:
+        from tsunamisph.render.api import render_run
+
+        manifest = render_run(
+            run_dir,
+            console=console,
+            size="960x540",
+            model_dir=prep,
+            what="contour",
+            snapshots="last",
+            cameras=["oblique"],
+        )
+        pictures = sorted((run_dir / "render").rglob("*.png"))
+        picture = pictures[-1] if pictures else None
+        (run_dir / "render" / "demo.json").write_text(json.dumps(manifest, default=str))
+    except InputError as exc:
+        console.print(f"[yellow]no picture[/yellow]: {exc.format()}")
+    except ModuleNotFoundError as exc:
+        hint = "pip install -e '.[render]'"
+        console.print(f"[yellow]no picture[/yellow]: rendering needs {exc.name} ({hint})")
+    t_render = time.perf_counter() - t2
+    result = {
+        "status": summary["status"],
+        "prepare": str(prep),
+        "case": str(case_path),
+        "run": str(run_dir),
+        "picture": str(picture) if picture else None,
+        "prepare_counts": report.get("counts") if isinstance(report, dict) else None,
+        "n_fluid": summary["n_fluid"],
+        "n_wall": summary["n_wall"],
+        "n_removed": summary["n_removed"],
+        "steps": summary["steps"],
+        "seconds": {"prepare": t_prep, "run": t_run, "render": t_render},
+        "wall_seconds": time.perf_counter() - t0,
+    }
+    (out / "demo.json").write_text(json.dumps(result, indent=2, default=str))
+    return result
