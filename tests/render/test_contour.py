@@ -84,7 +84,7 @@ def test_surface_style_colours_the_mesh(town_run, monkeypatch, style):
 
 
 def test_2d_case_is_seen_from_the_side(tmp_path, monkeypatch):
-    from conftest import build_dam_break_2d
+    from render_fixtures import build_dam_break_2d
 
     run = build_dam_break_2d(tmp_path / "dam")
     assert run_cli(f"{run} --what contour --camera birds-eye --size 320x180", monkeypatch) == 0

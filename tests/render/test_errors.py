@@ -42,7 +42,7 @@ def test_listed_snapshot_missing(town_run, monkeypatch, capsys):
 def test_snapshot_without_pressure(tmp_path, monkeypatch, capsys):
     import numpy as np
     import pyvista as pv
-    from conftest import write_pvd
+    from render_fixtures import write_pvd
 
     grid = pv.PolyData(np.zeros((3, 3))).cast_to_unstructured_grid()
     grid.point_data["kind"] = np.zeros(3, dtype=np.uint8)
@@ -95,3 +95,16 @@ def test_bad_camera_file(town_run, tmp_path, monkeypatch, capsys):
         run_cli([str(town_run), "--camera-file", str(cams), "--camera", "roof"], monkeypatch) == 2
     )
     assert "focal_point" in _one_line_error(capsys)
+
+
+def test_model_folder_from_case_model_path(town_run, town_model, tmp_path):
+    from tsunamisph.errors import InputError
+    from tsunamisph.render.runfolder import open_run_folder
+    from tsunamisph.render.scene import resolve_model_dir
+
+    (town_run / "case.toml").write_text(f'spacing = 1.0\n[model]\npath = "{town_model}"\n')
+    assert resolve_model_dir(open_run_folder(town_run), None) == town_model
+    (town_run / "case.toml").write_text('spacing = 1.0\n[model]\npath = "../nowhere"\n')
+    with pytest.raises(InputError, match="--model PREPARE_DIR"):
+        resolve_model_dir(open_run_folder(town_run), None)
+    assert resolve_model_dir(open_run_folder(town_run), town_model) == town_model

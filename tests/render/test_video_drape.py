@@ -5,7 +5,7 @@ from __future__ import annotations
 import imageio.v3 as iio
 import imageio_ffmpeg
 import numpy as np
-from conftest import write_depth_geotiff
+from render_fixtures import write_depth_geotiff
 from render_helpers import read_rgb, run_cli
 
 from tsunamisph.render.video import write_video

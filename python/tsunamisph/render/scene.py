@@ -41,7 +41,9 @@ def resolve_model_dir(run: RunFolder, cli_model: Path | None) -> Path | None:
                 fix="pass the folder written by `tsunamisph prepare`",
             )
         return Path(cli_model)
-    value = find_key(run.case, MODEL_KEYS)
+    table = run.case.get("model")
+    # docs/case-reference-model.md: `[model] path = "..."`, relative to the case file.
+    value = table.get("path") if isinstance(table, dict) else find_key(run.case, MODEL_KEYS)
     if not isinstance(value, str):
         return None
     path = Path(value)
