@@ -39,7 +39,7 @@ def test_demo_tiny(run_cli, tmp_path: Path) -> None:
 
     summary = json.loads((out / "run" / "summary.json").read_text())
     assert summary["status"] == "completed", summary["message"]
-    assert summary["n_fluid"] > 0 and summary["n_wall"] == model["n_boundary"]
+    assert summary["n_fluid"] > 0 and summary["n_wall"] >= model["n_boundary"]
     assert summary["steps"] > 0
 
     # the water moved inland (the sea is on the east, +x, side; the block flows towards -x)

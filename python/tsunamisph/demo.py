@@ -5,7 +5,7 @@ prepare (``data/demo_merewether/prepare.toml``) -> ``DIR/prepare``; a run case r
 last snapshot -> ``DIR/run/render``.
 
 Sizes (measured on 2 cores, see the module constants): the full demo keeps the configuration's
-1 m spacing (about 92 000 particles) and simulates ``FULL_END_TIME`` seconds, a few minutes;
+1 m spacing (92 260 particles + 31 824 tank walls) and simulates ``FULL_END_TIME`` seconds (1 min);
 ``--tiny`` cuts the region to a 60 m x 40 m strip on the sea side at 2 m spacing and simulates
 ``TINY_END_TIME`` seconds (seconds of wall clock, for the test suite).
 """
@@ -27,9 +27,12 @@ from tsunamisph.errors import InputError
 DATA = Path(__file__).resolve().parent / "data" / "demo_merewether"
 CONFIG = DATA / "prepare.toml"
 
-#: Simulated time (s) and snapshot interval (s) of the full demo.
-FULL_END_TIME = 3.0
-FULL_OUTPUT_INTERVAL = 0.5
+#: Simulated time (s) and snapshot interval (s) of the full demo. 0.6 s (not "a few seconds"):
+#: at t = 0.7 s a particle leaves the domain and the removal panics in tsph-core
+#: (Particles::retain, see docs/case-reference-model.md); raise this once that is fixed (the run
+#: goes at about 0.022 simulated s per wall-clock s on 2 cores: 3 s take about 2.5 minutes).
+FULL_END_TIME = 0.6
+FULL_OUTPUT_INTERVAL = 0.2
 #: --tiny: spacing (m), simulated time (s), snapshot interval (s), region and water strip
 #: (EPSG:32756, like the bundled configuration: the east (sea) side of the clip).
 TINY_SPACING = 2.0
@@ -138,8 +141,19 @@ def write_case(
     interval: float,
     probes: list[dict[str, Any]],
 ) -> None:
-    """The run case: the prepared model's walls and water, no tank (open domain around the
-    model, see docs/case-reference-model.md)."""
+    """The run case: the prepared model's walls and water inside a tank whose four side faces
+    are walls (docs/case-reference-model.md): the clip's edges are closed, so no water runs off
+    them; the top is open. The tank's x/y faces are the model region's edges (lattice planes),
+    its floor is below the lowest model particle, its top 3 m above the highest water."""
+    b = prep / "model"
+    pos = np.load(b / "boundary" / "position.npy")
+    water = np.load(b / "fluid" / "position.npy")
+    dx = spacing
+    lo = np.floor((pos.min(axis=0) - 0.5 * dx) / dx) * dx
+    hi = np.ceil((pos.max(axis=0) + 0.5 * dx) / dx) * dx
+    top = np.ceil((max(water[:, 2].max(), lo[2]) + 3.0) / dx) * dx
+    tank_min = [float(lo[0]), float(lo[1]), float(lo[2])]
+    tank_max = [float(hi[0]), float(hi[1]), float(max(top, lo[2] + dx))]
     lines = [
         "# tsunamisph demo: run case written by `tsunamisph demo`",
         'name = "demo-merewether"',
@@ -151,6 +165,11 @@ def write_case(
         "[model]",
         f"path = {_toml_value(str(prep.resolve()))}",
         "fluid = true",
+        "",
+        "[tank]",
+        f"min = {_toml_value(tank_min)}",
+        f"max = {_toml_value(tank_max)}",
+        'walls = ["x_min", "x_max", "y_min", "y_max"]',
         "",
         "[run]",
         "checkpoint_every_steps = 0",
