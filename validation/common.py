@@ -92,29 +92,60 @@ def run_case(
     key = hashlib.sha256(f"{text}|{spacing}|{t_end}".encode()).hexdigest()
     stamp = out / "validation_key.txt"
     summary_path = out / "summary.json"
-    if (
-        os.environ.get("TSUNAMISPH_RERUN") != "1"
-        and stamp.is_file()
-        and stamp.read_text() == key
-        and summary_path.is_file()
-        and json.loads(summary_path.read_text()).get("status") == "completed"
-    ):
-        print(f"  [cached] {out.relative_to(REPO)}", flush=True)
-        return json.loads(summary_path.read_text())
+    failure_path = out / "validation_failure.json"
+    if os.environ.get("TSUNAMISPH_RERUN") != "1" and stamp.is_file() and stamp.read_text() == key:
+        if summary_path.is_file() and json.loads(summary_path.read_text())["status"] == "completed":
+            print(f"  [cached] {out.relative_to(REPO)}", flush=True)
+            return json.loads(summary_path.read_text())
+        if failure_path.is_file():
+            print(f"  [cached, crashed run] {out.relative_to(REPO)}", flush=True)
+            return json.loads(failure_path.read_text())
     if out.exists():
         import shutil
 
         shutil.rmtree(out)
     t0 = time.time()
+    build = solver_build()
     rel = out.relative_to(REPO)
     print(f"  running {case.name} dx={spacing} t_end={t_end} -> {rel}", flush=True)
-    summary = run(case_copy, out, spacing=spacing, t_end=t_end, threads=THREADS)
+    try:
+        summary = run(case_copy, out, spacing=spacing, t_end=t_end, threads=THREADS)
+    except BaseException as exc:  # noqa: BLE001 - the Rust core panics as PanicException
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        summary = crashed_summary(out, exc)
+        (out / "validation_failure.json").write_text(json.dumps(summary, indent=2) + "\n")
+        print(
+            f"  RUN FAILED at step {summary['steps']}, t = {summary['simulated_seconds']:.4f} s:"
+            f" {summary['message']}",
+            flush=True,
+        )
     stamp.write_text(key)
+    (out / "solver_build.json").write_text(json.dumps(build) + "\n")
     print(
         f"  done in {time.time() - t0:.0f} s: {summary['steps']} steps, status {summary['status']}",
         flush=True,
     )
     return summary
+
+
+def crashed_summary(out: Path, exc: BaseException) -> dict:
+    """A summary for a run that raised (solver panic): status ``crashed``, the message, and
+    steps / simulated time / counts from the last row of steps.csv (probes.csv holds the data up
+    to the crash)."""
+    steps = read_csv(out / "steps.csv") if (out / "steps.csv").is_file() else {}
+    last = {k: float(v[-1]) for k, v in steps.items() if len(v)}
+    return {
+        "status": "crashed",
+        "message": " ".join(str(exc).split()),
+        "exception": type(exc).__name__,
+        "steps": int(last.get("step", 0)),
+        "simulated_seconds": last.get("time", 0.0),
+        "n_fluid": int(last.get("n_fluid", 0)),
+        "n_wall": -1,
+        "wall_clock_seconds": float("nan"),
+        "volume_drift": last.get("volume_drift", float("nan")),
+    }
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
@@ -150,18 +181,29 @@ def rms(a: np.ndarray) -> float:
     return float(np.sqrt(np.nanmean(np.square(a))))
 
 
-def save_metrics(check: str, metrics: dict) -> None:
-    """Write ``validation/results/<check>/metrics.json`` (with the solver build stamp)."""
-    import tsunamisph
+_BUILD: dict | None = None
 
-    so = next(Path(tsunamisph.__file__).parent.glob("_core*.so"), None)
-    metrics = dict(metrics)
-    if so is not None:
-        metrics["solver_build"] = {
+
+def solver_build() -> dict:
+    """File name, mtime and sha256 prefix of the Rust extension as it was when this process first
+    loaded it (others may rebuild the file while a validation runs)."""
+    global _BUILD
+    if _BUILD is None:
+        import tsunamisph._core as core
+
+        so = Path(core.__file__)
+        _BUILD = {
             "file": so.name,
             "mtime": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(so.stat().st_mtime)),
             "sha256": hashlib.sha256(so.read_bytes()).hexdigest()[:16],
         }
+    return _BUILD
+
+
+def save_metrics(check: str, metrics: dict) -> None:
+    """Write ``validation/results/<check>/metrics.json`` (with the solver build of each run)."""
+    metrics = dict(metrics)
+    metrics["solver_build"] = solver_build()
     d = RESULTS / check
     d.mkdir(parents=True, exist_ok=True)
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float) + "\n")

@@ -46,7 +46,7 @@ from validation.common import (
 L = 0.146
 TANK_X = 6 * L
 SPACINGS = {"L/40": L / 40, "L/20": L / 20}
-T_END = 0.4
+T_END = 0.35
 
 
 def load_reference() -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -25,7 +25,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"== {name}{' (quick)' if args.quick else ''}", flush=True)
         try:
             importlib.import_module(f"validation.{name}").main(quick=args.quick)
-        except Exception:  # noqa: BLE001 - a failed check must not stop the others
+        except KeyboardInterrupt:
+            raise
+        except BaseException:  # noqa: BLE001 - a failed check (even a Rust panic) must not stop the others
             traceback.print_exc()
             failed.append(name)
             print(f"== {name} FAILED after {time.time() - t0:.0f} s", flush=True)

@@ -107,6 +107,9 @@ def main(quick: bool = False) -> dict:
         fx = pr["F_box_fx"]
         m = {
             "dx": dx,
+            "status": summary["status"],
+            "message": summary.get("message", ""),
+            "t_reached": float(pr["time"][-1]),
             "n_fluid": summary["n_fluid"],
             "n_wall": summary["n_wall"],
             "steps": summary["steps"],
@@ -131,7 +134,8 @@ def main(quick: bool = False) -> dict:
                 flush=True,
             )
         print(
-            f"SPHERIC 2 dx={dx}: {summary['n_fluid']} fluid, {summary['steps']} steps, "
+            f"SPHERIC 2 dx={dx}: status {summary['status']}, reached t = {pr['time'][-1]:.3f} s; "
+            f"{summary['n_fluid']} fluid, {summary['steps']} steps, "
             f"{summary['wall_clock_seconds']:.0f} s wall, volume drift "
             f"{100 * summary['volume_drift']:+.3f} %, peak |Fx| on the box "
             f"{m['force_fx_peak_abs']:.1f} N at {m['force_fx_peak_time']:.3f} s",

@@ -1,0 +1,128 @@
+"""Markdown tables of the validation metrics: ``python -m validation.report``.
+
+Reads validation/results/<check>/metrics.json (written by the checks) and prints the tables that
+docs/validation.md holds, so that the document can be refreshed after a new run.
+"""
+
+from __future__ import annotations
+
+import json
+
+from validation.common import RESULTS
+
+
+def _load(check: str) -> dict | None:
+    p = RESULTS / check / "metrics.json"
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
+def still_water(m: dict) -> str:
+    rows = [
+        "| case | dx (m) | steps | floor p error | floor p std (Pa) | level error (mm) | "
+        "mean / max displacement (dx) | volume drift final / max abs | "
+        "u_max after settling mean / max (m/s) "
+        "| last snapshot max speed surface / interior (m/s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in m.items():
+        if not isinstance(r, dict) or "dx" not in r:
+            continue
+        rows.append(
+            f"| {name} | {r['dx']} | {r['steps']} | {r['p_floor_error_pct']:+.2f} % | "
+            f"{r['p_floor_std']:.1f} | {1000 * r['level_error']:+.1f} | {r['disp_mean_dx']:.2f} / "
+            f"{r['disp_max_dx']:.2f} | {100 * r['volume_drift_final']:+.3f} % / "
+            f"{100 * r['volume_drift_maxabs']:.3f} % | {r['u_max_settled_mean']:.3f} / "
+            f"{r['u_max_settled_max']:.3f} | {r['speed_surface_max_last']:.3f} / "
+            f"{r['speed_interior_max_last']:.3f} |"
+        )
+    return "\n".join(rows)
+
+
+def dam_break(m: dict) -> str:
+    rows = [
+        "| spacing | reference | n | RMS (Z/L) | max abs (Z/L) | mean (Z/L, + = ahead) | error at "
+        "T ~ 2 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, r in m.items():
+        if not isinstance(r, dict) or "series" not in r:
+            continue
+        for name, e in r["series"].items():
+            rows.append(
+                f"| {label} ({r['dx']:.5f} m) | {name} | {e['n']} | {e['rms']:.3f} | "
+                f"{e['max_abs']:.3f} | {e['mean']:+.3f} | {e['rel_err_near_T2_pct']:+.1f} % "
+                f"(T = {e['T_near_2']:.2f}) |"
+            )
+    return "\n".join(rows)
+
+
+def spheric(m: dict) -> str:
+    rows = [
+        "| dx (m) | probe (data column) | arrival sim / exp (s) | peak sim / exp | peak time "
+        "sim / exp (s) | RMS error | RMS / max abs exp |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for _, r in m.items():
+        if not isinstance(r, dict) or "probes" not in r:
+            continue
+        for name, c in r["probes"].items():
+            unit = "m" if name[0] == "H" else "Pa"
+            fmt = ".3f" if unit == "m" else ".0f"
+            rows.append(
+                f"| {r['dx']} | {name} ({c['data_column']}) | {c['arrival_sim']:.3f} / "
+                f"{c['arrival_exp']:.3f} | {c['peak_sim']:{fmt}} / {c['peak_exp']:{fmt}} {unit} | "
+                f"{c['peak_time_sim']:.3f} / {c['peak_time_exp']:.3f} | {c['rms']:{fmt}} {unit} | "
+                f"{100 * c['rms_rel']:.0f} % |"
+            )
+    rows += [
+        "",
+        "| dx (m) | fluid | wall | steps | wall clock (s) | volume drift | peak abs Fx (N) |",
+    ]
+    rows += ["|---|---|---|---|---|---|---|"]
+    for _, r in m.items():
+        if isinstance(r, dict) and "probes" in r:
+            rows.append(
+                f"| {r['dx']} | {r['n_fluid']} | {r['n_wall']} | {r['steps']} | "
+                f"{r['wall_clock_s']:.0f} | {100 * r['volume_drift']:+.3f} % | "
+                f"{r['force_fx_peak_abs']:.0f} at {r['force_fx_peak_time']:.3f} s |"
+            )
+    return "\n".join(rows)
+
+
+def alpha(m: dict) -> str:
+    rows = [
+        "| alpha | still water: volume drift final / max abs | floor p std (Pa) | floor p error | "
+        "PPE it | dam break L/20: volume drift final / max abs | wall p noise (Pa) | PPE it |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for a, s in m.get("still_water_2d", {}).items():
+        d = m.get("dam_break_2d", {}).get(a, {})
+        rows.append(
+            f"| {a} | {100 * s['volume_drift_final']:+.3f} % / {100 * s['volume_drift_maxabs']:.3f}"
+            f" % | {s['p_std']:.1f} | {s['p_error_pct']:+.2f} % | {s['ppe_iterations_mean']:.0f} | "
+            f"{100 * d.get('volume_drift_final', float('nan')):+.3f} % / "
+            f"{100 * d.get('volume_drift_maxabs', float('nan')):.3f} % | "
+            f"{d.get('p_wall_noise_std', float('nan')):.1f} | "
+            f"{d.get('ppe_iterations_mean', float('nan')):.0f} |"
+        )
+    return "\n".join(rows)
+
+
+def main() -> None:
+    for check, fn in [
+        ("still_water", still_water),
+        ("dam_break_2d", dam_break),
+        ("spheric_test2", spheric),
+        ("alpha", alpha),
+    ]:
+        m = _load(check)
+        print(f"### {check}\n")
+        print(fn(m) if m else "(no results)")
+        if m and "solver_build" in m:
+            b = m["solver_build"]
+            print(f"\nsolver build: {b['file']} {b['mtime']} UTC, sha256 {b['sha256']}")
+        print()
+
+
+if __name__ == "__main__":
+    main()
