@@ -21,7 +21,7 @@ COMMANDS: list[tuple[str, str]] = [
     # ("post", "tsunamisph.post.cli"),
     ("render", "tsunamisph.render.cli"),
     ("demo", "tsunamisph.demo"),
-    # ("bench", "tsunamisph.bench"),
+    ("bench", "tsunamisph.bench"),
     ("schema", "tsunamisph.run.schema_cli"),
 ]
 
