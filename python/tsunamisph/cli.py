@@ -11,6 +11,7 @@ import importlib
 import sys
 
 from rich.console import Console
+from rich.markup import escape
 
 from tsunamisph.errors import InputError
 
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
-        console.print(f"[red]error:[/red] {exc.format()}", highlight=False)
+        console.print(f"[red]error:[/red] {escape(exc.format())}", highlight=False)
         return 2
     except KeyboardInterrupt:
         console.print("[yellow]interrupted[/yellow]")

@@ -17,7 +17,11 @@ class InputError(Exception):
     """
 
     def __init__(
-        self, message: str, *, file: str | Path | None = None, field: str | None = None,
+        self,
+        message: str,
+        *,
+        file: str | Path | None = None,
+        field: str | None = None,
         fix: str | None = None,
     ) -> None:
         self.file = str(file) if file is not None else None

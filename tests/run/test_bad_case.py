@@ -14,14 +14,6 @@ BASE = DAM_BREAK.read_text()
 FLUID = '[[fluid]]\nname = "column"\nmin = [0.0, 0.0]\nmax = [0.146, 0.292]\n'
 assert FLUID in BASE
 
-TYPE_ERROR_BUG = (
-    "crates/tsph-run/src/validate.rs parse_case keeps only toml's e.message() and labels every "
-    "deserialisation error 'syntax', so a value of the wrong type or an unknown enum name is "
-    'reported without its key, e.g. \'case.toml: syntax: invalid type: string "a", expected '
-    "f64 (line 6)' for spacing = \"a\" and 'syntax: unknown variant `gauss`, expected "
-    '`cubic_spline` or `wendland_c2`\' for kernel = "gauss"'
-)
-
 
 def edit(old: str, new: str) -> str:
     assert old in BASE, old
@@ -40,7 +32,7 @@ BAD_CASES = [
     (
         "unknown_numerics_key",
         with_sections(BASE, "[numerics]\nkernal = 'cubic_spline'"),
-        ["unknown field `kernal`", "line 10"],
+        ["numerics.kernal", "unknown field `kernal`", "line 11"],
     ),
     (
         "overlapping_fluid",
@@ -58,7 +50,7 @@ BAD_CASES = [
         edit("position = [0.584, 0.01]", "position = [0.9, 0.01]"),
         ["probe[0] (p_right_wall).position", "outside the tank"],
     ),
-    ("malformed_toml", edit("dimension = 2", "dimension = = 2"), ["syntax", "line 5"]),
+    ("malformed_toml", edit("dimension = 2", "dimension = = 2"), ["not valid TOML", "line 5"]),
     (
         "wrong_vector_length",
         edit("max = [0.146, 0.292]", "max = [0.146, 0.1, 0.292]"),
@@ -75,7 +67,7 @@ BAD_CASES = [
         ["probe[2] (f).body", "no obstacle", "named 'pier'"],
     ),
 ]
-XFAIL_FIELD = {"wrong_type": TYPE_ERROR_BUG, "unknown_enum_value": TYPE_ERROR_BUG}
+XFAIL_FIELD: dict[str, str] = {}
 
 
 def one_line(text: str) -> str:
@@ -182,26 +174,12 @@ def test_python_api_raises_input_error(tmp_path):
         load_case(tmp_path / "missing.toml")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="python/tsunamisph/cli.py prints InputError with Rich markup enabled, so bracketed "
-    "text in the message is eaten as markup: the fix hint of a wrong vector length reads "
-    "'write it as ' instead of 'write it as [x, z]' (and 'use the name of an []' instead of "
-    "'[[obstacle]]', 'add a [] block' instead of 'add a [[fluid]] block'); print it with "
-    "markup=False or rich.markup.escape",
-)
 def test_fix_hint_keeps_brackets(refused):
     r, case, out = refused("wrong_vector_length")
     message = assert_refused(r, case, out)
     assert "(fix: write it as [x, z])" in message
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="python/tsunamisph/run/cli.py opens the Rich progress bar before run() checks the "
-    "case, so a refused case prints an empty 'run ... t = 0.0000 / 0.0000 s' bar line before "
-    "the error (the prepare stage checks its input before its progress display)",
-)
 def test_refusal_prints_only_the_error(refused):
     r, _, _ = refused("negative_spacing")
     assert r.returncode == 2

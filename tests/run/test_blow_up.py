@@ -8,14 +8,6 @@ import json
 import pytest
 from run_helpers import COARSE, DAM_BREAK, read_pvd, read_snapshot, read_summary, with_sections
 
-REMOVAL_PANIC = (
-    "tsph_core::particles::Particles::retain (crates/tsph-core/src/particles.rs) passes the "
-    "kept subset to permute(), which asserts perm.len() == self.len(): the first particle "
-    "leaving the domain (runner::remove_outside) panics ('assertion `left == right` failed', "
-    "PanicException with a Python traceback) instead of being removed, so no summary.json or "
-    "diagnosis.json is written"
-)
-
 
 def blow_up_run(run_cli, tmp_path, sections: str, *extra: str):
     case = tmp_path / "case.toml"
@@ -60,7 +52,6 @@ def test_unconverged_pressure_solve_is_diagnosed(run_cli, tmp_path):
     assert "6 consecutive steps" in diagnosis["detail"]
 
 
-@pytest.mark.xfail(strict=True, reason=REMOVAL_PANIC)
 def test_too_large_fixed_time_step_is_diagnosed(run_cli, tmp_path):
     r, out = blow_up_run(run_cli, tmp_path, '[numerics]\ntime_step = "fixed"\ndt = 0.05')
     assert r.returncode != 0
@@ -70,7 +61,6 @@ def test_too_large_fixed_time_step_is_diagnosed(run_cli, tmp_path):
     assert diagnosis["step"] >= 1
 
 
-@pytest.mark.xfail(strict=True, reason=REMOVAL_PANIC)
 def test_water_leaving_through_an_open_face_is_removed(run_cli, tmp_path):
     """Not a blow-up: with x_max open the surge leaves the tank; those particles are removed and
     counted in n_removed, and the run completes."""

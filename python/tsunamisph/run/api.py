@@ -29,14 +29,17 @@ def _case_error(exc: Exception) -> InputError:
     return InputError(message, file=file, field=field or None, fix=fix)
 
 
-def load_case(path: str | Path) -> dict[str, Any]:
-    """Parse and check a case file; returns it as a dict (defaults filled in)."""
+def load_case(
+    path: str | Path, *, spacing: float | None = None, t_end: float | None = None
+) -> dict[str, Any]:
+    """Parse and check a case file, with the ``--spacing``/``--t-end`` overrides applied;
+    returns it as a dict (defaults filled in)."""
     core = _core()
     path = Path(path)
     if not path.is_file():
         raise InputError("the case file does not exist", file=path, fix="check the path")
     try:
-        return json.loads(core.load_case(str(path)))
+        return json.loads(core.load_case(str(path), spacing, t_end))
     except core.CaseFileError as exc:
         raise _case_error(exc) from None
 
@@ -85,9 +88,7 @@ def run(
             return True if keep is None else bool(keep)
 
     try:
-        text = core.run_case(
-            str(case_path), str(out), resume, spacing, t_end, threads, callback
-        )
+        text = core.run_case(str(case_path), str(out), resume, spacing, t_end, threads, callback)
     except core.CaseFileError as exc:
         raise _case_error(exc) from None
     except core.RunFailure as exc:

@@ -9,7 +9,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from tsunamisph.run.api import run
+from tsunamisph.errors import InputError
+from tsunamisph.run.api import load_case, run
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -27,11 +28,18 @@ def main(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     if args.resume is not None:
         out = args.resume
+        if not (out / "checkpoints" / "latest.ckpt").is_file():
+            raise InputError(
+                "there is no checkpoint to resume from",
+                file=out / "checkpoints" / "latest.ckpt",
+                fix="resume a run folder written by `tsunamisph run`",
+            )
     else:
         if args.case is None:
-            console.print("[red]error:[/red] give a case file, or --resume DIR")
-            return 2
+            raise InputError("no case file given", fix="tsunamisph run CASE.toml --out DIR")
         out = args.out or Path("out") / args.case.stem
+        # Check the case (and the overrides) before anything is shown or run.
+        load_case(args.case, spacing=args.spacing, t_end=args.t_end)
 
     with Progress(
         TextColumn("[bold]run[/bold]"),
@@ -82,6 +90,6 @@ def main(args: argparse.Namespace) -> int:
         f"PPE {summary['ppe_iterations_mean']:.1f} it (max {summary['ppe_iterations_max']})"
     )
     if summary.get("message"):
-        console.print(summary["message"], highlight=False)
+        console.print(summary["message"], highlight=False, markup=False)
     console.print(f"results in {out}/ (summary.json, probes.csv, particles.pvd)")
     return 0 if status == "completed" else 1
