@@ -25,10 +25,12 @@ fn case_err(e: CaseError) -> PyErr {
     CaseFileError::new_err((e.file, e.field, e.message, e.fix))
 }
 
-/// Parse and check a case file; returns the case as JSON.
+/// Parse and check a case file (with the command-line overrides); returns the case as JSON.
 #[pyfunction]
-fn load_case(path: &str) -> PyResult<String> {
-    let case = validate::load_case(Path::new(path)).map_err(case_err)?;
+#[pyo3(signature = (path, spacing=None, t_end=None))]
+fn load_case(path: &str, spacing: Option<f64>, t_end: Option<f64>) -> PyResult<String> {
+    let mut case = validate::load_case(Path::new(path)).map_err(case_err)?;
+    validate::apply_overrides(&mut case, path, spacing, t_end).map_err(case_err)?;
     serde_json::to_string(&case).map_err(|e| RunFailure::new_err(e.to_string()))
 }
 
