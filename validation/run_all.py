@@ -1,7 +1,8 @@
 """Run the validation checks: ``python -m validation.run_all [--only NAME] [--quick]``.
 
 ``--quick`` runs every check at its coarsest setting (a smoke check of the pipeline, not a
-validation). Results go to validation/results/<check>/ (metrics.json) and docs/validation/*.png.
+validation). Results go to validation/results/<check>/ (metrics.json) and docs/validation/*.png;
+with ``--quick`` to validation/results/quick/<check>/ and validation/results/quick/plots/.
 """
 
 from __future__ import annotations
@@ -19,6 +20,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", choices=CHECKS, action="append", help="run only this check")
     ap.add_argument("--quick", action="store_true", help="coarsest setting, smoke check")
     args = ap.parse_args(argv)
+    if args.quick:
+        # Smoke runs must not overwrite the validation results and plots: redirect them before
+        # the check modules import the paths.
+        from validation import common
+
+        common.RESULTS = common.RESULTS / "quick"
+        common.PLOTS = common.RESULTS / "plots"
     failed = []
     for name in args.only or CHECKS:
         t0 = time.time()
