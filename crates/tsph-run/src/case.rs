@@ -47,6 +47,12 @@ pub struct Case {
     /// Probes sampled every step into probes.csv.
     #[serde(default)]
     pub probe: Vec<Probe>,
+    /// Hazard products (maxima on the model's land grid, updated every step; docs/post.md).
+    #[serde(default)]
+    pub hazard: HazardOptions,
+    /// Evacuation sites checked by `tsunamisph post`: reached or not, maximum depth, arrival.
+    #[serde(default)]
+    pub evacuation_site: Vec<EvacuationSite>,
 }
 
 /// Physical constants.
@@ -259,6 +265,36 @@ pub struct ModelRef {
     pub hydrostatic: bool,
 }
 
+/// Hazard products on the land grid of a `[model]` (docs/post.md).
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct HazardOptions {
+    /// Flow depth (m) above which a land cell (or an evacuation site) counts as reached: the
+    /// arrival time is the first time the depth exceeds it, a cell is inundated when its maximum
+    /// depth does.
+    pub arrival_threshold: f64,
+}
+
+impl Default for HazardOptions {
+    fn default() -> Self {
+        HazardOptions {
+            arrival_threshold: 0.1,
+        }
+    }
+}
+
+/// An evacuation site: a polygon in plan, model coordinates (m). `tsunamisph post` reports
+/// whether the water reaches it (maximum depth above `hazard.arrival_threshold` in a land cell
+/// whose centre lies inside), its maximum depth and the first arrival.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EvacuationSite {
+    /// Name (in sites.csv and the printed table).
+    pub name: String,
+    /// Outline [[x, y], ...] in model coordinates (m), at least 3 vertices, not self-intersecting.
+    pub polygon: Vec<Vec<f64>>,
+}
+
 /// A solid box.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -281,6 +317,17 @@ pub enum Probe {
     Level(LevelProbe),
     /// Pressure force (N) on a solid: columns `<name>_fx`, `<name>_fy`, `<name>_fz`.
     Force(ForceProbe),
+    /// Fluid velocity (m/s) at a point (Shepard interpolation over the fluid, 0 where dry):
+    /// columns `<name>_u`, `<name>_v`, `<name>_w`.
+    Velocity(VelocityProbe),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VelocityProbe {
+    pub name: String,
+    /// Sensor position (m).
+    pub position: Vec<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
@@ -315,6 +362,7 @@ impl Probe {
             Probe::Pressure(p) => &p.name,
             Probe::Level(p) => &p.name,
             Probe::Force(p) => &p.name,
+            Probe::Velocity(p) => &p.name,
         }
     }
 }

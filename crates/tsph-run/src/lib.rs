@@ -2,7 +2,9 @@
 
 pub mod build;
 pub mod case;
+pub mod hazard;
 pub mod model;
 pub mod probes;
 pub mod runner;
+pub mod sites;
 pub mod validate;

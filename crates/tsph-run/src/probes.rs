@@ -11,6 +11,7 @@ enum Resolved {
     Pressure(Vec3),
     Level { bottom: Vec3, top: f64 },
     Force(i32),
+    Velocity(Vec3),
 }
 
 pub struct ProbeSet {
@@ -35,6 +36,12 @@ impl ProbeSet {
                         top: lp.top,
                     });
                     columns.push(lp.name.clone());
+                }
+                Probe::Velocity(vp) => {
+                    probes.push(Resolved::Velocity(vec3(&vp.position)));
+                    for c in ["u", "v", "w"] {
+                        columns.push(format!("{}_{c}", vp.name));
+                    }
                 }
                 Probe::Force(fp) => {
                     let body = model
@@ -68,6 +75,10 @@ impl ProbeSet {
                     *top,
                     0.25 * solver.params.dx,
                 )),
+                Resolved::Velocity(x) => {
+                    let u = probes::velocity_at(parts, grid, &kernel, *x);
+                    row.extend([u.x, u.y, u.z]);
+                }
                 Resolved::Force(b) => {
                     let f = probes::body_force(parts, &solver.nb.fluid, &kernel, *b);
                     row.extend([f.x, f.y, f.z]);

@@ -34,6 +34,8 @@ pub struct RunState {
     pub wall_clock_before: f64,
     pub timing: PhaseTiming,
     pub initial_fluid: u64,
+    /// Hazard maxima and building loads, updated every step (crate::hazard; None without a model).
+    pub hazard: Option<crate::hazard::Hazard>,
 }
 
 /// Progress report handed to the caller after every step.
@@ -122,6 +124,9 @@ impl RunDir {
 fn write_tables(dir: &RunDir, st: &RunState) -> std::io::Result<()> {
     st.probes.write_csv(&dir.root.join("probes.csv"))?;
     st.steps.write_csv(&dir.root.join("steps.csv"))?;
+    if let Some(h) = &st.hazard {
+        h.write(&dir.root)?;
+    }
     st.pvd.write(&dir.root.join("particles.pvd"))
 }
 
@@ -202,11 +207,13 @@ pub fn run(
             wall_clock_before: 0.0,
             timing: PhaseTiming::default(),
             initial_fluid,
+            hazard: crate::hazard::Hazard::for_case(case)?,
         };
         solver.refresh(&mut st.particles);
         let mut row = vec![0.0];
         row.extend(probes.sample(&st.particles, &solver));
         st.probes.push_row(row);
+        update_hazard(&mut st, &solver);
         write_snapshot(&dir, &mut st)?;
         write_tables(&dir, &st)?;
         st
@@ -275,6 +282,7 @@ pub fn run(
         let mut row = vec![st.time];
         row.extend(probes.sample(&st.particles, &solver));
         st.probes.push_row(row);
+        update_hazard(&mut st, &solver);
         st.steps.push_row(vec![
             st.step as f64,
             st.time,
@@ -361,6 +369,14 @@ pub fn run(
     };
     json::write_json_atomic(&dir.root.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+/// Hazard maxima after a step (the solver is refreshed for the current particles).
+fn update_hazard(st: &mut RunState, solver: &Solver) {
+    if let Some(h) = st.hazard.as_mut() {
+        let kernel = solver.params.kernel();
+        h.update(&st.particles, &solver.nb.fluid, &kernel, st.time);
+    }
 }
 
 fn save_checkpoint(dir: &RunDir, st: &mut RunState, t_start: Instant) -> Result<(), RunError> {

@@ -385,6 +385,17 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
                     ));
                 }
             }
+            Probe::Velocity(vp) => {
+                vector(file, &format!("{field}.position"), &vp.position, d)?;
+                if !inside(&vp.position, &rlo, &rhi) {
+                    return Err(CaseError::new(
+                        file,
+                        format!("{field}.position"),
+                        format!("is outside {region}"),
+                        Some(&format!("place probes within {rlo:?}..{rhi:?}")),
+                    ));
+                }
+            }
             Probe::Force(fp) => {
                 if fp.body == "tank" || !body_names.contains(&fp.body) {
                     return Err(CaseError::new(
@@ -397,6 +408,7 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
             }
         }
     }
+    crate::sites::check_sites(c, file, model.as_ref())?;
     Ok(())
 }
 
