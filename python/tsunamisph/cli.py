@@ -19,7 +19,7 @@ from tsunamisph.errors import InputError
 COMMANDS: list[tuple[str, str]] = [
     ("prepare", "tsunamisph.prepare.cli"),
     ("run", "tsunamisph.run.cli"),
-    # ("post", "tsunamisph.post.cli"),
+    ("post", "tsunamisph.post.cli"),
     ("render", "tsunamisph.render.cli"),
     ("demo", "tsunamisph.demo"),
     ("bench", "tsunamisph.bench"),

@@ -69,9 +69,15 @@ def main(args: argparse.Namespace) -> int:
         ("case", "run case"),
         ("run", "run folder (summary.json, probes.csv, particles.pvd)"),
         ("picture", "pressure contours"),
+        ("hazard_maps", "hazard maps (GeoTIFF + PNG)"),
+        ("buildings", "building loads"),
     ]:
         if result.get(key):
             out.print(f"  {label}: {result[key]}")
+    if result.get("hazard"):
+        from tsunamisph.post.api import print_report
+
+        print_report(result["hazard"], out)
     return 0 if result["status"] == "completed" else 1
 
 
@@ -239,6 +245,12 @@ def run_demo(
     t1 = time.perf_counter()
     summary = run(src_case, run_dir, threads=threads, progress=progress)
     t_run = time.perf_counter() - t1
+    hazard = None
+    if summary["status"] == "completed":
+        from tsunamisph.post.api import post_run
+
+        console.print(f"[bold]demo[/bold] hazard maps and building loads -> {run_dir / 'post'}")
+        hazard = post_run(run_dir)
 
     console.print(f"[bold]demo[/bold] 3/3 render pressure contours -> {run_dir / 'render'}")
     t2 = time.perf_counter()
@@ -270,6 +282,9 @@ def run_demo(
         "case": str(case_path),
         "run": str(run_dir),
         "picture": str(picture) if picture else None,
+        "hazard_maps": str(run_dir / "post") if hazard else None,
+        "buildings": str(run_dir / "post" / "buildings.csv") if hazard else None,
+        "hazard": hazard,
         "prepare_counts": report.get("counts") if isinstance(report, dict) else None,
         "n_fluid": summary["n_fluid"],
         "n_wall": summary["n_wall"],

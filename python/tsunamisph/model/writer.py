@@ -57,3 +57,25 @@ def read_model(folder: Path) -> tuple[dict, Boundary, Fluid]:
     pos = np.load(model / "fluid" / "position.npy")
     fl = Fluid(pos, np.load(model / "fluid" / "velocity.npy"), np.zeros(len(pos), np.int32))
     return doc, b, fl
+
+
+def write_land_grid(model: Path, z: np.ndarray, x0: float, y0: float, res: float) -> None:
+    """The land grid the solver's hazard maxima live on (docs/formats.md): ``land_grid.json``
+    and ``ground.npy``.
+
+    The cells are the pixels of ``terrain.tif``: cell ``(i, j)`` is centred on the DEM node
+    ``(x0 + i res, y0 + j res)`` (model coordinates), so cell (0, 0) has its lower-left corner at
+    ``(x0 - res/2, y0 - res/2)``. ``ground.npy`` is ``z`` as (ny, nx) float64, row j from the
+    south, NaN outside the data.
+    """
+    ny, nx = z.shape
+    doc = {
+        "format": "tsunamisph-land-grid",
+        "version": 1,
+        "origin": [x0 - res / 2, y0 - res / 2],
+        "cell_size": res,
+        "nx": int(nx),
+        "ny": int(ny),
+    }
+    (model / "land_grid.json").write_text(json.dumps(doc, indent=2) + "\n")
+    _save(model / "ground.npy", z, "<f8")

@@ -20,7 +20,7 @@ from tsunamisph.model.fluid_fill import fill_water
 from tsunamisph.model.lattice import make_lattice
 from tsunamisph.model.particles import Boundary
 from tsunamisph.model.terrain_fill import fill_terrain
-from tsunamisph.model.writer import write_model
+from tsunamisph.model.writer import write_land_grid, write_model
 from tsunamisph.prepare.config import PrepareConfig, load_config
 from tsunamisph.prepare.inputs import load_inputs
 from tsunamisph.prepare.output import atomic_folder, check_target
@@ -81,6 +81,8 @@ def prepare(
             }
             model = write_model(tmp, description, boundary, fluid)
             write_geotiff(inp.terrain, inp.grid, model / "terrain.tif")
+            t = inp.terrain
+            write_land_grid(model, t.z, t.grid.x0, t.grid.y0, t.grid.res)
             write_footprints(model / "buildings.geojson", inp.buildings, inp.crs, inp.origin)
             renderer = None
             if config.output.preview:
