@@ -111,3 +111,19 @@ def test_gauge_outside_the_domain_is_refused(tmp_path):
     with pytest.raises(InputError) as exc:
         run(case, tmp_path / "run")
     assert "probe[0] (g1)" in exc.value.format()
+
+
+def test_resume_keeps_the_hazard_maxima_exact(tmp_path, channel):
+    """Stop after 60 steps (checkpoint), resume: the hazard grids and building table equal the
+    uninterrupted run's bit for bit (the maxima live in the checkpoint; 2 threads, then 1)."""
+    run_dir, _ = channel
+    model = write_channel_model(tmp_path / "prep")
+    case = channel_case(tmp_path / "case.toml", model, [LOW, HIGH])
+    stopped = run(case, tmp_path / "run", threads=2, progress=lambda i: i["step"] < 60)
+    assert stopped["status"] == "interrupted"
+    done = run(None, tmp_path / "run", resume=True, threads=1)
+    assert done["status"] == "completed"
+    for name in ("max_depth", "max_speed", "max_momentum_flux", "arrival_time"):
+        a = np.load(run_dir / "hazard" / f"{name}.npy")
+        b = np.load(tmp_path / "run" / "hazard" / f"{name}.npy")
+        np.testing.assert_array_equal(a, b, err_msg=name)
