@@ -17,6 +17,9 @@
 //! 4. pressure (non-homogeneous Neumann dp/dn = rho (g - a_w) . n):
 //!    p_d = p_v + rho0 (g - a_w) . (x_d - x_v).
 //!
+//! "Fluid" above means every moving particle ([`Kind::moves`]): water and inflow buffer
+//! particles (an inlet's buffer stands on walls too).
+//!
 //! Walls are fixed here (u_w = a_w = 0). At corners of step-shaped walls the nearest surface
 //! point is an edge or a vertex, and the mirror through it puts the marker on the diagonal into
 //! the fluid ("mirror about the nearest surface point" rule). In the PPE the wall pressures are
@@ -56,7 +59,7 @@ impl Markers {
         let n = parts.len();
         let mut active = vec![false; n];
         for i in 0..n {
-            if parts.kind[i] == Kind::Fluid {
+            if parts.kind[i].moves() {
                 for &j in fluid_nl.of(i) {
                     if parts.kind[j as usize] == Kind::Wall {
                         active[j as usize] = true;
@@ -75,7 +78,7 @@ impl Markers {
             })
             .collect();
         let nl = NeighbourList::build_for_points(grid, &parts.pos, &x_v, kernel.support(), |j| {
-            parts.kind[j] == Kind::Fluid
+            parts.kind[j].moves()
         });
         let support2 = kernel.support() * kernel.support();
         let vw = |j: usize, x: Vec3| {

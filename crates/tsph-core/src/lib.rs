@@ -13,6 +13,7 @@ pub mod neighbours;
 pub mod operators;
 pub mod params;
 pub mod particles;
+pub mod penetration;
 pub mod ppe;
 pub mod probes;
 pub mod reduce;

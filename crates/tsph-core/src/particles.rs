@@ -17,6 +17,19 @@ pub enum Kind {
     Fluid = 0,
     /// Fixed wall (tank face, obstacle, terrain, building) with a virtual marker.
     Wall = 1,
+    /// Inflow buffer particle (outside an inlet face): a fluid row of the neighbour sums and of
+    /// the PPE, but kinematically prescribed: the step keeps the velocity it was given (the
+    /// inflow boundary sets it to u(t) before each step) and moves it with that velocity. It
+    /// becomes `Fluid` when it crosses the inlet face (tsph-run inflow.rs, docs/boundaries.md).
+    Inflow = 2,
+}
+
+impl Kind {
+    /// Fluid or inflow buffer: the particles that move, carry neighbour lists and PPE fluid rows.
+    #[inline]
+    pub fn moves(self) -> bool {
+        matches!(self, Kind::Fluid | Kind::Inflow)
+    }
 }
 
 /// Body id of fluid particles.
@@ -103,6 +116,22 @@ impl Particles {
         );
     }
 
+    /// Append an inflow buffer particle (see [`Kind::Inflow`]) with prescribed velocity `u`.
+    pub fn push_inflow(&mut self, x: Vec3, u: Vec3, rho0: f64, mass: f64) {
+        let id = self.next_id();
+        self.push_raw(
+            x,
+            u,
+            rho0,
+            mass,
+            Kind::Inflow,
+            id,
+            Vec3::ZERO,
+            Vec3::ZERO,
+            NO_BODY,
+        );
+    }
+
     /// Append a wall particle with its nearest wall-surface point, outward normal and body id.
     pub fn push_wall(
         &mut self,
@@ -162,19 +191,29 @@ impl Particles {
 
     /// Reorder every array by `perm` (new index k holds old particle `perm[k]`).
     pub fn permute(&mut self, perm: &[usize]) {
-        assert_eq!(perm.len(), self.len());
-        fn gather<T: Clone + Send + Sync>(v: &mut Vec<T>, perm: &[usize]) {
-            use rayon::prelude::*;
-            *v = perm.par_iter().map(|&i| v[i].clone()).collect();
-        }
-        for_each_array!(self, gather, perm);
+        assert_eq!(
+            perm.len(),
+            self.len(),
+            "a permutation must name every particle"
+        );
+        self.gather(perm);
     }
 
     /// Keep only the particles for which `keep[i]` is true (order preserved).
     pub fn retain(&mut self, keep: &[bool]) {
-        let perm: Vec<usize> = (0..self.len()).filter(|&i| keep[i]).collect();
-        self.permute(&perm);
+        assert_eq!(keep.len(), self.len());
+        let subset: Vec<usize> = (0..self.len()).filter(|&i| keep[i]).collect();
+        self.gather(&subset);
         self.n_owned = self.len();
+    }
+
+    /// New arrays made of the particles `idx` (in that order).
+    fn gather(&mut self, idx: &[usize]) {
+        fn take<T: Clone + Send + Sync>(v: &mut Vec<T>, idx: &[usize]) {
+            use rayon::prelude::*;
+            *v = idx.par_iter().map(|&i| v[i].clone()).collect();
+        }
+        for_each_array!(self, take, idx);
     }
 
     /// Bytes held per particle by the arrays above.
@@ -190,5 +229,28 @@ impl Particles {
     /// Dimension check helper: in 2D every y coordinate must be zero.
     pub fn check_plane(&self, dim: Dim) -> bool {
         dim == Dim::Three || self.pos.iter().all(|x| x.y == 0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn retain_keeps_the_marked_particles_in_order() {
+        let mut p = Particles::default();
+        for k in 0..5 {
+            p.push_fluid(Vec3::new(k as f64, 0.0, 0.0), Vec3::ZERO, 1000.0, 1.0);
+        }
+        p.push_wall(Vec3::splat(9.0), Vec3::ZERO, Vec3::Z, 3, 1000.0, 1.0);
+        p.retain(&[true, false, true, false, true, true]);
+        assert_eq!(p.len(), 4);
+        assert_eq!(p.n_owned, 4);
+        assert_eq!(p.id, vec![0, 2, 4, 5]);
+        assert_eq!(p.body, vec![NO_BODY, NO_BODY, NO_BODY, 3]);
+        assert_eq!(p.pos[1].x, 2.0);
+        // New particles keep getting fresh ids.
+        p.push_fluid(Vec3::ZERO, Vec3::ZERO, 1000.0, 1.0);
+        assert_eq!(*p.id.last().unwrap(), 6);
     }
 }

@@ -33,8 +33,11 @@ pub enum Row {
 pub struct PpeSystem<'a> {
     pub rows: Vec<Row>,
     pub diag: Vec<f64>,
-    /// -(-L_ij) = L_ij for fluid rows, aligned with `fluid_nl.idx`.
-    pub fluid_vals: Vec<f64>,
+    /// -(-L_ij) = L_ij for fluid rows, aligned with `fluid_nl.idx`, in single precision: the
+    /// SpMV of the Krylov solve is memory-bound and these values are most of its traffic. The
+    /// diagonal is summed from the rounded values in f64, so a constant pressure stays in the
+    /// null space of every fluid row; vectors and reductions stay f64 (docs/performance.md).
+    pub fluid_vals: Vec<f32>,
     pub fluid_nl: &'a NeighbourList,
     pub markers: &'a Markers,
     pub rhs: Vec<f64>,
@@ -61,21 +64,25 @@ impl<'a> PpeSystem<'a> {
         let rows: Vec<Row> = (0..n)
             .into_par_iter()
             .map(|i| match parts.kind[i] {
-                Kind::Fluid if !parts.surface[i] && !nl.of(i).is_empty() => Row::Fluid,
-                Kind::Fluid => Row::Dirichlet,
+                // Inflow buffer particles are fluid rows too, so the pressure is continuous
+                // across an inlet face (their rho is rho0: no density-error term).
+                Kind::Fluid | Kind::Inflow if !parts.surface[i] && !nl.of(i).is_empty() => {
+                    Row::Fluid
+                }
+                Kind::Fluid | Kind::Inflow => Row::Dirichlet,
                 Kind::Wall if inp.markers.is_wet(i) => Row::Wall,
                 Kind::Wall => Row::Dirichlet,
             })
             .collect();
         // Off-diagonal values of fluid rows, aligned with the neighbour list.
-        let fluid_vals: Vec<f64> = (0..n)
+        let fluid_vals: Vec<f32> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .flat_map_iter(|i| {
                 let fluid_row = rows[i] == Row::Fluid;
                 nl.of(i).iter().map(move |&j| {
                     if fluid_row {
-                        inp.ctx.laplacian_coefficient(i, j as usize)
+                        inp.ctx.laplacian_coefficient(i, j as usize) as f32
                     } else {
                         0.0
                     }
@@ -85,7 +92,10 @@ impl<'a> PpeSystem<'a> {
         let diag: Vec<f64> = (0..n)
             .into_par_iter()
             .map(|i| match rows[i] {
-                Row::Fluid => -fluid_vals[nl.off[i]..nl.off[i + 1]].iter().sum::<f64>(),
+                Row::Fluid => -fluid_vals[nl.off[i]..nl.off[i + 1]]
+                    .iter()
+                    .map(|&v| v as f64)
+                    .sum::<f64>(),
                 _ => 1.0,
             })
             .collect();
@@ -115,8 +125,25 @@ impl<'a> PpeSystem<'a> {
     /// Heap bytes of the assembled system (without the shared neighbour lists).
     pub fn bytes(&self) -> usize {
         self.rows.capacity()
-            + (self.diag.capacity() + self.fluid_vals.capacity() + self.rhs.capacity()) * 8
+            + (self.diag.capacity() + self.rhs.capacity()) * 8
+            + self.fluid_vals.capacity() * 4
     }
+}
+
+/// sum_k vals[k] x[idx[k]], the inner loop of the SpMV (about two thirds of a step's time).
+///
+/// Indexing `x` without bounds checks: every index comes from a neighbour list built over the
+/// same particle set, so it is below `x.len()` (checked on entry in debug builds; `apply`
+/// asserts that `x` has one entry per particle).
+#[inline]
+fn gather_dot<V: Copy + Into<f64>>(vals: &[V], idx: &[u32], x: &[f64]) -> f64 {
+    debug_assert!(idx.iter().all(|&j| (j as usize) < x.len()));
+    let mut s = 0.0;
+    for (&v, &j) in vals.iter().zip(idx) {
+        // SAFETY: j < x.len(), see above.
+        s += v.into() * unsafe { *x.get_unchecked(j as usize) };
+    }
+    s
 }
 
 impl LinearOperator for PpeSystem<'_> {
@@ -127,25 +154,20 @@ impl LinearOperator for PpeSystem<'_> {
     fn apply(&self, x: &[f64], y: &mut [f64]) {
         let nl = self.fluid_nl;
         let m = self.markers;
+        assert_eq!(x.len(), self.rows.len());
         y.par_iter_mut()
             .enumerate()
-            .with_min_len(256)
+            .with_min_len(512)
             .for_each(|(i, y)| {
                 *y = match self.rows[i] {
                     Row::Dirichlet => x[i],
                     Row::Fluid => {
-                        let mut s = self.diag[i] * x[i];
-                        for k in nl.off[i]..nl.off[i + 1] {
-                            s += self.fluid_vals[k] * x[nl.idx[k] as usize];
-                        }
-                        s
+                        let (a, b) = (nl.off[i], nl.off[i + 1]);
+                        self.diag[i] * x[i] + gather_dot(&self.fluid_vals[a..b], &nl.idx[a..b], x)
                     }
                     Row::Wall => {
-                        let mut s = x[i];
-                        for k in m.nl.off[i]..m.nl.off[i + 1] {
-                            s -= m.w[k] * x[m.nl.idx[k] as usize];
-                        }
-                        s
+                        let (a, b) = (m.nl.off[i], m.nl.off[i + 1]);
+                        x[i] - gather_dot(&m.w[a..b], &m.nl.idx[a..b], x)
                     }
                 }
             });
@@ -267,10 +289,10 @@ mod tests {
         let ones = vec![1.0; p.len()];
         let mut y = vec![0.0; p.len()];
         sys.apply(&ones, &mut y);
-        for i in 0..p.len() {
+        for (i, &yi) in y.iter().enumerate() {
             if sys.rows[i] == Row::Fluid {
                 assert!(sys.diag[i] > 0.0);
-                assert!(y[i].abs() < 1e-9 * sys.diag[i]);
+                assert!(yi.abs() < 1e-9 * sys.diag[i]);
             }
         }
     }

@@ -9,7 +9,15 @@
 //!    on the free surface and the virtual-marker rows for walls, BiCGSTAB warm-started from p^n;
 //! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i (gradient B; corrected gradient on
 //!    free-surface particles);
-//! 8. x^{n+1}_i = x^n_i + dt u^{n+1}_i.
+//! 8. no-penetration safeguard next to walls (penetration.rs); x^{n+1}_i = x^n_i + dt u^{n+1}_i.
+//!
+//! Inflow buffer particles ([`Kind::Inflow`]) are the one prescribed-velocity hook: they take
+//! part as fluid in the neighbour lists, the divergence and the PPE (fluid rows, rho = rho0), but
+//! the predictor and the corrector leave their velocity as the caller set it (u*_i = u^{n+1}_i =
+//! u^n_i: a Dirichlet velocity condition), and step 8 moves them with it. Their free-surface
+//! flag is geometric (the top particle of its lattice column, see
+//! [`update_density_and_surface`]), because the density test would also flag the upstream end
+//! of the buffer, where the support is cut by the end of the buffer and not by air.
 //!
 //! The time step for step n is chosen from the state at t^n (CFL, viscous and force limits) or
 //! fixed. Anything that varies (more boundary types, inflow, multi-rank halos) plugs in around
@@ -91,12 +99,14 @@ impl Neighbourhood {
         parts.permute(&perm);
         let grid = CellGrid::build(&parts.pos, support, params.dim);
         let kind = &parts.kind;
-        let fluid = NeighbourList::build(&grid, &parts.pos, support, |i| kind[i] == Kind::Fluid);
+        let fluid = NeighbourList::build(&grid, &parts.pos, support, |i| kind[i].moves());
         Neighbourhood { grid, fluid }
     }
 }
 
-/// Density and free-surface flags of the current configuration.
+/// Density and free-surface flags of the current configuration. Fluid: summation density and
+/// rho/rho0 < threshold; walls and inflow buffer particles keep rho0 (the buffer's upstream end
+/// has a cut support that is not a compression); inflow buffer: the column-top rule below.
 pub fn update_density_and_surface(
     parts: &mut Particles,
     nb: &Neighbourhood,
@@ -124,6 +134,31 @@ pub fn update_density_and_surface(
         .par_iter_mut()
         .zip(parts.rho.par_iter().zip(parts.kind.par_iter()))
         .for_each(|(s, (&r, &k))| *s = k == Kind::Fluid && r < thr);
+    // Inflow buffer: surface = no moving particle directly above in the same lattice column
+    // (horizontal offset < dx/2, 0 < dz < 1.5 dx). Buffer particles move horizontally on the
+    // lattice rows, so this finds the top particle of each column.
+    if parts.kind.contains(&Kind::Inflow) {
+        let dx = params.dx;
+        let flags: Vec<(usize, bool)> = (0..parts.len())
+            .into_par_iter()
+            .filter(|&i| parts.kind[i] == Kind::Inflow)
+            .map(|i| {
+                let xi = parts.pos[i];
+                let covered = nb.fluid.of(i).iter().any(|&j| {
+                    let d = parts.pos[j as usize] - xi;
+                    parts.kind[j as usize].moves()
+                        && d.z > 0.0
+                        && d.z < 1.5 * dx
+                        && d.x.abs() < 0.5 * dx
+                        && d.y.abs() < 0.5 * dx
+                });
+                (i, !covered)
+            })
+            .collect();
+        for (i, s) in flags {
+            parts.surface[i] = s;
+        }
+    }
 }
 
 /// Time step from the current state: min(C dx/u_max, C_v h^2/nu, C_f sqrt(h/|g|), dt_max), or
@@ -150,7 +185,7 @@ pub fn choose_dt(parts: &Particles, params: &SolverParams) -> f64 {
 
 pub fn fluid_speed_max(parts: &Particles) -> f64 {
     reduce::max(parts.len(), |i| {
-        if parts.kind[i] == Kind::Fluid {
+        if parts.kind[i].moves() {
             parts.vel[i].length()
         } else {
             0.0
@@ -192,6 +227,8 @@ pub struct Solver {
     pub step: u64,
     /// Neighbour structures of the current configuration (valid when `fresh`).
     pub nb: Neighbourhood,
+    /// Upper bound on the next step's dt (s), e.g. the time left to the end of the run.
+    pub dt_limit: f64,
     fresh: bool,
 }
 
@@ -202,6 +239,7 @@ impl Solver {
             time: 0.0,
             step: 0,
             nb: Neighbourhood::default(),
+            dt_limit: f64::INFINITY,
             fresh: false,
         }
     }
@@ -231,7 +269,7 @@ impl Solver {
         let t_nb = t0.elapsed().as_secs_f64();
         let prm = &self.params;
         let kernel = prm.kernel();
-        let dt = choose_dt(parts, prm);
+        let dt = choose_dt(parts, prm).min(self.dt_limit);
 
         // 3. Markers and wall velocities from u^n.
         let markers = Markers::build(parts, &self.nb.grid, &self.nb.fluid, &kernel);
@@ -305,6 +343,7 @@ impl Solver {
             .into_par_iter()
             .map(|i| {
                 if parts.kind[i] != Kind::Fluid {
+                    // Walls: mirrored; inflow buffer: the prescribed velocity, unchanged.
                     return u_star[i];
                 }
                 let g = if parts.surface[i] {
@@ -317,6 +356,8 @@ impl Solver {
             .collect();
         drop(grad_p);
         drop(u_star);
+        let mut new_vel = new_vel;
+        crate::penetration::limit_wall_approach(parts, &self.nb.fluid, &mut new_vel, dt, prm.dx);
 
         diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time)?;
 
@@ -326,7 +367,7 @@ impl Solver {
         let kinds = &parts.kind;
         let vel = &parts.vel;
         parts.pos.par_iter_mut().enumerate().for_each(|(i, x)| {
-            if kinds[i] == Kind::Fluid {
+            if kinds[i].moves() {
                 *x += vel[i] * dt;
             }
         });

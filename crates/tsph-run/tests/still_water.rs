@@ -3,12 +3,12 @@ mod common;
 
 #[test]
 fn still_water_2d_is_hydrostatic() {
-    let case = common::case("still_water_2d.toml", None, Some(1.5));
+    let case = common::case("still_water_2d.toml", None, Some(2.0));
     let dir = common::tmpdir("still2d");
     let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
     let rho_g_h = 1000.0 * 9.81 * 0.5;
-    // Mean floor pressure over the last 0.5 s.
+    // Mean floor pressure over the last second.
     let p: Vec<f64> = common::probe(&dir, "p_bottom")
         .into_iter()
         .filter(|(t, _)| *t > 1.0)
@@ -38,14 +38,20 @@ fn still_water_2d_is_hydrostatic() {
     );
     assert_eq!(s.n_removed, 0);
     // Particles stay put: mean displacement of the fluid over the run below half a spacing
-    // (measured: 0.40 dx over 1.5 s at dx = 0.02 m; the free-surface noise, docs/validation.md).
+    // after 1.5 s (measured: 0.40 dx at dx = 0.02 m; it grows further with the free-surface
+    // noise, 0.71 dx after 5 s: docs/validation.md).
     let mut snaps: Vec<_> = std::fs::read_dir(dir.join("snapshots"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
     snaps.sort();
     let first = tsph_io::vtu::read_snapshot_arrays(&snaps[0]).unwrap();
-    let last = tsph_io::vtu::read_snapshot_arrays(snaps.last().unwrap()).unwrap();
+    // The snapshot at t = 1.5 s (the displacement keeps growing with the surface noise).
+    let last = snaps
+        .iter()
+        .map(|p| tsph_io::vtu::read_snapshot_arrays(p).unwrap())
+        .find(|d| d.time >= 1.5 - 1e-9)
+        .unwrap();
     let start: std::collections::HashMap<u64, [f64; 3]> = first
         .id
         .iter()
