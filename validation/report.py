@@ -59,8 +59,8 @@ def dam_break(m: dict) -> str:
 def spheric(m: dict) -> str:
     rows = [
         "| dx (m) | probe (data column) | arrival sim / exp (s) | peak sim / exp | peak time "
-        "sim / exp (s) | RMS error | RMS / max abs exp |",
-        "|---|---|---|---|---|---|---|",
+        "sim / exp (s) | RMS error | RMS / max abs exp | RMS of 51 ms medians |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for _, r in m.items():
         if not isinstance(r, dict) or "probes" not in r:
@@ -72,19 +72,21 @@ def spheric(m: dict) -> str:
                 f"| {r['dx']} | {name} ({c['data_column']}) | {c['arrival_sim']:.3f} / "
                 f"{c['arrival_exp']:.3f} | {c['peak_sim']:{fmt}} / {c['peak_exp']:{fmt}} {unit} | "
                 f"{c['peak_time_sim']:.3f} / {c['peak_time_exp']:.3f} | {c['rms']:{fmt}} {unit} | "
-                f"{100 * c['rms_rel']:.0f} % |"
+                f"{100 * c['rms_rel']:.0f} % | {c.get('rms_median', float('nan')):{fmt}} {unit} |"
             )
     rows += [
         "",
-        "| dx (m) | fluid | wall | steps | wall clock (s) | volume drift | peak abs Fx (N) |",
+        "| dx (m) | status | t reached (s) | fluid at start / end | wall | steps | wall clock (s) "
+        "| peak abs Fx |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    rows += ["|---|---|---|---|---|---|---|"]
     for _, r in m.items():
         if isinstance(r, dict) and "probes" in r:
             rows.append(
-                f"| {r['dx']} | {r['n_fluid']} | {r['n_wall']} | {r['steps']} | "
-                f"{r['wall_clock_s']:.0f} | {100 * r['volume_drift']:+.3f} % | "
-                f"{r['force_fx_peak_abs']:.0f} at {r['force_fx_peak_time']:.3f} s |"
+                f"| {r['dx']} | {r.get('status', '')} | {r.get('t_reached', float('nan')):.3f} | "
+                f"{r.get('n_fluid_start', '')} / {r['n_fluid']} | {r['n_wall']} | {r['steps']} | "
+                f"{r['wall_clock_s']:.0f} | {r['force_fx_peak_abs']:.0f} N at "
+                f"{r['force_fx_peak_time']:.3f} s |"
             )
     return "\n".join(rows)
 

@@ -20,7 +20,11 @@ onto the experiment's times):
 - arrival time: the first time the signal exceeds 0.02 m (H1..H3) or 500 Pa (P1, P3); for the
   reservoir probe H4 the first time it falls below 0.3 m (drawdown time);
 - peak value and its time (H1..H3, P1, P3; for H4 the minimum over the window);
-- RMS error sqrt(mean (s_sim - s_exp)^2), and RMS / max|s_exp| (relative).
+- RMS error sqrt(mean (s_sim - s_exp)^2), and RMS / max|s_exp| (relative);
+- the same RMS after a 51 ms running median of both signals (``rms_median``): the level probe
+  reports the highest fluid crossing of its line, so spray and the jet from the box count as
+  water (spikes up to the lid), and the pressure shows one-sample spikes; the median keeps the
+  bulk signal.
 """
 
 from __future__ import annotations
@@ -71,6 +75,13 @@ def event_time(t: np.ndarray, s: np.ndarray, thr: float, mode: str) -> float:
     return float(t[np.argmax(hit)]) if hit.any() else float("nan")
 
 
+def running_median(s: np.ndarray, n: int = 51) -> np.ndarray:
+    """Running median over n samples (edges padded with the end values); at the experiment's
+    1 kHz, n = 51 is 51 ms."""
+    pad = np.pad(s, n // 2, mode="edge")
+    return np.median(np.lib.stride_tricks.sliding_window_view(pad, n), axis=1)
+
+
 def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> dict:
     """Arrival, peak (minimum for "fall") and RMS error of one probe over [0, t_max]."""
     m = t_exp <= min(t_max, t_sim[-1])
@@ -80,6 +91,7 @@ def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> 
     ks = pick(s_sim[t_sim <= te[-1]])
     ke = pick(se)
     rms = float(np.sqrt(np.mean((si - se) ** 2)))
+    rms_med = float(np.sqrt(np.mean((running_median(si) - running_median(se)) ** 2)))
     return {
         "arrival_sim": event_time(t_sim, s_sim, thr, mode),
         "arrival_exp": event_time(te, se, thr, mode),
@@ -89,6 +101,7 @@ def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> 
         "peak_time_exp": float(te[ke]),
         "rms": rms,
         "rms_rel": rms / float(np.max(np.abs(se))),
+        "rms_median": rms_med,
         "t_max": float(te[-1]),
     }
 
@@ -111,6 +124,7 @@ def main(quick: bool = False) -> dict:
             "message": summary.get("message", ""),
             "t_reached": float(pr["time"][-1]),
             "n_fluid": summary["n_fluid"],
+            "n_fluid_start": int(read_csv(run_dir / "steps.csv")["n_fluid"][0]),
             "n_wall": summary["n_wall"],
             "steps": summary["steps"],
             "wall_clock_s": summary["wall_clock_seconds"],
