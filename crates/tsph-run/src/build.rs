@@ -176,6 +176,8 @@ pub struct Model {
     pub body_names: Vec<String>,
     /// Domain outside which particles are removed (tank grown by the wall thickness).
     pub domain: (Vec3, Vec3),
+    /// Inlets and outlets (crate::inflow); their buffers are already in `particles`.
+    pub open: crate::inflow::OpenBoundaries,
 }
 
 /// Build the particles of a checked case (a case from [`crate::validate::load_case`]; a model
@@ -233,7 +235,11 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
 
     for fb in &case.fluid {
         let (lo, hi) = (vec3(&fb.min), vec3(&fb.max));
-        let u = fb.velocity.as_deref().map(vec3).unwrap_or(Vec3::ZERO);
+        let u = fb
+            .velocity_vector(case.dimension, g)
+            .as_deref()
+            .map(vec3)
+            .unwrap_or(Vec3::ZERO);
         for x in lattice.points(lo, hi) {
             parts.push_fluid(x, u, rho0, mass);
             if fb.hydrostatic {
@@ -327,8 +333,14 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
             );
         }
     }
+    // Inlets: the walls under their buffers, and the buffers at t = 0.
+    let open = crate::inflow::OpenBoundaries::new(case, &params, mass)
+        .unwrap_or_else(|e| panic!("the case's inlets: {e}"));
+    open.add_walls(&mut parts);
+    open.update(&mut parts, 0.0, &mut Default::default());
     Model {
         particles: parts,
+        open,
         params,
         body_names: body_names(case, data),
         domain: domain_box(case, data),

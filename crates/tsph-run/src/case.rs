@@ -53,6 +53,56 @@ pub struct Case {
     /// Evacuation sites checked by `tsunamisph post`: reached or not, maximum depth, arrival.
     #[serde(default)]
     pub evacuation_site: Vec<EvacuationSite>,
+    /// Inflow boundaries: water injected through an open tank face with a prescribed level and
+    /// velocity (docs/boundaries.md).
+    #[serde(default)]
+    pub inlet: Vec<Inlet>,
+    /// Outflow boundaries: open tank faces where water leaves; counted per outlet in summary.json.
+    #[serde(default)]
+    pub outlet: Vec<Outlet>,
+}
+
+/// An inflow boundary on an open side face of the tank (docs/boundaries.md). A buffer of wall-
+/// thickness particle layers outside the face moves into the domain with the prescribed normal
+/// velocity u(t); the lattice rows of the buffer whose centre lies below eta(t) are filled.
+/// Give either `hydrograph` or both `eta` and `u`.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Inlet {
+    /// Name (in messages and summary.json).
+    pub name: String,
+    /// The tank face: an open (not listed in `tank.walls`) x or y face.
+    pub face: Face,
+    /// Lower corner of the inlet's part of the face (m), a full case vector whose component
+    /// normal to the face is ignored; its z is the inlet floor (depth = eta - floor). Default: the
+    /// tank's lower corner.
+    #[serde(default)]
+    pub min: Option<Vec<f64>>,
+    /// Upper corner of the inlet's part of the face (m), as `min`. Default: the tank's upper corner.
+    #[serde(default)]
+    pub max: Option<Vec<f64>>,
+    /// Time-series CSV with columns `time` (s), `eta` (m, water-surface elevation z) and `u`
+    /// (m/s, velocity normal to the face, into the domain), linearly interpolated; a relative path
+    /// is relative to the case file's folder (stored absolute once loaded).
+    #[serde(default)]
+    pub hydrograph: Option<String>,
+    /// Constant water-surface elevation z (m), instead of a hydrograph.
+    #[serde(default)]
+    pub eta: Option<f64>,
+    /// Constant velocity normal to the face, into the domain (m/s), instead of a hydrograph.
+    #[serde(default)]
+    pub u: Option<f64>,
+}
+
+/// An outflow boundary: fluid particles that cross this open tank face are removed and counted
+/// (summary.json `mass_balance.removed_outlets`).
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Outlet {
+    /// Name (in messages and summary.json).
+    pub name: String,
+    /// The tank face: an open face (not listed in `tank.walls`).
+    pub face: Face,
 }
 
 /// Physical constants.
@@ -178,12 +228,49 @@ pub struct FluidBox {
     pub min: Vec<f64>,
     /// Upper corner (m).
     pub max: Vec<f64>,
-    /// Initial velocity (m/s).
+    /// Initial velocity (m/s): a vector, or "long_wave" for the long-wave speed sqrt(g H) along
+    /// +x, H = max z - min z of the block (the reference system's tsunami block; for another
+    /// direction write the vector sqrt(g H) times the unit direction).
     #[serde(default)]
-    pub velocity: Option<Vec<f64>>,
+    pub velocity: Option<FluidVelocity>,
     /// Start from the hydrostatic pressure of the block (Pa) instead of 0.
     #[serde(default = "yes")]
     pub hydrostatic: bool,
+}
+
+/// Initial velocity of a fluid block: a vector (m/s) or a named rule.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum FluidVelocity {
+    /// Components (m/s), as many as the case has dimensions.
+    Vector(Vec<f64>),
+    /// A named rule.
+    Rule(VelocityRule),
+}
+
+/// Named initial-velocity rules.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityRule {
+    /// u = sqrt(g H) along +x, H the block height (max z - min z).
+    LongWave,
+}
+
+impl FluidBox {
+    /// The initial velocity (m/s) as a case vector (`dim` components), `g` = |g| (m/s^2).
+    pub fn velocity_vector(&self, dim: usize, g: f64) -> Option<Vec<f64>> {
+        match &self.velocity {
+            None => None,
+            Some(FluidVelocity::Vector(v)) => Some(v.clone()),
+            Some(FluidVelocity::Rule(VelocityRule::LongWave)) => {
+                let h = self.max.last().copied().unwrap_or(0.0)
+                    - self.min.last().copied().unwrap_or(0.0);
+                let mut v = vec![0.0; dim];
+                v[0] = (g * h.max(0.0)).sqrt();
+                Some(v)
+            }
+        }
+    }
 }
 
 fn yes() -> bool {

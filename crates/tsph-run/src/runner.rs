@@ -36,6 +36,8 @@ pub struct RunState {
     pub initial_fluid: u64,
     /// Hazard maxima and building loads, updated every step (crate::hazard; None without a model).
     pub hazard: Option<crate::hazard::Hazard>,
+    /// Inlet and outlet counters (crate::inflow).
+    pub open: crate::inflow::OpenState,
 }
 
 /// Progress report handed to the caller after every step.
@@ -85,6 +87,8 @@ pub struct Summary {
     /// Wall seconds spent per phase (neighbours, operators, assembly, ppe).
     pub timing: PhaseTiming,
     pub blow_up: Option<BlowUp>,
+    /// Particle count balance: initial + injected - removed_outlets - removed_lost - present = 0.
+    pub mass_balance: crate::inflow::MassBalance,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -208,6 +212,7 @@ pub fn run(
             timing: PhaseTiming::default(),
             initial_fluid,
             hazard: crate::hazard::Hazard::for_case(case)?,
+            open: Default::default(),
         };
         solver.refresh(&mut st.particles);
         let mut row = vec![0.0];
@@ -231,6 +236,11 @@ pub fn run(
     let eps = 1e-9 * case.end_time;
     let mut volume_drift = 0.0;
     while st.time < end - eps {
+        // Open boundaries before the step: inject, top up the buffers, set their u(t), drain
+        // the outlets (crate::inflow).
+        if model.open.update(&mut st.particles, st.time, &mut st.open) {
+            solver.invalidate();
+        }
         solver.refresh(&mut st.particles);
         let stats = match solver.step(&mut st.particles) {
             Ok(s) => s,
@@ -366,6 +376,9 @@ pub fn run(
         threads: rayon::current_num_threads(),
         timing: st.timing,
         blow_up,
+        mass_balance: model
+            .open
+            .balance(&st.open, st.initial_fluid, st.n_removed, n_fluid as u64),
     };
     json::write_json_atomic(&dir.root.join("summary.json"), &summary)?;
     Ok(summary)

@@ -71,6 +71,7 @@ pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
     })?;
     let mut case = case;
     resolve_model_path(&mut case, file);
+    crate::inflow::resolve_paths(&mut case, file);
     check_case(&case, file)?;
     Ok(case)
 }
@@ -276,19 +277,19 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
         }
     }
     let body_names = crate::build::body_names(c, model.as_ref());
-    if c.fluid.is_empty() && !has_model_water {
+    if c.fluid.is_empty() && !has_model_water && c.inlet.is_empty() {
         return Err(CaseError::new(
             file,
             "fluid",
             "the case has no water",
-            Some("add a [[fluid]] block with min and max"),
+            Some("add a [[fluid]] block with min and max, or an [[inlet]]"),
         ));
     }
     for (k, fb) in c.fluid.iter().enumerate() {
         let field = format!("fluid[{k}] ({})", fb.name);
         boxed(file, &field, &fb.min, &fb.max, d)?;
-        if let Some(v) = &fb.velocity {
-            vector(file, &format!("{field}.velocity"), v, d)?;
+        if let Some(v) = fb.velocity_vector(d, c.physics.gravity) {
+            vector(file, &format!("{field}.velocity"), &v, d)?;
         }
         if (0..d).any(|a| ((fb.max[a] - fb.min[a]) / c.spacing).round() < 1.0) {
             return Err(CaseError::new(
@@ -409,6 +410,7 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
         }
     }
     crate::sites::check_sites(c, file, model.as_ref())?;
+    crate::inflow::check(c, file)?;
     Ok(())
 }
 

@@ -1,0 +1,355 @@
+//! Open boundaries (crate::inflow, docs/boundaries.md): a steady supercritical channel fed by a
+//! hydrograph inlet and drained by an outlet, the exact particle mass balance, resume, and the
+//! bad-input messages.
+
+mod common;
+
+use common::{case, probe, tmpdir};
+use tsph_run::runner;
+
+#[test]
+#[ignore]
+fn explore() {
+    let t_end: f64 = std::env::var("T_END")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1.0);
+    let c = match std::env::var("CASE_FILE") {
+        Ok(path) => {
+            let mut c = tsph_run::validate::load_case(std::path::Path::new(&path)).unwrap();
+            tsph_run::validate::apply_overrides(&mut c, &path, None, Some(t_end)).unwrap();
+            c
+        }
+        Err(_) => case("channel_2d.toml", None, Some(t_end)),
+    };
+    let dir = tmpdir("explore");
+    let t0 = std::time::Instant::now();
+    let s = runner::run(&c, &dir, false, &mut ()).unwrap();
+    println!(
+        "{} {} steps {:.1}s",
+        s.status,
+        s.steps,
+        t0.elapsed().as_secs_f64()
+    );
+    println!("{}", serde_json::to_string(&s.mass_balance).unwrap());
+    for name in ["h_020", "h_040", "p_bed_030"] {
+        let p = probe(&dir, name);
+        let v: Vec<String> = p
+            .iter()
+            .step_by(p.len() / 20 + 1)
+            .map(|(t, v)| format!("{t:.2}:{v:.4}"))
+            .collect();
+        println!("{name}: {}", v.join(" "));
+    }
+    println!("{}", dir.display());
+}
+
+const H0: f64 = 0.1;
+const U0: f64 = 1.5;
+/// Steady window [T1, T2] (s): the dry-bed front has left the 0.6 m channel by about 0.5 s.
+const T1: f64 = 1.0;
+const T2: f64 = 1.5;
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// The steady supercritical channel (cases/channel_2d.toml): run to T1, resume to T2.
+///
+/// Measured, with the tolerances fixed before the numbers were seen:
+/// * depth at the level probes x = 0.2 and 0.4 m, mean over [T1, T2]: within 5 % of h0 (half a
+///   particle spacing: the level probe resolves the surface to about a quarter spacing, and the
+///   particle rows quantise the depth in steps of dx = 10 % of h0);
+/// * discharge from the outlet count rate q = (removed(T2) - removed(T1)) dx^2 / (t2 - t1):
+///   within 3 % of h0 u0 (storage changes in the window and the count's granularity);
+/// * discharge from a velocity estimate, q = depth x mean u_x of the fluid particles within
+///   0.05 m of the probe at T2: within 5 % of h0 u0;
+/// * the mass balance initial + injected - removed - present is exactly 0 at T1 and at T2, and
+///   `present` equals the fluid particles of the last snapshot.
+#[test]
+fn steady_channel_matches_the_inflow_and_the_mass_balance_is_exact() {
+    let dir = tmpdir("channel");
+    let c1 = case("channel_2d.toml", None, Some(T1));
+    let s1 = runner::run(&c1, &dir, false, &mut ()).unwrap();
+    assert_eq!(s1.status, "completed", "{}", s1.message);
+    let c2 = case("channel_2d.toml", None, Some(T2));
+    let s2 = runner::run(&c2, &dir, true, &mut ()).unwrap();
+    assert_eq!(s2.status, "completed", "{}", s2.message);
+    let dx = c2.spacing;
+    for s in [&s1, &s2] {
+        let m = &s.mass_balance;
+        assert_eq!(m.balance_error, 0, "{m:?}");
+        assert_eq!(
+            m.initial + m.injected,
+            m.removed_outlets + m.removed_lost + m.present,
+            "{m:?}"
+        );
+        assert_eq!(m.present, s.n_fluid as u64);
+        assert!(m.injected > 0 && m.removed_outlets > 0, "{m:?}");
+    }
+    // The last snapshot's fluid count is the balance's `present`.
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    let last = pvd
+        .rsplit("file=\"")
+        .next()
+        .and_then(|r| r.split('"').next())
+        .unwrap();
+    let snap = tsph_io::vtu::read_snapshot_arrays(&dir.join(last)).unwrap();
+    // The runs end at the first step at or after T1 and T2 (within one dt).
+    let (t1, t2) = (s1.simulated_seconds, s2.simulated_seconds);
+    assert!(
+        t1 >= T1 - 1e-9 && t2 >= T2 - 1e-9 && t2 - T2 < 0.01,
+        "{t1} {t2}"
+    );
+    assert!(
+        (snap.time - t2).abs() < 1e-12,
+        "last snapshot at {}",
+        snap.time
+    );
+    let fluid: Vec<usize> = (0..snap.kind.len())
+        .filter(|&i| snap.kind[i] == 0)
+        .collect();
+    assert_eq!(fluid.len() as u64, s2.mass_balance.present);
+    assert!(
+        snap.kind.contains(&2),
+        "no inflow buffer particles (kind 2) in the snapshot"
+    );
+
+    let q0 = H0 * U0;
+    let q_out =
+        (s2.mass_balance.removed_outlets - s1.mass_balance.removed_outlets) as f64 * dx * dx
+            / (t2 - t1);
+    let mut report = format!("q_outlet = {q_out:.5} m^2/s (h0 u0 = {q0})");
+    for (name, xg) in [("h_020", 0.2), ("h_040", 0.4)] {
+        let h: Vec<f64> = probe(&dir, name)
+            .into_iter()
+            .filter(|(t, _)| *t >= t1 - 1e-9 && *t <= t2 + 1e-9)
+            .map(|(_, v)| v)
+            .collect();
+        assert!(h.len() > 100, "{name}: {} samples", h.len());
+        let h_mean = mean(&h);
+        let u: Vec<f64> = fluid
+            .iter()
+            .filter(|&&i| (snap.points[i][0] - xg).abs() < 0.05)
+            .map(|&i| snap.velocity[i][0])
+            .collect();
+        let q_vel = h_mean * mean(&u);
+        report += &format!(
+            "; {name}: depth {h_mean:.5} m ({:+.2} %), q_vel {q_vel:.5} ({:+.2} %)",
+            100.0 * (h_mean / H0 - 1.0),
+            100.0 * (q_vel / q0 - 1.0)
+        );
+        assert!((h_mean / H0 - 1.0).abs() < 0.05, "{report}");
+        assert!((q_vel / q0 - 1.0).abs() < 0.05, "{report}");
+    }
+    println!("{report}");
+    println!("{}", serde_json::to_string(&s2.mass_balance).unwrap());
+    assert!((q_out / q0 - 1.0).abs() < 0.03, "{report}");
+}
+
+/// cases/channel_2d.toml with `edit` applied, written into a fresh folder with the hydrograph
+/// rows `csv`; the load error's text.
+fn load_error(tag: &str, edit: impl Fn(&str) -> String, csv: &str) -> String {
+    let dir = tmpdir(tag);
+    let base = std::fs::read_to_string(common::repo().join("cases/channel_2d.toml")).unwrap();
+    let text = edit(&base);
+    std::fs::write(dir.join("channel_2d_hydrograph.csv"), csv).unwrap();
+    let path = dir.join("case.toml");
+    std::fs::write(&path, text).unwrap();
+    match tsph_run::validate::load_case(&path) {
+        Ok(_) => panic!("{tag}: the case loaded"),
+        Err(e) => e.to_string(),
+    }
+}
+
+const GOOD_CSV: &str = "time,eta,u\n0,0.1,1.5\n1,0.1,1.5\n2,0.1,1.5\n";
+
+/// A text edit of the case file.
+type Edit = Box<dyn Fn(&str) -> String>;
+
+fn same(s: &str) -> String {
+    s.to_string()
+}
+
+#[test]
+fn the_shipped_channel_and_tsunami_block_cases_load() {
+    let c = case("channel_2d.toml", None, None);
+    assert_eq!(c.inlet.len(), 1);
+    let b = case("tsunami_block_2d.toml", None, None);
+    // velocity = "long_wave": u = sqrt(g H) along +x.
+    let fb = &b.fluid[0];
+    let h = fb.max[1] - fb.min[1];
+    let v = fb.velocity_vector(2, b.physics.gravity).unwrap();
+    assert!(
+        (v[0] - (9.81 * h).sqrt()).abs() < 1e-12 && v[1] == 0.0,
+        "{v:?}"
+    );
+    let m = tsph_run::build::build(&b);
+    let u_max = tsph_core::step::fluid_speed_max(&m.particles);
+    assert!((u_max - (9.81 * h).sqrt()).abs() < 1e-12);
+    // A good copy of the channel case loads from another folder (hydrograph relative to it).
+    let dir = tmpdir("good");
+    std::fs::write(dir.join("channel_2d_hydrograph.csv"), GOOD_CSV).unwrap();
+    let base = std::fs::read_to_string(common::repo().join("cases/channel_2d.toml")).unwrap();
+    std::fs::write(
+        dir.join("case.toml"),
+        base.replace("end_time = 1.5", "end_time = 2.0"),
+    )
+    .unwrap();
+    tsph_run::validate::load_case(&dir.join("case.toml")).unwrap();
+}
+
+#[test]
+fn bad_inflow_input_gives_one_clear_message_each() {
+    let cases: Vec<(&str, Edit, &str, Vec<&str>)> = vec![
+        (
+            "unsorted",
+            Box::new(same),
+            "time,eta,u\n0,0.1,1.5\n1.0,0.1,1.5\n0.5,0.1,1.5\n2,0.1,1.5\n",
+            vec![
+                "inlet[0] (upstream).hydrograph",
+                "increase strictly",
+                "row 3",
+                "sort",
+            ],
+        ),
+        (
+            "negative_depth",
+            Box::new(same),
+            "time,eta,u\n0,0.1,1.5\n1,-0.02,1.5\n2,0.1,1.5\n",
+            vec![
+                "inlet[0] (upstream).hydrograph",
+                "negative depth at t = 1 s",
+                "floor z = 0",
+            ],
+        ),
+        (
+            "gap",
+            Box::new(same),
+            "time,eta,u\n0,0.1,1.5\n0.1,0.1,1.5\n0.2,0.1,1.5\n0.3,0.1,1.5\n2.0,0.1,1.5\n",
+            vec![
+                "inlet[0] (upstream).hydrograph",
+                "gap from t = 0.3 s to 2 s",
+                "median",
+            ],
+        ),
+        (
+            "short",
+            Box::new(same),
+            "time,eta,u\n0,0.1,1.5\n1,0.1,1.5\n",
+            vec!["covers t = 0 .. 1 s", "0 .. 1.5 s"],
+        ),
+        (
+            "not_a_number",
+            Box::new(same),
+            "time,eta,u\n0,0.1,1.5\n1,abc,1.5\n2,0.1,1.5\n",
+            vec!["line 3", "`abc` is not a finite number for eta"],
+        ),
+        (
+            "inlet_on_a_wall",
+            Box::new(|s: &str| s.replace("walls = [\"z_min\"]", "walls = [\"x_min\", \"z_min\"]")),
+            GOOD_CSV,
+            vec![
+                "inlet[0] (upstream).face",
+                "\"x_min\" is a wall of the tank",
+                "open face",
+            ],
+        ),
+        (
+            "inlet_off_the_boundary",
+            Box::new(|s: &str| {
+                s.replace(
+                    "face = \"x_min\"\n",
+                    "face = \"x_min\"\nmin = [0.3, 0.0]\nmax = [0.3, 0.2]\n",
+                )
+            }),
+            GOOD_CSV,
+            vec![
+                "inlet[0] (upstream).min",
+                "is not on the inlet's face",
+                "x = 0.3",
+                "x = 0",
+            ],
+        ),
+        (
+            "missing_hydrograph_file",
+            Box::new(|s: &str| s.replace("channel_2d_hydrograph.csv", "nowhere.csv")),
+            GOOD_CSV,
+            vec![
+                "inlet[0] (upstream).hydrograph",
+                "cannot read the hydrograph",
+                "nowhere.csv",
+            ],
+        ),
+        (
+            "gauge_outside",
+            Box::new(|s: &str| s.replace("position = [0.4, 0.0]", "position = [0.9, 0.0]")),
+            GOOD_CSV,
+            vec!["probe[1] (h_040)", "inside the tank"],
+        ),
+        (
+            "outlet_on_the_inlet_face",
+            Box::new(|s: &str| s.replace("face = \"x_max\"", "face = \"x_min\"")),
+            GOOD_CSV,
+            vec![
+                "outlet[0] (downstream).face",
+                "an inlet is on the same face",
+            ],
+        ),
+    ];
+    for (tag, edit, csv, want) in cases {
+        let msg = load_error(tag, edit, csv);
+        println!("{tag}: {msg}");
+        for w in want {
+            assert!(msg.contains(w), "{tag}: `{w}` not in: {msg}");
+        }
+        assert_eq!(msg.lines().count(), 1, "{tag}: {msg}");
+    }
+}
+
+struct StopAt(u64);
+impl runner::Progress for StopAt {
+    fn update(&mut self, info: &runner::ProgressInfo) -> bool {
+        info.step < self.0
+    }
+}
+
+/// Interrupted after a checkpoint and resumed, the channel ends bit-identical to an uninterrupted
+/// run, with the same counts (the buffer lives in the particles, the counters in RunState).
+#[test]
+fn resume_with_inflow_is_bit_identical() {
+    let mut c = case("channel_2d.toml", None, Some(0.4));
+    c.run.checkpoint_every_steps = 50;
+    let full = tmpdir("inflow-full");
+    let part = tmpdir("inflow-part");
+    let a = runner::run(&c, &full, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed");
+    let stop = a.steps / 2 + 7; // not a multiple of the checkpoint interval
+    let b = runner::run(&c, &part, false, &mut StopAt(stop)).unwrap();
+    assert_eq!(b.status, "interrupted");
+    let r = runner::run(&c, &part, true, &mut ()).unwrap();
+    assert_eq!(r.status, "completed");
+    assert_eq!(a.steps, r.steps);
+    for s in [&a, &b, &r] {
+        assert_eq!(s.mass_balance.balance_error, 0, "{:?}", s.mass_balance);
+    }
+    assert!(a.mass_balance.injected > 0);
+    assert_eq!(
+        serde_json::to_string(&a.mass_balance).unwrap(),
+        serde_json::to_string(&r.mass_balance).unwrap()
+    );
+    for f in ["probes.csv", "steps.csv"] {
+        let x = std::fs::read_to_string(full.join(f)).unwrap();
+        let y = std::fs::read_to_string(part.join(f)).unwrap();
+        assert_eq!(x, y, "{f} differs after resume");
+    }
+    let last = |d: &std::path::Path| {
+        let mut v: Vec<_> = std::fs::read_dir(d.join("snapshots"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        v.sort();
+        std::fs::read(v.last().unwrap()).unwrap()
+    };
+    assert_eq!(last(&full), last(&part), "final snapshots differ");
+}
