@@ -43,10 +43,8 @@ from validation.common import (
 )
 
 SPACINGS = [0.04, 0.055]
-#: The runs close the tank roof (z_max becomes a wall at z = 1 m, above the water everywhere in
-#: the experiment except for the impact jet): with the roof open as in cases/spheric_test2.toml
-#: the run panics when the first splash particle leaves the domain (Particles::retain asserts,
-#: docs/validation.md "Solver bug found").
+#: Optional closed roof (z_max a wall at z = 1 m); not used: with it the walls leak 16-18 % of the
+#: water in 2 s (docs/validation.md), with the open roof of the case 0.2 %.
 LID = {"tank": {"walls": ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"]}}
 QUICK = (0.055, 1.0)
 T_WINDOW = 2.0
@@ -112,9 +110,7 @@ def main(quick: bool = False) -> dict:
     metrics, sims = {}, {}
     for dx, t_end in runs:
         run_dir = RESULTS / "spheric_test2" / f"dx{dx}"
-        summary = run_case(
-            CASES / "spheric_test2.toml", run_dir, spacing=dx, t_end=t_end, edits=LID
-        )
+        summary = run_case(CASES / "spheric_test2.toml", run_dir, spacing=dx, t_end=t_end)
         pr = read_csv(run_dir / "probes.csv")
         sims[dx] = pr
         fx = pr["F_box_fx"]
