@@ -353,3 +353,46 @@ fn resume_with_inflow_is_bit_identical() {
     };
     assert_eq!(last(&full), last(&part), "final snapshots differ");
 }
+
+/// 3D: a short channel with side walls, a constant inlet and an outlet runs, injects at the
+/// prescribed rate (wet rows x u / dx particles per second, to within one particle per row) and
+/// balances exactly.
+#[test]
+fn three_dimensional_inlet_injects_at_the_prescribed_rate() {
+    let text = r#"
+name = "channel_3d"
+dimension = 3
+spacing = 0.02
+end_time = 0.2
+output_interval = 0.1
+
+[tank]
+min = [0.0, 0.0, 0.0]
+max = [0.3, 0.1, 0.2]
+walls = ["z_min", "y_min", "y_max"]
+
+[[inlet]]
+name = "west"
+face = "x_min"
+eta = 0.06
+u = 0.5
+
+[[outlet]]
+name = "east"
+face = "x_max"
+"#;
+    let c = tsph_run::validate::parse_case(text, "channel_3d.toml").unwrap();
+    let dir = tmpdir("channel3d");
+    let s = runner::run(&c, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let m = &s.mass_balance;
+    assert_eq!(m.balance_error, 0, "{m:?}");
+    // Rows below eta: z = 0.01, 0.03, 0.05 (3) x y = 0.01 .. 0.09 (5) = 15 rows.
+    let rows = 15.0;
+    let expected = rows * 0.5 * s.simulated_seconds / 0.02;
+    assert!(
+        (m.injected as f64 - expected).abs() <= rows,
+        "injected {} vs {expected}",
+        m.injected
+    );
+}
