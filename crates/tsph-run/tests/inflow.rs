@@ -32,7 +32,8 @@ fn explore() {
         t0.elapsed().as_secs_f64()
     );
     println!("{}", serde_json::to_string(&s.mass_balance).unwrap());
-    for name in ["h_020", "h_040", "p_bed_030"] {
+    let table = tsph_io::Table::read_csv(&dir.join("probes.csv")).unwrap();
+    for name in table.columns.iter().skip(1) {
         let p = probe(&dir, name);
         let v: Vec<String> = p
             .iter()
@@ -395,4 +396,68 @@ face = "x_max"
         "injected {} vs {expected}",
         m.injected
     );
+}
+
+/// A rising then falling level: the buffer follows eta(t) (rows start when eta rises past their
+/// centre and are dropped when it falls below), the injection follows the wet rows, and the
+/// balance stays exact.
+#[test]
+fn a_varying_hydrograph_is_followed_and_balances() {
+    let dir = tmpdir("varying");
+    // eta: 0.03 m -> 0.08 m at 0.2 s -> 0.03 m at 0.4 s (dx = 0.01: 3 -> 8 -> 3 wet rows).
+    let mut csv = String::from("time,eta,u\n");
+    for k in 0..=40 {
+        let t = k as f64 * 0.01;
+        let eta = 0.03 + 0.05 * (1.0 - (t - 0.2).abs() / 0.2);
+        csv += &format!("{t},{eta},1.0\n");
+    }
+    std::fs::write(dir.join("channel_2d_hydrograph.csv"), &csv).unwrap();
+    let base = std::fs::read_to_string(common::repo().join("cases/channel_2d.toml")).unwrap();
+    let path = dir.join("case.toml");
+    std::fs::write(&path, base.replace("end_time = 1.5", "end_time = 0.4")).unwrap();
+    let c = tsph_run::validate::load_case(&path).unwrap();
+    let mut buffer_rows = Vec::new();
+    let b = tsph_run::build::build(&c);
+    let rows_of = |p: &tsph_core::particles::Particles| {
+        let mut z: Vec<i64> = (0..p.len())
+            .filter(|&i| p.kind[i] == tsph_core::particles::Kind::Inflow)
+            .map(|i| (p.pos[i].z / 0.01).floor() as i64)
+            .collect();
+        z.sort();
+        z.dedup();
+        z.len()
+    };
+    buffer_rows.push(rows_of(&b.particles));
+    let s = runner::run(&c, &dir.join("out"), false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    assert_eq!(s.mass_balance.balance_error, 0, "{:?}", s.mass_balance);
+    // The state at the end: read the buffer rows from the last snapshot (eta(0.4) = 0.03 m, but
+    // the snapshot is written after the last step, before the next update, so rows filled for
+    // eta(t_last) = 0.03 + a little are present: 3 or 4).
+    let pvd = std::fs::read_to_string(dir.join("out/particles.pvd")).unwrap();
+    let mut peak = 0;
+    for rel in pvd
+        .split("file=\"")
+        .skip(1)
+        .filter_map(|r| r.split('"').next())
+    {
+        let snap = tsph_io::vtu::read_snapshot_arrays(&dir.join("out").join(rel)).unwrap();
+        let mut z: Vec<i64> = (0..snap.kind.len())
+            .filter(|&i| snap.kind[i] == 2)
+            .map(|i| (snap.points[i][2] / 0.01).floor() as i64)
+            .collect();
+        z.sort();
+        z.dedup();
+        peak = peak.max(z.len());
+        buffer_rows.push(z.len());
+    }
+    assert_eq!(buffer_rows[0], 3, "{buffer_rows:?}");
+    assert!(peak >= 7, "{buffer_rows:?}");
+    assert!(*buffer_rows.last().unwrap() <= 4, "{buffer_rows:?}");
+    // Injected ~ integral of the wet rows x u / dx: rows(t) = ceil-ish(eta / dx); the mean of
+    // eta over [0, 0.4] is 0.055 m, so about 5.5 rows x 1 m/s x 0.4 s / 0.01 m = 220 particles
+    // (row rounding: +-1 row -> +-40).
+    let inj = s.mass_balance.injected as f64;
+    println!("buffer rows per snapshot {buffer_rows:?}, injected {inj}");
+    assert!((inj - 220.0).abs() <= 40.0, "injected {inj}");
 }
