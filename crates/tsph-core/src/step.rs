@@ -183,6 +183,20 @@ pub fn choose_dt(parts: &Particles, params: &SolverParams) -> f64 {
     dt
 }
 
+/// The step to take when `remaining` (s) is left to a time that must be hit exactly: the
+/// natural step, or, within two natural steps of the target, half the remaining time and then the
+/// rest. So the last step is never much shorter than the natural one: a tiny dt would blow up the
+/// density-error term alpha (rho0 - rho)/dt^2 of the PPE.
+pub fn land_softly(natural: f64, remaining: f64) -> f64 {
+    if remaining >= 2.0 * natural {
+        natural
+    } else if remaining > natural {
+        0.5 * remaining
+    } else {
+        remaining.max(0.0)
+    }
+}
+
 pub fn fluid_speed_max(parts: &Particles) -> f64 {
     reduce::max(parts.len(), |i| {
         if parts.kind[i].moves() {
@@ -227,7 +241,8 @@ pub struct Solver {
     pub step: u64,
     /// Neighbour structures of the current configuration (valid when `fresh`).
     pub nb: Neighbourhood,
-    /// Upper bound on the next step's dt (s), e.g. the time left to the end of the run.
+    /// Time left (s) to an instant the next steps must hit exactly (the end of the run); the
+    /// step length approaches it with [`land_softly`]. Infinite: no such instant.
     pub dt_limit: f64,
     fresh: bool,
 }
@@ -269,7 +284,7 @@ impl Solver {
         let t_nb = t0.elapsed().as_secs_f64();
         let prm = &self.params;
         let kernel = prm.kernel();
-        let dt = choose_dt(parts, prm).min(self.dt_limit);
+        let dt = land_softly(choose_dt(parts, prm), self.dt_limit);
 
         // 3. Markers and wall velocities from u^n.
         let markers = Markers::build(parts, &self.nb.grid, &self.nb.fluid, &kernel);
@@ -394,5 +409,29 @@ impl Solver {
                 ppe: t_ppe - t_asm,
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::land_softly;
+
+    #[test]
+    fn the_last_steps_land_on_the_target_without_a_tiny_step() {
+        let natural = 1e-3;
+        let mut t = 0.0;
+        let end = 0.01234;
+        let mut steps = Vec::new();
+        while t < end - 1e-15 {
+            let dt = land_softly(natural, end - t);
+            steps.push(dt);
+            t += dt;
+        }
+        assert!((t - end).abs() < 1e-15);
+        assert!(
+            steps.iter().all(|&dt| dt >= 0.5 * natural && dt <= natural),
+            "{steps:?}"
+        );
+        assert_eq!(land_softly(natural, f64::INFINITY), natural);
     }
 }

@@ -242,6 +242,8 @@ pub fn run(
             solver.invalidate();
         }
         solver.refresh(&mut st.particles);
+        // Land on the end time exactly.
+        solver.dt_limit = end - st.time;
         let stats = match solver.step(&mut st.particles) {
             Ok(s) => s,
             Err(b) => {

@@ -44,23 +44,58 @@ pub fn load_case(path: &Path) -> Result<Case, CaseError> {
     parse_case(&text, &file)
 }
 
+/// The 1-based line of byte offset `at` in `text`, and the dotted key written on that line
+/// (`section.key`, from the nearest `[section]` / `[[section]]` header above), if the line is a
+/// `key = value` line. toml's serde errors carry the span of the offending value but not the key.
+fn key_at(text: &str, at: usize) -> (usize, Option<String>) {
+    let at = at.min(text.len());
+    let line_no = text[..at].matches('\n').count() + 1;
+    let lines: Vec<&str> = text.lines().collect();
+    let Some(line) = lines.get(line_no - 1) else {
+        return (line_no, None);
+    };
+    let key = line
+        .split_once('=')
+        .map(|(k, _)| k.trim().to_string())
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    let section = lines[..line_no - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').to_string());
+    let dotted = match (section, key) {
+        (Some(s), Some(k)) => Some(format!("{s}.{k}")),
+        (None, Some(k)) => Some(k),
+        (Some(s), None) => Some(s),
+        (None, None) => None,
+    };
+    (line_no, dotted)
+}
+
 /// Parse and check case text (`file` names it in messages).
 pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
+    // A syntax error first (the text is not TOML at all), then a schema error (a key of the
+    // wrong type, an unknown key or enum value): both name the key of the offending line.
+    let syntax = text.parse::<toml::Table>().err();
     let case: Case = toml::from_str(text).map_err(|e| {
-        let msg = e.message().to_string();
-        let line = e
-            .span()
-            .map(|s| {
-                format!(
-                    " (line {})",
-                    text[..s.start.min(text.len())].lines().count().max(1)
-                )
-            })
-            .unwrap_or_default();
-        let field = if msg.contains("unknown field") {
-            "unknown key"
+        let msg = match &syntax {
+            Some(_) => format!("not valid TOML: {}", e.message()),
+            None => e.message().to_string(),
+        };
+        let (line_no, key) = match e.span() {
+            Some(span) => key_at(text, span.start),
+            None => (0, None),
+        };
+        let line = if line_no > 0 {
+            format!(" (line {line_no})")
         } else {
-            "syntax"
+            String::new()
+        };
+        let field = match key {
+            Some(k) => k,
+            None if msg.contains("unknown field") => "unknown key".to_string(),
+            None => "syntax".to_string(),
         };
         CaseError::new(
             file,
@@ -434,4 +469,40 @@ pub fn apply_overrides(
         }
         e
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "name = \"t\"\ndimension = 2\nend_time = 1.0\noutput_interval = 0.1\n";
+    const BODY: &str = "[tank]\nmin = [0.0, 0.0]\nmax = [1.0, 1.0]\nwalls = [\"z_min\"]\n\n[[fluid]]\nname = \"w\"\nmin = [0.0, 0.0]\nmax = [0.5, 0.5]\n";
+
+    fn err(text: &str) -> CaseError {
+        parse_case(text, "case.toml").expect_err("must be refused")
+    }
+
+    #[test]
+    fn type_errors_name_the_key() {
+        let e = err(&format!("{HEAD}spacing = \"a\"\n{BODY}"));
+        assert_eq!(e.field, "spacing", "{e}");
+        assert!(e.message.contains("expected f64"), "{e}");
+        let e = err(&format!(
+            "{HEAD}spacing = 0.05\n[numerics]\nkernel = \"gauss\"\n{BODY}"
+        ));
+        assert_eq!(e.field, "numerics.kernel", "{e}");
+        assert!(e.message.contains("gauss"), "{e}");
+        let e = err(&format!(
+            "{HEAD}spacing = 0.05\n[numerics]\nalfa = 0.1\n{BODY}"
+        ));
+        assert_eq!(e.field, "numerics.alfa", "{e}");
+        assert!(e.message.contains("unknown field"), "{e}");
+    }
+
+    #[test]
+    fn a_valid_case_passes_and_a_negative_spacing_does_not() {
+        assert!(parse_case(&format!("{HEAD}spacing = 0.05\n{BODY}"), "c").is_ok());
+        let e = err(&format!("{HEAD}spacing = -0.05\n{BODY}"));
+        assert_eq!(e.field, "spacing");
+    }
 }
