@@ -27,12 +27,10 @@ from tsunamisph.errors import InputError
 DATA = Path(__file__).resolve().parent / "data" / "demo_merewether"
 CONFIG = DATA / "prepare.toml"
 
-#: Simulated time (s) and snapshot interval (s) of the full demo. 0.6 s (not "a few seconds"):
-#: at t = 0.7 s a particle leaves the domain and the removal panics in tsph-core
-#: (Particles::retain, see docs/case-reference-model.md); raise this once that is fixed (the run
-#: goes at about 0.022 simulated s per wall-clock s on 2 cores: 3 s take about 2.5 minutes).
-FULL_END_TIME = 0.6
-FULL_OUTPUT_INTERVAL = 0.2
+#: Simulated time (s) and snapshot interval (s) of the full demo: the 4 m block runs about 30 m
+#: inland in 5 s; the run goes at about 0.02 simulated s per wall-clock s on 2 cores.
+FULL_END_TIME = 5.0
+FULL_OUTPUT_INTERVAL = 0.5
 #: --tiny: spacing (m), simulated time (s), snapshot interval (s), region and water strip
 #: (EPSG:32756, like the bundled configuration: the east (sea) side of the clip).
 TINY_SPACING = 2.0
