@@ -5,7 +5,10 @@
 setup:
 	bash scripts/setup.sh
 
+# The demo ends with a photorealistic frame: Blender (bpy, ~374 MB) goes into .venv-blender
+# first; without it the demo still runs and says how to add the frame.
 demo: setup
+	.venv/bin/tsunamisph render --install-blender || echo "demo: Blender could not be installed; the photorealistic frame will be skipped"
 	.venv/bin/tsunamisph demo --out out/demo
 
 test: setup

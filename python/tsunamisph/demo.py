@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 
 from tsunamisph.errors import InputError
 
@@ -197,6 +198,27 @@ def _clear(folder: Path, marker: str) -> None:
         shutil.rmtree(folder)
 
 
+def _photoreal_frame(run_dir: Path, prep: Path, console: Console) -> None:
+    """One small photorealistic frame (Blender Cycles) of the last snapshot; without bpy a note
+    names the install command (`make demo` installs it first)."""
+    from tsunamisph.render.api import DEMO_SAMPLES, DEMO_SIZE, render_run
+
+    console.print("[bold]demo[/bold] photorealistic frame (Blender Cycles, small)")
+    try:
+        render_run(
+            run_dir,
+            console=console,
+            size=DEMO_SIZE,
+            samples=DEMO_SAMPLES,
+            model_dir=prep,
+            what="photoreal",
+            snapshots="last",
+            cameras=["oblique"],
+        )
+    except InputError as exc:
+        console.print(f"[yellow]no photorealistic frame[/yellow]: {escape(exc.format())}")
+
+
 def run_demo(
     out: str | Path,
     *,
@@ -268,6 +290,8 @@ def run_demo(
         pictures = sorted((run_dir / "render").rglob("*.png"))
         picture = pictures[-1] if pictures else None
         (run_dir / "render" / "demo.json").write_text(json.dumps(manifest, default=str))
+        if not tiny:
+            _photoreal_frame(run_dir, prep, console)
     except InputError as exc:
         console.print(f"[yellow]no picture[/yellow]: {exc.format()}")
     except ModuleNotFoundError as exc:
