@@ -38,3 +38,98 @@ pub fn probe(dir: &Path, name: &str) -> Vec<(f64, f64)> {
         .unwrap_or_else(|| panic!("no column {name}"));
     t.rows.iter().map(|r| (r[0], r[k])).collect()
 }
+
+/// Write an (n, 3) float64 .npy file.
+pub fn write_f64(path: &Path, rows: &[[f64; 3]]) {
+    use npyz::WriterBuilder;
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[rows.len() as u64, 3])
+        .writer(f)
+        .begin_nd()
+        .unwrap();
+    w.extend(rows.iter().flatten().copied()).unwrap();
+    w.finish().unwrap();
+}
+
+/// Write an (n,) int32 .npy file.
+pub fn write_i32(path: &Path, v: &[i32]) {
+    use npyz::WriterBuilder;
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[v.len() as u64])
+        .writer(f)
+        .begin_nd()
+        .unwrap();
+    w.extend(v.iter().copied()).unwrap();
+    w.finish().unwrap();
+}
+
+/// Read an (n, 3) float64 .npy file.
+pub fn read_rows(path: &Path) -> Vec<[f64; 3]> {
+    let f = std::fs::File::open(path).unwrap();
+    let v: Vec<f64> = npyz::NpyFile::new(std::io::BufReader::new(f))
+        .unwrap()
+        .into_vec()
+        .unwrap();
+    v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+/// The arrays of a prepared model folder (docs/formats.md), as `tsunamisph prepare` writes them.
+#[derive(Default)]
+pub struct ModelArrays {
+    /// Boundary (wall) particle positions.
+    pub pos: Vec<[f64; 3]>,
+    /// Nearest point on the true wall surface of each boundary particle.
+    pub surface_point: Vec<[f64; 3]>,
+    /// Outward unit normal of the surface at that point.
+    pub normal: Vec<[f64; 3]>,
+    /// Index into model.json `bodies` of each boundary particle.
+    pub body: Vec<i32>,
+    /// Water particle positions (written with zero velocity).
+    pub fluid: Vec<[f64; 3]>,
+}
+
+impl ModelArrays {
+    pub fn push_wall(&mut self, x: [f64; 3], surface_point: [f64; 3], normal: [f64; 3], body: i32) {
+        self.pos.push(x);
+        self.surface_point.push(surface_point);
+        self.normal.push(normal);
+        self.body.push(body);
+    }
+}
+
+/// Write `dir/model/{boundary,fluid}/*.npy` and `dir/model/model.json`: `json` (an object) gets
+/// the format, version, dimension 3, `n_boundary` and `n_fluid` filled in.
+pub fn write_model_folder(dir: &Path, m: &ModelArrays, mut json: serde_json::Value) {
+    let b = dir.join("model/boundary");
+    let f = dir.join("model/fluid");
+    std::fs::create_dir_all(&b).unwrap();
+    std::fs::create_dir_all(&f).unwrap();
+    write_f64(&b.join("position.npy"), &m.pos);
+    write_f64(&b.join("surface_point.npy"), &m.surface_point);
+    write_f64(&b.join("normal.npy"), &m.normal);
+    write_i32(&b.join("body.npy"), &m.body);
+    write_f64(&f.join("position.npy"), &m.fluid);
+    write_f64(&f.join("velocity.npy"), &vec![[0.0; 3]; m.fluid.len()]);
+    let o = json.as_object_mut().expect("model.json must be an object");
+    o.insert("format".into(), "tsunamisph-model".into());
+    o.insert("version".into(), 1.into());
+    o.insert("dimension".into(), 3.into());
+    o.insert("n_boundary".into(), m.pos.len().into());
+    o.insert("n_fluid".into(), m.fluid.len().into());
+    std::fs::write(dir.join("model/model.json"), json.to_string()).unwrap();
+}
+
+/// The snapshot files of a run folder, in time order.
+pub fn snapshots(run: &Path) -> Vec<PathBuf> {
+    let mut snaps: Vec<_> = std::fs::read_dir(run.join("snapshots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "vtu"))
+        .collect();
+    snaps.sort();
+    snaps
+}

@@ -5,7 +5,7 @@
 //! that a broken model is refused with one clear message.
 mod common;
 
-use npyz::WriterBuilder;
+use common::{read_rows, write_f64, ModelArrays};
 use std::path::Path;
 use tsph_run::validate;
 
@@ -20,30 +20,6 @@ const B_MAX: [f64; 3] = [0.7, 0.35, 0.5];
 /// Water depth (m).
 const H: f64 = 0.35;
 
-fn write_f64(path: &Path, rows: &[[f64; 3]]) {
-    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
-    let mut w = npyz::WriteOptions::new()
-        .default_dtype()
-        .shape(&[rows.len() as u64, 3])
-        .writer(f)
-        .begin_nd()
-        .unwrap();
-    w.extend(rows.iter().flatten().copied()).unwrap();
-    w.finish().unwrap();
-}
-
-fn write_i32(path: &Path, v: &[i32]) {
-    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
-    let mut w = npyz::WriteOptions::new()
-        .default_dtype()
-        .shape(&[v.len() as u64])
-        .writer(f)
-        .begin_nd()
-        .unwrap();
-    w.extend(v.iter().copied()).unwrap();
-    w.finish().unwrap();
-}
-
 fn c(i: i64) -> f64 {
     (i as f64 + 0.5) * DX
 }
@@ -55,7 +31,7 @@ fn in_building(x: [f64; 3]) -> bool {
 /// Write the model folder; returns (n_boundary, n_fluid).
 fn write_model(dir: &Path, spacing: f64) -> (usize, usize) {
     let n = |v: f64| (v / DX).round() as i64;
-    let (mut pos, mut sp, mut nor, mut body) = (vec![], vec![], vec![], vec![]);
+    let mut m = ModelArrays::default();
     // Floor: 3 layers below z = 0, body 0 "terrain".
     for k in -3..0 {
         for j in n(-LAT)..n(LY + LAT) {
@@ -64,10 +40,7 @@ fn write_model(dir: &Path, spacing: f64) -> (usize, usize) {
                 if in_building([x[0], x[1], 0.5 * DX]) {
                     continue; // the building's sites (it reaches below the floor)
                 }
-                pos.push(x);
-                sp.push([x[0], x[1], 0.0]);
-                nor.push([0.0, 0.0, 1.0]);
-                body.push(0);
+                m.push_wall(x, [x[0], x[1], 0.0], [0.0, 0.0, 1.0], 0);
             }
         }
     }
@@ -96,48 +69,32 @@ fn write_model(dir: &Path, spacing: f64) -> (usize, usize) {
                 q[a] = if s > 0.0 { B_MAX[a] } else { B_MIN[a] };
                 let mut nv = [0.0; 3];
                 nv[a] = s;
-                pos.push(x);
-                sp.push(q);
-                nor.push(nv);
-                body.push(1);
+                m.push_wall(x, q, nv, 1);
             }
         }
     }
     // Water: the tank interior up to H, outside the building, at rest.
-    let mut fluid = vec![];
     for k in 0..n(H) {
         for j in 0..n(LY) {
             for i in 0..n(LX) {
                 let x = [c(i), c(j), c(k)];
                 if !in_building(x) {
-                    fluid.push(x);
+                    m.fluid.push(x);
                 }
             }
         }
     }
-    let b = dir.join("model/boundary");
-    let f = dir.join("model/fluid");
-    std::fs::create_dir_all(&b).unwrap();
-    std::fs::create_dir_all(&f).unwrap();
-    write_f64(&b.join("position.npy"), &pos);
-    write_f64(&b.join("surface_point.npy"), &sp);
-    write_f64(&b.join("normal.npy"), &nor);
-    write_i32(&b.join("body.npy"), &body);
-    write_f64(&f.join("position.npy"), &fluid);
-    write_f64(&f.join("velocity.npy"), &vec![[0.0; 3]; fluid.len()]);
     let json = serde_json::json!({
-        "format": "tsunamisph-model", "version": 1, "crs": "EPSG:6677",
-        "origin": [0.0, 0.0, 0.0], "spacing": spacing, "dimension": 3, "layers": 3,
+        "crs": "EPSG:6677", "origin": [0.0, 0.0, 0.0], "spacing": spacing, "layers": 3,
         "bounds": [[-LAT, -LAT, -3.0 * DX], [LX + LAT, LY + LAT, B_MAX[2]]],
         "bodies": [
             {"id": 0, "name": "terrain", "kind": "terrain"},
             {"id": 1, "name": "bldg-000001", "kind": "building", "height": 0.5,
              "ground": 0.0, "base": -0.15, "top": 0.5}
-        ],
-        "n_boundary": pos.len(), "n_fluid": fluid.len()
+        ]
     });
-    std::fs::write(dir.join("model/model.json"), json.to_string()).unwrap();
-    (pos.len(), fluid.len())
+    common::write_model_folder(dir, &m, json);
+    (m.pos.len(), m.fluid.len())
 }
 
 /// The case, next to the model folder `prep/` (relative path).
@@ -204,11 +161,7 @@ fn model_walls_hold_still_water() {
     assert_eq!(s.n_fluid, nf);
 
     // No leak: every fluid particle above the floor surface and outside the building.
-    let mut snaps: Vec<_> = std::fs::read_dir(out.join("snapshots"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    snaps.sort();
+    let snaps = common::snapshots(&out);
     let last = tsph_io::vtu::read_snapshot_arrays(snaps.last().unwrap()).unwrap();
     let (mut below, mut inside, mut zmin) = (0, 0, f64::INFINITY);
     for (p, k) in last.points.iter().zip(&last.kind) {
@@ -292,13 +245,4 @@ fn broken_models_are_refused_with_one_message() {
     let e = validate::load_case(&case_path).unwrap_err();
     assert!(e.file.ends_with("body.npy"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
-}
-
-fn read_rows(path: &Path) -> Vec<[f64; 3]> {
-    let f = std::fs::File::open(path).unwrap();
-    let v: Vec<f64> = npyz::NpyFile::new(std::io::BufReader::new(f))
-        .unwrap()
-        .into_vec()
-        .unwrap();
-    v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
 }
