@@ -10,6 +10,9 @@ Runs (temporary case copies with ``numerics.alpha`` changed, in validation/resul
 - 2D dam break (cases/dam_break_2d.toml as in validation/dam_break_2d.py, dx = L/20, 0.4 s):
   volume drift at the end, a violent flow where the density error accumulates; pressure noise of
   the right-wall probe: std of p - (its 11-sample running mean) over 0.25 s <= t <= 0.4 s.
+
+A run that goes unstable (``U_UNSTABLE``) is evaluated and plotted only before the onset; its
+status, end time, onset time and removed particles are recorded with the metrics.
 """
 
 from __future__ import annotations
@@ -33,6 +36,31 @@ ALPHAS = [0.0, 0.01, 1.0]
 SW = (0.02, 3.0, 0.5)  # spacing, t_end, depth
 SW_QUICK = (0.04, 1.0, 0.5)
 DB = (0.146 / 20, 0.4)
+#: u_max (m/s) above which a run counts as unstable: every metric is taken before the first step
+#: beyond it (a run that blows up is stopped by the solver with huge pressures and speeds, and
+#: those must not enter the noise). Still water: 1 m/s (the spurious noise is 0.1-0.4 m/s);
+#: dam break: 5 m/s (the surge front runs at about 2.4 m/s).
+U_UNSTABLE = {"still_water": 1.0, "dam_break": 5.0}
+
+
+def stable_part(run_dir, st: dict, pr: dict, u_lim: float) -> tuple[dict, dict, dict]:
+    """steps.csv / probes.csv cut before the first step with u_max > u_lim, and the run's status,
+    end time, removed particles and that onset time (nan if never)."""
+    import json
+
+    summ = json.loads((run_dir / "summary.json").read_text())
+    bad = st["u_max"] > u_lim
+    t_bad = float(st["time"][np.argmax(bad)]) if bad.any() else float("nan")
+    info = {
+        "status": summ["status"],
+        "t_reached": float(st["time"][-1]),
+        "n_removed": int(summ.get("n_removed", 0)),
+        "t_unstable": t_bad,
+    }
+    if bad.any():
+        st = {k: v[st["time"] < t_bad] for k, v in st.items()}
+        pr = {k: v[pr["time"] < t_bad] for k, v in pr.items()}
+    return st, pr, info
 
 
 def still_water(alpha: float, quick: bool) -> tuple[dict, dict]:
@@ -46,9 +74,11 @@ def still_water(alpha: float, quick: bool) -> tuple[dict, dict]:
         edits={"numerics": {"alpha": alpha}},
     )
     pr, st = read_csv(run_dir / "probes.csv"), read_csv(run_dir / "steps.csv")
+    st, pr, info = stable_part(run_dir, st, pr, U_UNSTABLE["still_water"])
     win = pr["time"] >= 0.5 * t_end
     p_ref = RHO0 * G * depth
     m = {
+        **info,
         "steps": int(st["step"][-1]),
         "volume_drift_final": float(st["volume_drift"][-1]),
         "volume_drift_maxabs": float(np.max(np.abs(st["volume_drift"]))),
@@ -70,10 +100,12 @@ def dam_break(alpha: float) -> tuple[dict, dict]:
         edits={"numerics": {"alpha": alpha}, "tank": {"max": [TANK_X, 0.438]}},
     )
     pr, st = read_csv(run_dir / "probes.csv"), read_csv(run_dir / "steps.csv")
+    st, pr, info = stable_part(run_dir, st, pr, U_UNSTABLE["dam_break"])
     p = pr["p_right_wall"]
     smooth = np.convolve(p, np.ones(11) / 11, mode="same")
     win = (pr["time"] >= 0.25) & (pr["time"] <= 0.4)
     m = {
+        **info,
         "steps": int(st["step"][-1]),
         "volume_drift_final": float(st["volume_drift"][-1]),
         "volume_drift_maxabs": float(np.max(np.abs(st["volume_drift"]))),
@@ -94,7 +126,8 @@ def main(quick: bool = False) -> dict:
             f"alpha={a} still water 2D: {m['steps']} steps, volume drift final "
             f"{100 * m['volume_drift_final']:+.3f} % (max |.| {100 * m['volume_drift_maxabs']:.3f} "
             f"%), floor p std {m['p_std']:.1f} Pa, mean error {m['p_error_pct']:+.2f} %, PPE "
-            f"{m['ppe_iterations_mean']:.1f} it",
+            f"{m['ppe_iterations_mean']:.1f} it; status {m['status']} at t = {m['t_reached']:.3f} "
+            f"s, unstable from {m['t_unstable']:.3f} s, {m['n_removed']} particles removed",
             flush=True,
         )
         m, d = dam_break(a)
@@ -104,7 +137,8 @@ def main(quick: bool = False) -> dict:
             f"alpha={a} dam break 2D L/20: {m['steps']} steps, volume drift final "
             f"{100 * m['volume_drift_final']:+.3f} % (max |.| {100 * m['volume_drift_maxabs']:.3f} "
             f"%), wall-pressure noise {m['p_wall_noise_std']:.1f} Pa, PPE "
-            f"{m['ppe_iterations_mean']:.1f} it",
+            f"{m['ppe_iterations_mean']:.1f} it; status {m['status']} at t = {m['t_reached']:.3f} "
+            f"s, unstable from {m['t_unstable']:.3f} s, {m['n_removed']} particles removed",
             flush=True,
         )
     plt = figure()
@@ -117,6 +151,7 @@ def main(quick: bool = False) -> dict:
     ax[0].set(xlabel="step", ylabel="volume drift (%)", title="still water 2D: volume drift")
     ax[1].axhline(RHO0 * G * 0.5, color="k", ls="--", lw=0.8, label="rho0 g H")
     ax[1].set(xlabel="t (s)", ylabel="p_bottom (Pa)", title="still water 2D: floor pressure")
+    ax[1].set_ylim(0.0, 4.0 * RHO0 * G * 0.5)
     ax[2].set(xlabel="t (s)", ylabel="volume drift (%)", title="2D dam break L/20: volume drift")
     for x in ax:
         x.grid(alpha=0.3)

@@ -88,24 +88,54 @@ def spheric(m: dict) -> str:
                 f"{r['wall_clock_s']:.0f} | {r['force_fx_peak_abs']:.0f} N at "
                 f"{r['force_fx_peak_time']:.3f} s |"
             )
+    leaks = [(r["dx"], r["leak"]) for r in m.values() if isinstance(r, dict) and "leak" in r]
+    if leaks:
+        rows += [
+            "",
+            "| dx (m) | fluid below the floor | behind the x walls | beyond the y walls | above "
+            "z = 1 m | inside the box |",
+            "|---|---|---|---|---|---|",
+        ]
+        for dx, k in leaks:
+            cells = " | ".join(
+                f"{k[f'{n}_max']}"
+                + (
+                    f" (t = {k[f'{n}_max_time']:.1f} s), up to {1000 * k[f'{n}_depth']:.0f} mm"
+                    if k[f"{n}_max"]
+                    else ""
+                )
+                for n in ("below_floor", "behind_x", "beyond_y", "above", "in_box")
+            )
+            rows.append(f"| {dx} | {cells} |")
     return "\n".join(rows)
 
 
 def alpha(m: dict) -> str:
     rows = [
         "| alpha | still water: volume drift final / max abs | floor p std (Pa) | floor p error | "
-        "PPE it | dam break L/20: volume drift final / max abs | wall p noise (Pa) | PPE it |",
-        "|---|---|---|---|---|---|---|---|",
+        "PPE it | still water: status | dam break L/20: volume drift final / max abs | "
+        "wall p noise (Pa) | PPE it | dam break: status |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
+
+    def status(r: dict) -> str:
+        s = f"{r.get('status', '')}, {r.get('t_reached', float('nan')):.3g} s"
+        if r.get("t_unstable", float("nan")) == r.get("t_unstable"):
+            s += f", unstable from {r['t_unstable']:.3g} s"
+        if r.get("n_removed"):
+            s += f", {r['n_removed']} removed"
+        return s
+
     for a, s in m.get("still_water_2d", {}).items():
         d = m.get("dam_break_2d", {}).get(a, {})
         rows.append(
             f"| {a} | {100 * s['volume_drift_final']:+.3f} % / {100 * s['volume_drift_maxabs']:.3f}"
             f" % | {s['p_std']:.1f} | {s['p_error_pct']:+.2f} % | {s['ppe_iterations_mean']:.0f} | "
+            f"{status(s)} | "
             f"{100 * d.get('volume_drift_final', float('nan')):+.3f} % / "
             f"{100 * d.get('volume_drift_maxabs', float('nan')):.3f} % | "
             f"{d.get('p_wall_noise_std', float('nan')):.1f} | "
-            f"{d.get('ppe_iterations_mean', float('nan')):.0f} |"
+            f"{d.get('ppe_iterations_mean', float('nan')):.0f} | {status(d)} |"
         )
     return "\n".join(rows)
 
@@ -115,6 +145,7 @@ def main() -> None:
         ("still_water", still_water),
         ("dam_break_2d", dam_break),
         ("spheric_test2", spheric),
+        ("spheric_test2_lid", spheric),
         ("alpha", alpha),
     ]:
         m = _load(check)

@@ -43,9 +43,13 @@ from validation.common import (
 )
 
 SPACINGS = [0.04, 0.055]
-#: Optional closed roof (z_max a wall at z = 1 m); not used: with it the walls leak 16-18 % of the
-#: water in 2 s (docs/validation.md), with the open roof of the case 0.2 %.
+#: Closed roof (z_max a wall at z = 1 m): ``python -m validation.spheric_test2 --lid`` (results in
+#: validation/results/spheric_test2_lid/, plot spheric_test2_lid.png). Before 55da4dc the walls
+#: leaked 16-18 % of the water in 2 s with it (docs/validation.md).
 LID = {"tank": {"walls": ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"]}}
+#: The tank and the box obstacle of the case (m), for the leak diagnosis of the snapshots.
+TANK = (np.array([0.0, 0.0, 0.0]), np.array([3.22, 1.0, 1.0]))
+BOX = (np.array([0.6635, 0.295, 0.0]), np.array([0.8245, 0.698, 0.161]))
 QUICK = (0.055, 1.0)
 T_WINDOW = 2.0
 #: numerical probe -> (data column, unit threshold, mode)
@@ -104,13 +108,56 @@ def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> 
     }
 
 
-def main(quick: bool = False) -> dict:
+def leak_diagnosis(run_dir) -> dict:
+    """Fluid particles where the walls should keep them out, over every snapshot (by their
+    centres): below the floor (z < 0), behind the x walls, beyond the side walls (y), above
+    z = 1 m, inside the box obstacle. For each: the largest count over the snapshots and its time,
+    and the largest depth (m) behind the wall face (inside the box: to its nearest face)."""
+    from validation.common import read_snapshot, snapshots
+
+    lo, hi = TANK
+    blo, bhi = BOX
+    names = ("below_floor", "behind_x", "beyond_y", "above", "in_box")
+    worst = {k: (0, float("nan")) for k in names}
+    deepest = dict.fromkeys(names, 0.0)
+    for snap in snapshots(run_dir):
+        d = read_snapshot(snap)
+        x = d["points"][np.asarray(d["kind"]) == 0]
+        inb = np.all((x > blo) & (x < bhi), axis=1)
+        depth = {
+            "below_floor": lo[2] - x[:, 2],
+            "behind_x": np.maximum(lo[0] - x[:, 0], x[:, 0] - hi[0]),
+            "beyond_y": np.maximum(lo[1] - x[:, 1], x[:, 1] - hi[1]),
+            "above": x[:, 2] - hi[2],
+            "in_box": np.where(inb, np.min(np.minimum(x - blo, bhi - x), axis=1), -1.0),
+        }
+        for k, dep in depth.items():
+            n = int(np.sum(dep > 0))
+            if n > worst[k][0]:
+                worst[k] = (n, d["time"])
+            if n:
+                deepest[k] = max(deepest[k], float(dep.max()))
+    out = {f"{k}_max": n for k, (n, _) in worst.items()}
+    out.update({f"{k}_max_time": t for k, (_, t) in worst.items()})
+    out.update({f"{k}_depth": v for k, v in deepest.items()})
+    out["n_snapshots"] = len(snapshots(run_dir))
+    return out
+
+
+def main(quick: bool = False, lid: bool = False) -> dict:
     exp = load_experiment()
     runs = [QUICK] if quick else [(dx, T_WINDOW) for dx in SPACINGS]
+    check = "spheric_test2_lid" if lid else "spheric_test2"
     metrics, sims = {}, {}
     for dx, t_end in runs:
-        run_dir = RESULTS / "spheric_test2" / f"dx{dx}"
-        summary = run_case(CASES / "spheric_test2.toml", run_dir, spacing=dx, t_end=t_end)
+        run_dir = RESULTS / check / f"dx{dx}"
+        summary = run_case(
+            CASES / "spheric_test2.toml",
+            run_dir,
+            spacing=dx,
+            t_end=t_end,
+            edits=LID if lid else None,
+        )
         pr = read_csv(run_dir / "probes.csv")
         sims[dx] = pr
         fx = pr["F_box_fx"]
@@ -128,7 +175,9 @@ def main(quick: bool = False) -> dict:
             "force_fx_peak_abs": float(np.max(np.abs(fx))),
             "force_fx_peak_time": float(pr["time"][np.argmax(np.abs(fx))]),
             "probes": {},
+            "leak": leak_diagnosis(run_dir),
         }
+        print(f"SPHERIC 2 dx={dx} fluid outside the walls (max over snapshots): {m['leak']}")
         for name, (col, thr, mode) in PROBES.items():
             c = compare(pr["time"], pr[name], exp["time"], exp[col], thr, mode, t_end)
             c["data_column"] = col
@@ -164,10 +213,21 @@ def main(quick: bool = False) -> dict:
         ax.set(title=f"{name}", xlabel="t (s)", ylabel=unit)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("SPHERIC test 2 (Kleefsman et al. 2005)")
+    roof = "closed roof" if lid else "open roof"
+    fig.suptitle(f"SPHERIC test 2 (Kleefsman et al. 2005), {roof}")
     fig.tight_layout()
     PLOTS.mkdir(parents=True, exist_ok=True)
-    fig.savefig(PLOTS / "spheric_test2.png", dpi=110)
+    fig.savefig(PLOTS / f"{check}.png", dpi=110)
     plt.close(fig)
-    save_metrics("spheric_test2", metrics)
+    save_metrics(check, metrics)
     return metrics
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m validation.spheric_test2")
+    ap.add_argument("--lid", action="store_true", help="close the roof (z_max a wall)")
+    ap.add_argument("--quick", action="store_true", help="coarsest setting, smoke check")
+    a = ap.parse_args()
+    main(quick=a.quick, lid=a.lid)

@@ -111,6 +111,64 @@ def plot(runs: dict, path) -> None:
     plt.close(fig)
 
 
+def noise_growth(run_dir) -> dict:
+    """The free-surface noise against time: per snapshot the mean and largest fluid speed of the
+    free-surface particles and of the interior ones."""
+    rows = []
+    for snap in snapshots(run_dir):
+        d = read_snapshot(snap)
+        m = d["kind"] == 0
+        speed = np.linalg.norm(d["velocity"][m], axis=1)
+        fs = d["free_surface"][m] == 1
+        rows.append(
+            (
+                d["time"],
+                float(speed[fs].mean()) if fs.any() else 0.0,
+                float(speed[fs].max()) if fs.any() else 0.0,
+                float(speed[~fs].mean()) if (~fs).any() else 0.0,
+                float(speed[~fs].max()) if (~fs).any() else 0.0,
+            )
+        )
+    a = np.array(rows)
+    names = ["time", "surface_mean", "surface_max", "interior_mean", "interior_max"]
+    return {n: a[:, i].tolist() for i, n in enumerate(names)}
+
+
+def plot_noise(runs: dict, path) -> None:
+    """Mean speed of the free-surface and the interior particles in every snapshot, and u_max of
+    steps.csv averaged over 0.25 s bins, against time."""
+    plt = figure()
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
+    for name, (run_dir, m) in runs.items():
+        g = m["noise_growth"]
+        (ln,) = ax[0].plot(
+            g["time"], g["surface_mean"], "o-", ms=3, lw=0.8, label=f"{name} surface"
+        )
+        ax[0].plot(
+            g["time"],
+            g["interior_mean"],
+            "s--",
+            ms=3,
+            lw=0.8,
+            color=ln.get_color(),
+            label=f"{name} interior",
+        )
+        st = read_csv(run_dir / "steps.csv")
+        edges = np.arange(0.0, st["time"][-1] + 0.25, 0.25)
+        idx = np.digitize(st["time"], edges)
+        mids = [0.5 * (edges[i - 1] + edges[i]) for i in np.unique(idx) if i < len(edges)]
+        means = [float(np.mean(st["u_max"][idx == i])) for i in np.unique(idx) if i < len(edges)]
+        ax[1].plot(mids, means, "o-", ms=3, lw=0.8, color=ln.get_color(), label=name)
+    ax[0].set(xlabel="t (s)", ylabel="mean speed (m/s)", title="snapshots: mean fluid speed")
+    ax[1].set(xlabel="t (s)", ylabel="u_max, 0.25 s mean (m/s)", title="largest fluid speed")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(quick: bool = False) -> dict:
     out = RESULTS / "still_water"
     metrics, runs = {}, {}
@@ -120,6 +178,7 @@ def main(quick: bool = False) -> dict:
         run_dir = out / f"{name}_dx{dx}"
         run_case(CASES / case, run_dir, spacing=dx, t_end=t_end)
         m = analyse(run_dir, depth, dx, t_end)
+        m["noise_growth"] = noise_growth(run_dir)
         metrics[name] = m
         runs[name] = (run_dir, m)
         print(
@@ -136,5 +195,6 @@ def main(quick: bool = False) -> dict:
         )
     PLOTS.mkdir(parents=True, exist_ok=True)
     plot(runs, PLOTS / "still_water.png")
+    plot_noise(runs, PLOTS / "still_water_noise.png")
     save_metrics("still_water", metrics)
     return metrics
