@@ -10,10 +10,12 @@
 //!
 //!   s = (x_i - x_w) . n,   u_n = u_i . n,   u_n <- max(u_n, min(0, (MIN_GAP dx - s) / dt))
 //!
-//! (x_w, n: nearest surface point and outward normal of the nearest wall particle). A particle
-//! already closer than the gap may not move further in; it is not pushed out. Tangential motion
-//! is untouched. The normal correction is not applied to particles farther than the kernel
-//! support from every wall.
+//! (x_w, n: nearest surface point and outward normal of a wall particle), for the nearest wall
+//! particle and for every wall particle within `PLANE_REACH` dx on whose fluid side (s >= 0) the
+//! particle is: at a concave corner both faces act, at a convex step edge the riser acts even
+//! when the nearest wall particle carries the step top's normal (where water crept behind
+//! risers in the stair-step test). A particle already closer than the gap may not move further
+//! in; it is not pushed out. Tangential motion is untouched.
 
 use crate::neighbours::NeighbourList;
 use crate::particles::{Kind, Particles};
@@ -24,6 +26,9 @@ use rayon::prelude::*;
 /// a lattice sits at 0.5).
 pub const MIN_GAP: f64 = 0.25;
 
+/// Wall particles closer than this many spacings contribute their plane as well as the nearest.
+pub const PLANE_REACH: f64 = 1.5;
+
 /// Apply the safeguard to the fluid velocities `vel` for a step of length dt.
 pub fn limit_wall_approach(
     parts: &Particles,
@@ -33,6 +38,7 @@ pub fn limit_wall_approach(
     dx: f64,
 ) {
     let gap = MIN_GAP * dx;
+    let reach2 = (PLANE_REACH * dx).powi(2);
     vel.par_iter_mut()
         .enumerate()
         .with_min_len(256)
@@ -41,23 +47,34 @@ pub fn limit_wall_approach(
                 return;
             }
             let xi = parts.pos[i];
-            let nearest = nl
-                .of(i)
-                .iter()
-                .map(|&j| j as usize)
-                .filter(|&j| parts.kind[j] == Kind::Wall)
-                .min_by(|&a, &b| {
-                    (xi - parts.pos[a])
-                        .length_squared()
-                        .total_cmp(&(xi - parts.pos[b]).length_squared())
-                });
-            let Some(d) = nearest else { return };
-            let n = parts.normal[d];
-            let s = (xi - parts.wall_point[d]).dot(n);
-            let un = u.dot(n);
-            let allowed = ((gap - s) / dt).min(0.0);
-            if un < allowed {
-                *u += (allowed - un) * n;
+            let walls = || {
+                nl.of(i)
+                    .iter()
+                    .map(|&j| j as usize)
+                    .filter(|&j| parts.kind[j] == Kind::Wall)
+            };
+            let Some(nearest) = walls().min_by(|&a, &b| {
+                (xi - parts.pos[a])
+                    .length_squared()
+                    .total_cmp(&(xi - parts.pos[b]).length_squared())
+            }) else {
+                return;
+            };
+            for d in walls() {
+                let n = parts.normal[d];
+                let s = (xi - parts.wall_point[d]).dot(n);
+                // The nearest wall's plane always; other planes within reach only where the
+                // particle is on their fluid side (at a convex step edge the nearest plane can
+                // be the step top while the particle sits beside the riser).
+                let near = (xi - parts.pos[d]).length_squared() < reach2;
+                if d != nearest && !(s >= 0.0 && near) {
+                    continue;
+                }
+                let un = u.dot(n);
+                let allowed = ((gap - s) / dt).min(0.0);
+                if un < allowed {
+                    *u += (allowed - un) * n;
+                }
             }
         });
 }
