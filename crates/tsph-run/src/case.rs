@@ -159,9 +159,9 @@ pub struct Numerics {
     /// Viscous number (-): dt <= visc_number h^2 / nu.
     pub visc_number: f64,
     /// Force number (-): dt <= force_number sqrt(h / g). The default 0.025 is a stability
-    /// limit found on the still-water tank: with 0.25 the free surface develops spurious
-    /// velocities up to 0.7 m/s in 0.5 m of water, with 0.025 they stay near 0.1 m/s
-    /// (docs/validation.md).
+    /// limit found on the still-water tank (0.5 m of water, dx = 0.02 m): with 0.25 the
+    /// free-surface speeds reach 0.7 m/s within a second; with 0.025 they are near 0.1 m/s in
+    /// the first second and still grow slowly, to about 0.25 m/s after 5 s (docs/validation.md).
     pub force_number: f64,
     /// PPE relative residual tolerance (-).
     pub ppe_tolerance: f64,
