@@ -62,6 +62,14 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         console.print(f"[red]error:[/red] {escape(exc.format())}", highlight=False)
         return 2
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.split(".")[0] == "tsunamisph":
+            raise
+        console.print(
+            f"[red]error:[/red] `tsunamisph {args.command}` needs the Python package "
+            f"'{exc.name}'; install it with: pip install -e '.[gis,render]'"
+        )
+        return 2
     except KeyboardInterrupt:
         console.print("[yellow]interrupted[/yellow]")
         return 130

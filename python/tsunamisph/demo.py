@@ -201,20 +201,11 @@ def _clear(folder: Path, marker: str) -> None:
 def _photoreal_frame(run_dir: Path, prep: Path, console: Console) -> None:
     """One small photorealistic frame (Blender Cycles) of the last snapshot; without bpy a note
     names the install command (`make demo` installs it first)."""
-    from tsunamisph.render.api import DEMO_SAMPLES, DEMO_SIZE, render_run
+    from tsunamisph.render.api import render_demo
 
     console.print("[bold]demo[/bold] photorealistic frame (Blender Cycles, small)")
     try:
-        render_run(
-            run_dir,
-            console=console,
-            size=DEMO_SIZE,
-            samples=DEMO_SAMPLES,
-            model_dir=prep,
-            what="photoreal",
-            snapshots="last",
-            cameras=["oblique"],
-        )
+        render_demo(run_dir, prep, console=console, what="photoreal")
     except InputError as exc:
         console.print(f"[yellow]no photorealistic frame[/yellow]: {escape(exc.format())}")
 

@@ -56,6 +56,46 @@ fn precondition(minv: &[f64], r: &[f64], z: &mut [f64]) {
         .for_each(|(z, (r, m))| *z = r * m);
 }
 
+/// How a solve begins: already done (b = 0, or the warm start meets the tolerance), or with
+/// the initial residual to iterate from.
+enum Start {
+    Done(SolveStats),
+    Iterate {
+        bnorm: f64,
+        minv: Vec<f64>,
+        r: Vec<f64>,
+        rel: f64,
+    },
+}
+
+fn start(a: &dyn LinearOperator, b: &[f64], x: &mut [f64], tol: f64) -> Start {
+    let bnorm = norm(b);
+    if bnorm == 0.0 {
+        x.par_iter_mut().for_each(|v| *v = 0.0);
+        return Start::Done(SolveStats {
+            iterations: 0,
+            residual: 0.0,
+            converged: true,
+        });
+    }
+    let mut r = vec![0.0; a.n_rows()];
+    residual(a, b, x, &mut r);
+    let rel = norm(&r) / bnorm;
+    if rel <= tol {
+        return Start::Done(SolveStats {
+            iterations: 0,
+            residual: rel,
+            converged: true,
+        });
+    }
+    Start::Iterate {
+        bnorm,
+        minv: inverse_diagonal(a),
+        r,
+        rel,
+    }
+}
+
 /// Jacobi-preconditioned BiCGSTAB (right preconditioning).
 pub fn bicgstab(
     a: &dyn LinearOperator,
@@ -65,26 +105,15 @@ pub fn bicgstab(
     max_iter: usize,
 ) -> SolveStats {
     let n = a.n_rows();
-    let bnorm = norm(b);
-    if bnorm == 0.0 {
-        x.par_iter_mut().for_each(|v| *v = 0.0);
-        return SolveStats {
-            iterations: 0,
-            residual: 0.0,
-            converged: true,
-        };
-    }
-    let minv = inverse_diagonal(a);
-    let mut r = vec![0.0; n];
-    residual(a, b, x, &mut r);
-    let mut rel = norm(&r) / bnorm;
-    if rel <= tol {
-        return SolveStats {
-            iterations: 0,
-            residual: rel,
-            converged: true,
-        };
-    }
+    let (bnorm, minv, mut r, mut rel) = match start(a, b, x, tol) {
+        Start::Done(stats) => return stats,
+        Start::Iterate {
+            bnorm,
+            minv,
+            r,
+            rel,
+        } => (bnorm, minv, r, rel),
+    };
     let r_hat = r.clone();
     let mut p = vec![0.0; n];
     let mut v = vec![0.0; n];
@@ -164,26 +193,15 @@ pub fn cg(
     max_iter: usize,
 ) -> SolveStats {
     let n = a.n_rows();
-    let bnorm = norm(b);
-    if bnorm == 0.0 {
-        x.par_iter_mut().for_each(|v| *v = 0.0);
-        return SolveStats {
-            iterations: 0,
-            residual: 0.0,
-            converged: true,
-        };
-    }
-    let minv = inverse_diagonal(a);
-    let mut r = vec![0.0; n];
-    residual(a, b, x, &mut r);
-    let mut rel = norm(&r) / bnorm;
-    if rel <= tol {
-        return SolveStats {
-            iterations: 0,
-            residual: rel,
-            converged: true,
-        };
-    }
+    let (bnorm, minv, mut r, mut rel) = match start(a, b, x, tol) {
+        Start::Done(stats) => return stats,
+        Start::Iterate {
+            bnorm,
+            minv,
+            r,
+            rel,
+        } => (bnorm, minv, r, rel),
+    };
     let mut z = vec![0.0; n];
     precondition(&minv, &r, &mut z);
     let mut p = z.clone();

@@ -5,6 +5,16 @@
 per-building table (GeoJSON + CSV), the gauges' time series and the evacuation-site table.
 """
 
-from tsunamisph.post.api import post_run
+from __future__ import annotations
+
+from typing import Any
 
 __all__ = ["post_run"]
+
+
+def post_run(*args: Any, **kwargs: Any) -> Any:
+    """See :func:`tsunamisph.post.api.post_run` (imported on first use: matplotlib and rasterio
+    would otherwise load with every CLI sub-command)."""
+    from tsunamisph.post.api import post_run as _post_run
+
+    return _post_run(*args, **kwargs)

@@ -7,8 +7,6 @@ from pathlib import Path
 
 from rich.console import Console
 
-from tsunamisph.post.api import post_run, print_report
-
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -21,6 +19,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    # Imported here so that other sub-commands do not load matplotlib and rasterio at start-up.
+    from tsunamisph.post.api import post_run, print_report
+
     result = post_run(args.run, maps=not args.no_maps)
     print_report(result, Console())
     return 0

@@ -6,8 +6,6 @@ import argparse
 
 from rich.console import Console
 
-from tsunamisph.prepare.pipeline import prepare
-
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
@@ -26,6 +24,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def main(args: argparse.Namespace) -> int:
+    # Imported here: the GIS stack (GDAL, trimesh, pyvista) takes most of a second to load and
+    # every other sub-command would pay for it at start-up.
+    from tsunamisph.prepare.pipeline import prepare
+
     report = prepare(args.config, args.out, overwrite=args.overwrite, progress=not args.quiet)
     console = Console(stderr=True)
     n = report["particles"]

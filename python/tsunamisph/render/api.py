@@ -37,18 +37,21 @@ def render_run(
 
 
 def render_demo(
-    run_dir: Path, model_dir: Path | None = None, console: Console | None = None
+    run_dir: Path,
+    model_dir: Path | None = None,
+    console: Console | None = None,
+    what: str = "contour,photoreal",
 ) -> dict[str, Any]:
     """What the bundled demo ends with: one pressure-contour picture and one photorealistic
     frame (when bpy is installed; otherwise a note names the install command), of the last
-    snapshot, small (480 x 270, 16 samples)."""
+    snapshot, small (480 x 270, 16 samples); `what` picks a subset."""
     return render_run(
         run_dir,
         console=console,
         size=DEMO_SIZE,
         samples=DEMO_SAMPLES,
         model_dir=model_dir,
-        what="contour,photoreal",
+        what=what,
         snapshots="last",
         cameras=["oblique"],
     )

@@ -44,6 +44,17 @@ def load_case(
         raise _case_error(exc) from None
 
 
+def check_resumable(out: Path) -> None:
+    """Refuse to resume a folder without a checkpoint."""
+    ckpt = Path(out) / "checkpoints" / "latest.ckpt"
+    if not ckpt.is_file():
+        raise InputError(
+            "there is no checkpoint to resume from",
+            file=ckpt,
+            fix="resume a run folder written by `tsunamisph run`",
+        )
+
+
 def run(
     case: str | Path | None,
     out: str | Path,
@@ -65,12 +76,7 @@ def run(
     out = Path(out)
     if resume:
         case_path = out / "case.toml"
-        if not (out / "checkpoints" / "latest.ckpt").is_file():
-            raise InputError(
-                "there is no checkpoint to resume from",
-                file=out / "checkpoints" / "latest.ckpt",
-                fix="resume a run folder written by `tsunamisph run`",
-            )
+        check_resumable(out)
     else:
         if case is None:
             raise InputError("no case file given", fix="tsunamisph run CASE.toml --out DIR")

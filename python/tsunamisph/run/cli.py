@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from tsunamisph.errors import InputError
-from tsunamisph.run.api import load_case, run
+from tsunamisph.run.api import check_resumable, load_case, run
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -28,12 +28,7 @@ def main(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     if args.resume is not None:
         out = args.resume
-        if not (out / "checkpoints" / "latest.ckpt").is_file():
-            raise InputError(
-                "there is no checkpoint to resume from",
-                file=out / "checkpoints" / "latest.ckpt",
-                fix="resume a run folder written by `tsunamisph run`",
-            )
+        check_resumable(out)
     else:
         if args.case is None:
             raise InputError("no case file given", fix="tsunamisph run CASE.toml --out DIR")
