@@ -56,23 +56,22 @@ fn precondition(minv: &[f64], r: &[f64], z: &mut [f64]) {
         .for_each(|(z, (r, m))| *z = r * m);
 }
 
-/// How a solve begins: already done (b = 0, or the warm start meets the tolerance), or with
-/// the initial residual to iterate from.
-enum Start {
-    Done(SolveStats),
-    Iterate {
-        bnorm: f64,
-        minv: Vec<f64>,
-        r: Vec<f64>,
-        rel: f64,
-    },
+/// The state a solve iterates from: |b|, the inverse diagonal, the initial residual and its
+/// relative norm.
+struct Begin {
+    bnorm: f64,
+    minv: Vec<f64>,
+    r: Vec<f64>,
+    rel: f64,
 }
 
-fn start(a: &dyn LinearOperator, b: &[f64], x: &mut [f64], tol: f64) -> Start {
+/// How a solve begins: `Err` with the final stats when there is nothing to do (b = 0, or the
+/// warm start already meets the tolerance), else the state to iterate from.
+fn start(a: &dyn LinearOperator, b: &[f64], x: &mut [f64], tol: f64) -> Result<Begin, SolveStats> {
     let bnorm = norm(b);
     if bnorm == 0.0 {
         x.par_iter_mut().for_each(|v| *v = 0.0);
-        return Start::Done(SolveStats {
+        return Err(SolveStats {
             iterations: 0,
             residual: 0.0,
             converged: true,
@@ -82,18 +81,18 @@ fn start(a: &dyn LinearOperator, b: &[f64], x: &mut [f64], tol: f64) -> Start {
     residual(a, b, x, &mut r);
     let rel = norm(&r) / bnorm;
     if rel <= tol {
-        return Start::Done(SolveStats {
+        return Err(SolveStats {
             iterations: 0,
             residual: rel,
             converged: true,
         });
     }
-    Start::Iterate {
+    Ok(Begin {
         bnorm,
         minv: inverse_diagonal(a),
         r,
         rel,
-    }
+    })
 }
 
 /// Jacobi-preconditioned BiCGSTAB (right preconditioning).
@@ -105,14 +104,14 @@ pub fn bicgstab(
     max_iter: usize,
 ) -> SolveStats {
     let n = a.n_rows();
-    let (bnorm, minv, mut r, mut rel) = match start(a, b, x, tol) {
-        Start::Done(stats) => return stats,
-        Start::Iterate {
-            bnorm,
-            minv,
-            r,
-            rel,
-        } => (bnorm, minv, r, rel),
+    let Begin {
+        bnorm,
+        minv,
+        mut r,
+        mut rel,
+    } = match start(a, b, x, tol) {
+        Ok(begin) => begin,
+        Err(done) => return done,
     };
     let r_hat = r.clone();
     let mut p = vec![0.0; n];
@@ -193,14 +192,14 @@ pub fn cg(
     max_iter: usize,
 ) -> SolveStats {
     let n = a.n_rows();
-    let (bnorm, minv, mut r, mut rel) = match start(a, b, x, tol) {
-        Start::Done(stats) => return stats,
-        Start::Iterate {
-            bnorm,
-            minv,
-            r,
-            rel,
-        } => (bnorm, minv, r, rel),
+    let Begin {
+        bnorm,
+        minv,
+        mut r,
+        mut rel,
+    } = match start(a, b, x, tol) {
+        Ok(begin) => begin,
+        Err(done) => return done,
     };
     let mut z = vec![0.0; n];
     precondition(&minv, &r, &mut z);
