@@ -46,8 +46,10 @@ mod tests {
     #[cfg(target_os = "linux")]
     #[test]
     fn reads_own_process() {
-        let peak = peak_memory_bytes().unwrap();
+        // Current first: the high-water mark read afterwards cannot be below it (reading the peak
+        // first raced with the test threads' own allocations).
         let now = current_memory_bytes().unwrap();
+        let peak = peak_memory_bytes().unwrap();
         assert!(now > 0 && peak >= now, "peak {peak} now {now}");
     }
 }
