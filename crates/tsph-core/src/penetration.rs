@@ -79,6 +79,51 @@ pub fn limit_wall_approach(
         });
 }
 
+/// Position safeguard after the move: a fluid particle that ended up inside the lattice cell of a
+/// wall particle d (|x - x_d| <= dx/2 in every lattice direction) and behind d's surface plane
+/// (s = (x - x_w) . n < 0) is inside the solid; it is put back on the fluid side of that plane,
+/// MIN_GAP dx off it, and loses its velocity into the wall. The wall cells tile the solid's outer
+/// layers, so this catches the particles that slip past a convex edge, where no single plane
+/// of the velocity safeguard covers both faces. `nl` are the neighbour lists of the positions
+/// before the move (walls do not move; a step moves a particle by well under the support).
+/// Returns how many particles were put back.
+pub fn eject_from_walls(parts: &mut Particles, nl: &NeighbourList, dx: f64, two_d: bool) -> usize {
+    let gap = MIN_GAP * dx;
+    let half = 0.5 * dx;
+    let fixes: Vec<(usize, Vec3, Vec3)> = (0..parts.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .filter_map(|i| {
+            if parts.kind[i] != Kind::Fluid {
+                return None;
+            }
+            let xi = parts.pos[i];
+            nl.of(i).iter().map(|&j| j as usize).find_map(|d| {
+                if parts.kind[d] != Kind::Wall {
+                    return None;
+                }
+                let r = xi - parts.pos[d];
+                let in_cell =
+                    r.x.abs() <= half && r.z.abs() <= half && (two_d || r.y.abs() <= half);
+                let n = parts.normal[d];
+                let s = (xi - parts.wall_point[d]).dot(n);
+                if !in_cell || s >= 0.0 {
+                    return None;
+                }
+                let u = parts.vel[i];
+                let un = u.dot(n);
+                let u = if un < 0.0 { u - un * n } else { u };
+                Some((i, xi + (gap - s) * n, u))
+            })
+        })
+        .collect();
+    for &(i, x, u) in &fixes {
+        parts.pos[i] = x;
+        parts.vel[i] = u;
+    }
+    fixes.len()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,5 +163,51 @@ mod tests {
         assert_eq!(vel[a].x, 0.2, "tangential velocity untouched");
         // A slow particle far from the floor is untouched.
         assert_eq!(vel[a + 1], p.vel[a + 1]);
+    }
+
+    #[test]
+    fn a_particle_inside_a_wall_cell_is_put_back_on_the_fluid_side() {
+        let dx = 0.1;
+        let mut p = Particles::default();
+        for i in -3..4 {
+            for k in 0..3 {
+                let x = Vec3::new(i as f64 * dx, 0.0, -(k as f64 + 0.5) * dx);
+                p.push_wall(x, Vec3::new(x.x, 0.0, 0.0), Vec3::Z, 0, 1000.0, 1.0);
+            }
+        }
+        // One particle 0.2 dx under the floor surface, moving down; one just above it.
+        p.push_fluid(
+            Vec3::new(0.02, 0.0, -0.02),
+            Vec3::new(0.3, 0.0, -1.0),
+            1000.0,
+            1.0,
+        );
+        p.push_fluid(
+            Vec3::new(0.2, 0.0, 0.3 * dx),
+            Vec3::new(0.0, 0.0, -1.0),
+            1000.0,
+            1.0,
+        );
+        let (id_a, id_b) = (p.id[p.len() - 2], p.id[p.len() - 1]);
+        let perm = CellGrid::sort_order(&p.pos, 0.26, crate::dim::Dim::Two);
+        p.permute(&perm);
+        let grid = CellGrid::build(&p.pos, 0.26, crate::dim::Dim::Two);
+        let nl = NeighbourList::build(&grid, &p.pos, 0.26, |i| p.kind[i] == Kind::Fluid);
+        let a = p.id.iter().position(|&i| i == id_a).unwrap();
+        let b = p.id.iter().position(|&i| i == id_b).unwrap();
+        let moved = eject_from_walls(&mut p, &nl, dx, true);
+        assert_eq!(moved, 1);
+        assert!((p.pos[a].z - MIN_GAP * dx).abs() < 1e-12, "{}", p.pos[a].z);
+        assert_eq!(p.pos[a].x, 0.02);
+        assert_eq!(
+            p.vel[a],
+            Vec3::new(0.3, 0.0, 0.0),
+            "no velocity into the wall"
+        );
+        assert_eq!(
+            p.pos[b],
+            Vec3::new(0.2, 0.0, 0.3 * dx),
+            "a particle above is untouched"
+        );
     }
 }

@@ -9,7 +9,8 @@
 //!    on the free surface and the virtual-marker rows for walls, BiCGSTAB warm-started from p^n;
 //! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i (gradient B; corrected gradient on
 //!    free-surface particles);
-//! 8. no-penetration safeguard next to walls (penetration.rs); x^{n+1}_i = x^n_i + dt u^{n+1}_i.
+//! 8. no-penetration safeguard next to walls (penetration.rs); x^{n+1}_i = x^n_i + dt u^{n+1}_i;
+//!    a particle that still ended up inside a wall cell is put back (penetration.rs).
 //!
 //! Inflow buffer particles ([`Kind::Inflow`]) are the one prescribed-velocity hook: they take
 //! part as fluid in the neighbour lists, the divergence and the PPE (fluid rows, rho = rho0), but
@@ -386,6 +387,7 @@ impl Solver {
                 *x += vel[i] * dt;
             }
         });
+        crate::penetration::eject_from_walls(parts, &self.nb.fluid, prm.dx, two_d);
         let t_end = t0.elapsed().as_secs_f64();
         let rho0 = prm.rho0;
 

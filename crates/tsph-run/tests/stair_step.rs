@@ -226,15 +226,13 @@ fn stair_step_terrain_and_building_hold_still_water() {
 }
 
 /// The same for 2 s. Found while writing the test above: after about 1.2 s single particles
-/// get behind the risers just under their convex top edges (x = 0.70, top 0.20 and x = 0.90,
-/// top 0.25), up to 0.15 dx behind the riser and 0.3 dx under the tread, in mirror-symmetric
-/// pairs, and come back out; at 1 s the closest particle is 0.09 dx in front of the step-2
-/// riser and closing in. With the other tie convention at the convex edges (riser normal on
-/// the bisector) 2 particles leave the domain in 2 s. A solver (tsph-core) problem, not fixed
-/// here; run with `cargo test --release -p tsph-run --test stair_step -- --ignored`.
+/// got behind the risers just under their convex top edges (x = 0.70, top 0.20 and x = 0.90,
+/// top 0.25), up to 0.16 dx behind the riser and 0.3 dx under the tread, in mirror-symmetric
+/// pairs (12 particle-snapshots; 6 after the velocity safeguard also used nearby wall planes).
+/// Fixed by the position safeguard `tsph_core::penetration::eject_from_walls` (a particle inside
+/// a wall particle's lattice cell and behind its plane is put back).
 #[test]
-#[ignore = "known leak at convex riser-top edges after ~1.2 s (tsph-core); see the doc comment"]
-fn stair_step_still_water_2s_known_leak_at_convex_edges() {
+fn stair_step_still_water_2s_no_leak_at_convex_edges() {
     still_water(2.0, "stairstep2s");
 }
 
@@ -328,7 +326,7 @@ fn still_water(end_time: f64, tag: &str) {
     assert!(
         leaks.is_empty(),
         "LEAK through the model walls ({} particle-snapshots; solver problem, not the test's \
-         wall data: see stair_step_still_water_2s_known_leak_at_convex_edges):\n{}",
+         wall data: see stair_step_still_water_2s_no_leak_at_convex_edges):\n{}",
         leaks.len(),
         leaks.join("\n")
     );
