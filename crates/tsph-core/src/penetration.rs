@@ -80,7 +80,8 @@ pub fn limit_wall_approach(
 }
 
 /// Position safeguard after the move: a fluid particle that ended up inside the lattice cell of a
-/// wall particle d (|x - x_d| <= dx/2 in every lattice direction) and behind d's surface plane
+/// wall particle d (|x - x_d| <= dx/2 in every lattice direction; along an axis-aligned normal
+/// up to the surface point, where the face is off the lattice) and behind d's surface plane
 /// (s = (x - x_w) . n < 0) is inside the solid; it is put back on the fluid side of that plane,
 /// MIN_GAP dx off it, and loses its velocity into the wall. The wall cells tile the solid's outer
 /// layers, so this catches the particles that slip past a convex edge, where no single plane
@@ -103,11 +104,24 @@ pub fn eject_from_walls(parts: &mut Particles, nl: &NeighbourList, dx: f64, two_
                     return None;
                 }
                 let r = xi - parts.pos[d];
-                let in_cell =
-                    r.x.abs() <= half && r.z.abs() <= half && (two_d || r.y.abs() <= half);
                 let n = parts.normal[d];
                 let s = (xi - parts.wall_point[d]).dot(n);
-                if !in_cell || s >= 0.0 {
+                if s >= 0.0 {
+                    return None;
+                }
+                // The wall particle's cell, grown along an axis-aligned normal up to the true
+                // surface: where a face does not lie on a lattice plane (a box of any size, a
+                // DEM surface), the strip between the voxel face and the true face is solid too.
+                let within = |a: usize| {
+                    let reach = if n[a].abs() > 0.99 {
+                        half.max((parts.wall_point[d][a] - parts.pos[d][a]).abs())
+                    } else {
+                        half
+                    };
+                    r[a].abs() <= reach
+                };
+                let in_cell = within(0) && within(2) && (two_d || within(1));
+                if !in_cell {
                     return None;
                 }
                 let u = parts.vel[i];
