@@ -68,6 +68,7 @@ def main(args: argparse.Namespace) -> int:
         ("case", "run case"),
         ("run", "run folder (summary.json, probes.csv, particles.pvd)"),
         ("picture", "pressure contours"),
+        ("frame", "photorealistic frame"),
         ("hazard_maps", "hazard maps (GeoTIFF + PNG)"),
         ("buildings", "building loads"),
     ]:
@@ -198,9 +199,9 @@ def _clear(folder: Path, marker: str) -> None:
         shutil.rmtree(folder)
 
 
-def _photoreal_frame(run_dir: Path, prep: Path, console: Console) -> None:
+def _photoreal_frame(run_dir: Path, prep: Path, console: Console) -> Path | None:
     """One small photorealistic frame (Blender Cycles) of the last snapshot; without bpy a note
-    names the install command (`make demo` installs it first)."""
+    names the install command (`make demo` installs it first). Returns the picture, if made."""
     from tsunamisph.render.api import render_demo
 
     console.print("[bold]demo[/bold] photorealistic frame (Blender Cycles, small)")
@@ -208,6 +209,9 @@ def _photoreal_frame(run_dir: Path, prep: Path, console: Console) -> None:
         render_demo(run_dir, prep, console=console, what="photoreal")
     except InputError as exc:
         console.print(f"[yellow]no photorealistic frame[/yellow]: {escape(exc.format())}")
+        return None
+    frames = sorted((run_dir / "render" / "photoreal").rglob("*.png"))
+    return frames[-1] if frames else None
 
 
 def run_demo(
@@ -265,7 +269,7 @@ def run_demo(
 
     console.print(f"[bold]demo[/bold] 3/3 render pressure contours -> {run_dir / 'render'}")
     t2 = time.perf_counter()
-    picture = None
+    picture = frame = None
     try:
         from tsunamisph.render.api import render_run
 
@@ -278,11 +282,11 @@ def run_demo(
             snapshots="last",
             cameras=["oblique"],
         )
-        pictures = sorted((run_dir / "render").rglob("*.png"))
+        pictures = sorted((run_dir / "render" / "contour").rglob("*.png"))
         picture = pictures[-1] if pictures else None
         (run_dir / "render" / "demo.json").write_text(json.dumps(manifest, default=str))
         if not tiny:
-            _photoreal_frame(run_dir, prep, console)
+            frame = _photoreal_frame(run_dir, prep, console)
     except InputError as exc:
         console.print(f"[yellow]no picture[/yellow]: {exc.format()}")
     except ModuleNotFoundError as exc:
@@ -295,6 +299,7 @@ def run_demo(
         "case": str(case_path),
         "run": str(run_dir),
         "picture": str(picture) if picture else None,
+        "frame": str(frame) if frame else None,
         "hazard_maps": str(run_dir / "post") if hazard else None,
         "buildings": str(run_dir / "post" / "buildings.csv") if hazard else None,
         "hazard": hazard,
