@@ -17,6 +17,7 @@
 
 use crate::kernel::Kernel;
 use crate::neighbours::NeighbourList;
+use crate::particles::Particles;
 use crate::Vec3;
 use rayon::prelude::*;
 
@@ -31,6 +32,17 @@ pub struct PairContext<'a> {
 }
 
 impl<'a> PairContext<'a> {
+    /// The pair sums over `parts` with the neighbour lists `nl`.
+    pub fn of(parts: &'a Particles, nl: &'a NeighbourList, kernel: &'a Kernel) -> Self {
+        PairContext {
+            pos: &parts.pos,
+            mass: &parts.mass,
+            rho: &parts.rho,
+            nl,
+            kernel,
+        }
+    }
+
     /// Map every row i with `f(i, neighbours)`; rows without neighbours still call `f` (it sees an
     /// empty slice).
     fn rows<T: Send>(&self, f: impl Fn(usize, &[u32]) -> T + Sync) -> Vec<T> {

@@ -143,9 +143,8 @@ mod tests {
     use super::*;
     use crate::neighbours::CellGrid;
 
-    #[test]
-    fn a_particle_falling_onto_a_floor_stops_at_the_gap() {
-        let dx = 0.1;
+    /// A 2D floor (surface z = 0) of 3 wall layers, 7 particles wide.
+    fn floor(dx: f64) -> Particles {
         let mut p = Particles::default();
         for i in -3..4 {
             for k in 0..3 {
@@ -153,6 +152,13 @@ mod tests {
                 p.push_wall(x, Vec3::new(x.x, 0.0, 0.0), Vec3::Z, 0, 1000.0, 1.0);
             }
         }
+        p
+    }
+
+    #[test]
+    fn a_particle_falling_onto_a_floor_stops_at_the_gap() {
+        let dx = 0.1;
+        let mut p = floor(dx);
         p.push_fluid(
             Vec3::new(0.0, 0.0, 0.3 * dx),
             Vec3::new(0.2, 0.0, -5.0),
@@ -182,13 +188,7 @@ mod tests {
     #[test]
     fn a_particle_inside_a_wall_cell_is_put_back_on_the_fluid_side() {
         let dx = 0.1;
-        let mut p = Particles::default();
-        for i in -3..4 {
-            for k in 0..3 {
-                let x = Vec3::new(i as f64 * dx, 0.0, -(k as f64 + 0.5) * dx);
-                p.push_wall(x, Vec3::new(x.x, 0.0, 0.0), Vec3::Z, 0, 1000.0, 1.0);
-            }
-        }
+        let mut p = floor(dx);
         // One particle 0.2 dx under the floor surface, moving down; one just above it.
         p.push_fluid(
             Vec3::new(0.02, 0.0, -0.02),

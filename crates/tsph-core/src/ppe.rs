@@ -201,14 +201,7 @@ mod tests {
         p.permute(&perm);
         let grid = CellGrid::build(&p.pos, kernel.support(), crate::dim::Dim::Two);
         let nl = NeighbourList::build(&grid, &p.pos, kernel.support(), |_| true);
-        let rho = PairContext {
-            pos: &p.pos,
-            mass: &p.mass,
-            rho: &p.rho,
-            nl: &nl,
-            kernel: &kernel,
-        }
-        .density();
+        let rho = PairContext::of(&p, &nl, &kernel).density();
         p.rho = rho;
         (p, nl, kernel)
     }
@@ -217,13 +210,7 @@ mod tests {
     fn alpha_zero_and_one_give_the_two_classical_forms() {
         let (p, nl, kernel) = block();
         let markers = Markers::default();
-        let ctx = PairContext {
-            pos: &p.pos,
-            mass: &p.mass,
-            rho: &p.rho,
-            nl: &nl,
-            kernel: &kernel,
-        };
+        let ctx = PairContext::of(&p, &nl, &kernel);
         let div = ctx.divergence(&p.vel);
         let (dt, rho0) = (1e-3, 1000.0);
         let rhs = |alpha: f64| {
@@ -267,13 +254,7 @@ mod tests {
     fn fluid_rows_have_a_positive_diagonal_equal_to_minus_the_offdiagonal_sum() {
         let (p, nl, kernel) = block();
         let markers = Markers::default();
-        let ctx = PairContext {
-            pos: &p.pos,
-            mass: &p.mass,
-            rho: &p.rho,
-            nl: &nl,
-            kernel: &kernel,
-        };
+        let ctx = PairContext::of(&p, &nl, &kernel);
         let div = ctx.divergence(&p.vel);
         let sys = PpeSystem::assemble(&PpeInputs {
             parts: &p,

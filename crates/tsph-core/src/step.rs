@@ -114,16 +114,7 @@ pub fn update_density_and_surface(
     params: &SolverParams,
 ) {
     let kernel = params.kernel();
-    let rho = {
-        let ctx = PairContext {
-            pos: &parts.pos,
-            mass: &parts.mass,
-            rho: &parts.rho,
-            nl: &nb.fluid,
-            kernel: &kernel,
-        };
-        ctx.density()
-    };
+    let rho = PairContext::of(parts, &nb.fluid, &kernel).density();
     for (i, r) in rho.into_iter().enumerate() {
         if parts.kind[i] == Kind::Fluid {
             parts.rho[i] = r;
@@ -292,13 +283,7 @@ impl Solver {
         let mut u = parts.vel.clone();
         markers.mirror_velocity(parts, prm.wall_velocity, &mut u);
 
-        let ctx = PairContext {
-            pos: &parts.pos,
-            mass: &parts.mass,
-            rho: &parts.rho,
-            nl: &self.nb.fluid,
-            kernel: &kernel,
-        };
+        let ctx = PairContext::of(parts, &self.nb.fluid, &kernel);
         // 4. Predictor.
         let lap_u = ctx.laplacian_vec(&u);
         let mut u_star: Vec<Vec3> = (0..parts.len())

@@ -344,14 +344,7 @@ fn resume_with_inflow_is_bit_identical() {
         let y = std::fs::read_to_string(part.join(f)).unwrap();
         assert_eq!(x, y, "{f} differs after resume");
     }
-    let last = |d: &std::path::Path| {
-        let mut v: Vec<_> = std::fs::read_dir(d.join("snapshots"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        v.sort();
-        std::fs::read(v.last().unwrap()).unwrap()
-    };
+    let last = |d: &std::path::Path| std::fs::read(common::snapshots(d).last().unwrap()).unwrap();
     assert_eq!(last(&full), last(&part), "final snapshots differ");
 }
 

@@ -32,14 +32,7 @@ fn resume_is_bit_identical() {
     let sa = std::fs::read_to_string(full.join("steps.csv")).unwrap();
     let sc = std::fs::read_to_string(part.join("steps.csv")).unwrap();
     assert_eq!(sa, sc);
-    let last = |d: &std::path::Path| {
-        let mut v: Vec<_> = std::fs::read_dir(d.join("snapshots"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        v.sort();
-        std::fs::read(v.last().unwrap()).unwrap()
-    };
+    let last = |d: &std::path::Path| std::fs::read(common::snapshots(d).last().unwrap()).unwrap();
     assert_eq!(last(&full), last(&part), "final snapshots differ");
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&part);

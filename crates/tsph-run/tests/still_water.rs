@@ -40,11 +40,7 @@ fn still_water_2d_is_hydrostatic() {
     // Particles stay put: mean displacement of the fluid over the run below half a spacing
     // after 1.5 s (measured: 0.40 dx at dx = 0.02 m; it grows further with the free-surface
     // noise, 0.71 dx after 5 s: docs/validation.md).
-    let mut snaps: Vec<_> = std::fs::read_dir(dir.join("snapshots"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    snaps.sort();
+    let snaps = common::snapshots(&dir);
     let first = tsph_io::vtu::read_snapshot_arrays(&snaps[0]).unwrap();
     // The snapshot at t = 1.5 s (the displacement keeps growing with the surface noise).
     let last = snaps
