@@ -22,12 +22,15 @@
 //!   with piecewise-constant P, until at most `COARSEST` rows remain (dense LU there) or the
 //!   aggregation stops reducing the size (then damped Jacobi sweeps on the last level).
 //!
-//! Cycle (one V(1,0)-cycle per preconditioner application, zero initial guess): Jacobi
-//! pre-smoothing z = omega D^-1 r, residual, restriction by aggregate sums, coarse correction
-//! (recursively), prolongation (fluid rows: the aggregate's value; wall rows: W of it). On the
-//! fine level there is no post-smoothing: a post-smoothing sweep cut the iterations by only
-//! ~5 % at 100 k and 1 M particles for 50 % more fine-level products per iteration
-//! (docs/performance.md). Coarse levels (1/8 of the work each) do one sweep before and after.
+//! Cycle (one application per BiCGSTAB preconditioner call, zero initial guess). Fine level:
+//! Jacobi pre-smoothing z = omega D^-1 r, residual, restriction by aggregate sums, coarse
+//! correction, prolongation (fluid rows: the aggregate's value; wall rows: W of it), no
+//! post-smoothing (a post-smoothing sweep cut the iterations by only ~5 % at 100 k and 1 M
+//! particles for 50 % more fine-level products per iteration, docs/performance.md). Coarse
+//! levels (1/8 of the work each): a W-cycle (cycle index `gamma` = 2): one Jacobi sweep, then
+//! twice a coarse-grid correction followed by a sweep. The more accurate coarse solve is what
+//! the plain aggregates need: at 1 M particles 9.7 -> 6.0 BiCGSTAB iterations for ~10 % more
+//! work per iteration, with the correction scaled by 1.4 instead of 1.6 (1.3: 6.7 iterations).
 //! Every loop has a fixed order, so the result does not depend on the thread count.
 
 use crate::dim::Dim;
@@ -65,13 +68,17 @@ pub struct MultigridOptions {
     /// Scaling of the coarse-grid correction (-): > 1 compensates the too-stiff Galerkin
     /// operator of piecewise-constant aggregation (Braess 1995; Vanek et al. 1996).
     pub coarse_scale: f64,
+    /// Cycle index on the coarse levels: coarse-grid corrections per visit (1: V-cycle, 2:
+    /// W-cycle).
+    pub gamma: usize,
 }
 
 impl Default for MultigridOptions {
     fn default() -> Self {
         MultigridOptions {
             omega: 1.0,
-            coarse_scale: 1.6,
+            coarse_scale: 1.4,
+            gamma: 2,
         }
     }
 }
@@ -131,6 +138,35 @@ impl Transfer {
 /// Rows of a chunk of a coarse matrix: off-diagonal counts, columns, values, diagonals.
 type CsrChunk = (Vec<usize>, Vec<u32>, Vec<f32>, Vec<f64>);
 
+/// Sparse accumulator (Gilbert, Moler & Schreiber 1992) of one coarse row: dense sums over the
+/// coarse columns, the columns touched in the order first met.
+struct Accumulator {
+    sum: Vec<f64>,
+    seen: Vec<bool>,
+    touched: Vec<u32>,
+}
+
+impl Accumulator {
+    fn new(n: usize) -> Accumulator {
+        Accumulator {
+            sum: vec![0.0; n],
+            seen: vec![false; n],
+            touched: Vec::new(),
+        }
+    }
+
+    /// Add v to column j of the current row.
+    #[inline]
+    fn push(&mut self, j: u32, v: f64) {
+        let ju = j as usize;
+        if !self.seen[ju] {
+            self.seen[ju] = true;
+            self.touched.push(j);
+        }
+        self.sum[ju] += v;
+    }
+}
+
 /// A coarse matrix: off-diagonal entries in CSR (single precision, as on the fine level: the
 /// preconditioner only has to be close) and the diagonal in f64.
 struct Csr {
@@ -152,46 +188,36 @@ impl Csr {
 
     /// The Galerkin operator P^T A P for aggregates `t`, where `row_entries(i, push)` lists the
     /// entries (aggregate of the column, value) of fine row i, its diagonal included.
-    fn galerkin(t: &Transfer, row_entries: impl Fn(usize, &mut dyn FnMut(u32, f64)) + Sync) -> Csr {
+    fn galerkin(t: &Transfer, row_entries: impl Fn(usize, &mut Accumulator) + Sync) -> Csr {
         let nc = t.n_coarse();
         let rows_per = chunk_len(nc);
         let chunks: Vec<CsrChunk> = (0..nc.div_ceil(rows_per))
             .into_par_iter()
             .map(|ch| {
-                // Sparse accumulator (Gilbert, Moler & Schreiber 1992) over the coarse columns.
-                let mut acc = vec![0.0f64; nc];
-                let mut seen = vec![false; nc];
-                let mut touched: Vec<u32> = Vec::new();
+                let mut acc = Accumulator::new(nc);
                 let (mut len, mut idx, mut val, mut diag) = (vec![], vec![], vec![], vec![]);
                 for c in ch * rows_per..((ch + 1) * rows_per).min(nc) {
                     let (a, b) = (t.off[c] as usize, t.off[c + 1] as usize);
                     for &i in &t.members[a..b] {
-                        row_entries(i as usize, &mut |j, v| {
-                            let j = j as usize;
-                            if !seen[j] {
-                                seen[j] = true;
-                                touched.push(j as u32);
-                            }
-                            acc[j] += v;
-                        });
+                        row_entries(i as usize, &mut acc);
                     }
                     // Columns stay in the order first met (fixed by the member and
                     // neighbour order), so the row sums of the SpMV are in a fixed order.
                     let mut d = 0.0;
                     let mut count = 0;
-                    for &j in &touched {
+                    for &j in &acc.touched {
                         let j = j as usize;
                         if j == c {
-                            d = acc[j];
+                            d = acc.sum[j];
                         } else {
                             idx.push(j as u32);
-                            val.push(acc[j] as f32);
+                            val.push(acc.sum[j] as f32);
                             count += 1;
                         }
-                        acc[j] = 0.0;
-                        seen[j] = false;
+                        acc.sum[j] = 0.0;
+                        acc.seen[j] = false;
                     }
-                    touched.clear();
+                    acc.touched.clear();
                     len.push(count);
                     diag.push(d);
                 }
@@ -219,11 +245,11 @@ impl Csr {
 
     /// P^T A P of this matrix for aggregates `t`.
     fn coarsen(&self, t: &Transfer) -> Csr {
-        Csr::galerkin(t, |i, push| {
-            push(t.agg[i], self.diag[i]);
+        Csr::galerkin(t, |i, acc| {
+            acc.push(t.agg[i], self.diag[i]);
             for k in self.off[i]..self.off[i + 1] {
                 let j = self.idx[k] as usize;
-                push(t.agg[j], self.val[k] as f64);
+                acc.push(t.agg[j], self.val[k] as f64);
             }
         })
     }
@@ -415,16 +441,16 @@ impl<'a> Multigrid<'a> {
         let nl = sys.fluid_nl;
         let wall = WallProlongation::of(sys, &fine);
         // A_1 = P_f^T (A_ff + A_fw W) P_f (module comment).
-        let a1 = Csr::galerkin(&fine, |i, push| {
-            push(fine.agg[i], sys.diag[i]);
+        let a1 = Csr::galerkin(&fine, |i, acc| {
+            acc.push(fine.agg[i], sys.diag[i]);
             for k in nl.off[i]..nl.off[i + 1] {
                 let j = nl.idx[k] as usize;
                 let v = sys.fluid_vals[k] as f64;
                 match rows[j] {
-                    Row::Fluid => push(fine.agg[j], v),
+                    Row::Fluid => acc.push(fine.agg[j], v),
                     Row::Wall => {
                         for q in wall.off[j] as usize..wall.off[j + 1] as usize {
-                            push(wall.agg[q], v * wall.w[q]);
+                            acc.push(wall.agg[q], v * wall.w[q]);
                         }
                     }
                     Row::Dirichlet => {}
@@ -495,7 +521,9 @@ impl<'a> Multigrid<'a> {
         b + self.sys.rows.len() * 8
     }
 
-    /// x ~ A_k^-1 b on coarse level k (V-cycle from a zero guess); `work` starts at level k.
+    /// x ~ A_k^-1 b on coarse level k (a cycle of index `gamma` from a zero guess: one Jacobi
+    /// sweep, then `gamma` times a coarse-grid correction followed by a Jacobi sweep); `work`
+    /// starts at level k.
     fn cycle(&self, k: usize, work: &mut [[Vec<f64>; 3]]) {
         let (here, below) = work.split_at_mut(1);
         let [b, x, t] = &mut here[0];
@@ -517,15 +545,17 @@ impl<'a> Multigrid<'a> {
         x.par_iter_mut()
             .zip(b.par_iter().zip(a.diag.par_iter()))
             .for_each(|(x, (b, d))| *x = omega * b * inv(*d));
-        residual(a, b, x, t);
-        down.restrict(t, &mut below[0][0]);
-        self.cycle(k + 1, below);
-        let xc = &below[0][1];
-        let s = self.opts.coarse_scale;
-        x.par_iter_mut()
-            .zip(down.agg.par_iter())
-            .for_each(|(x, &c)| *x += s * xc[c as usize]);
-        jacobi_sweep(a, b, x, t, omega);
+        for _ in 0..self.opts.gamma.max(1) {
+            residual(a, b, x, t);
+            down.restrict(t, &mut below[0][0]);
+            self.cycle(k + 1, below);
+            let xc = &below[0][1];
+            let s = self.opts.coarse_scale;
+            x.par_iter_mut()
+                .zip(down.agg.par_iter())
+                .for_each(|(x, &c)| *x += s * xc[c as usize]);
+            jacobi_sweep(a, b, x, t, omega);
+        }
     }
 }
 
