@@ -39,11 +39,31 @@ pub struct CellGrid {
     keys: Vec<u64>,
     /// Particle range of cell c: starts[c]..starts[c + 1].
     starts: Vec<u32>,
-    /// Neighbouring occupied cells (including itself), NONE-padded.
+    /// Neighbouring occupied cells (including itself) in increasing order, NONE-padded; each
+    /// entry is the cell index | its offset code << CELL_BITS (see [`offset_code`]).
     adjacent: Vec<[u32; 27]>,
-    /// Lower corner of each cell (m).
-    corner: Vec<Vec3>,
 }
+
+/// Bits of a cell index in an adjacency entry; the 5 bits above hold the offset code.
+const CELL_BITS: u32 = 27;
+const CELL_MASK: u32 = (1 << CELL_BITS) - 1;
+
+/// Offset code of the adjacent cell at (dx, dy, dz) in {-1, 0, 1}^3: (dx + 1) + 3 (dy + 1) +
+/// 9 (dz + 1).
+fn offset_code(dx: i64, dy: i64, dz: i64) -> u32 {
+    ((dx + 1) + 3 * (dy + 1) + 9 * (dz + 1)) as u32
+}
+
+/// Per offset code the (x, y, z) offsets + 1, i.e. the index into [`CellGrid::face_d2`]'s rows.
+const CODE_AXES: [[u8; 3]; 27] = {
+    let mut t = [[0u8; 3]; 27];
+    let mut c = 0;
+    while c < 27 {
+        t[c] = [(c % 3) as u8, ((c / 3) % 3) as u8, (c / 9) as u8];
+        c += 1;
+    }
+    t
+};
 
 impl CellGrid {
     /// Morton order of the particles at `pos` for cells of edge `cell`: returns the permutation
@@ -107,20 +127,17 @@ impl CellGrid {
             keys,
             starts,
             adjacent: Vec::new(),
-            corner: Vec::new(),
         };
+        assert!(
+            grid.keys.len() < CELL_MASK as usize,
+            "too many cells for the adjacency entries"
+        );
         // Representative coordinate of each cell: from its first particle.
         let adjacent: Vec<[u32; 27]> = (0..grid.keys.len())
             .into_par_iter()
             .map(|c| grid.adjacent_of(Self::coord(origin, cell, dim, pos[grid.starts[c] as usize])))
             .collect();
         grid.adjacent = adjacent;
-        grid.corner = (0..grid.keys.len())
-            .map(|c| {
-                let q = Self::coord(origin, cell, dim, pos[grid.starts[c] as usize]);
-                origin + Vec3::new(q[0] as f64, q[1] as f64, q[2] as f64) * cell
-            })
-            .collect();
         grid
     }
 
@@ -131,7 +148,8 @@ impl CellGrid {
         }
     }
 
-    /// The occupied cells adjacent to cell coordinate c (itself included), in increasing order.
+    /// The occupied cells adjacent to cell coordinate c (itself included), in increasing order,
+    /// with their offset codes.
     fn adjacent_of(&self, c: [u32; 3]) -> [u32; 27] {
         let mut out = [NONE; 27];
         let mut n = 0;
@@ -149,13 +167,13 @@ impl CellGrid {
                     }
                     let f = self.find(morton([q[0] as u32, q[1] as u32, q[2] as u32]));
                     if f != NONE {
-                        out[n] = f;
+                        out[n] = f | offset_code(dx, dy, dz) << CELL_BITS;
                         n += 1;
                     }
                 }
             }
         }
-        out[..n].sort_unstable();
+        out[..n].sort_unstable_by_key(|&a| a & CELL_MASK);
         out
     }
 
@@ -210,9 +228,33 @@ impl CellGrid {
         self.for_ranges(&self.adjacent[c], x, r2, &mut f);
     }
 
-    /// The particle ranges of the cells `adj` whose box is closer than sqrt(r2) to x: with
-    /// r = the cell edge this leaves out about a quarter of the 27 (the corner and edge cells
-    /// that the sphere around x does not reach), whose particles cannot be within r.
+    /// Squared distances from x to its own cell's faces along each axis, as a table indexed by
+    /// [axis][offset + 1]: [lower face^2, 0, upper face^2]; a cell at offset o is at least
+    /// sqrt(sum_a face_d2[a][o_a + 1]) away from x. Computed in cell units from the same
+    /// t = (x - origin)/cell as [`Self::coord`] and shrunk by 1e-6 cell per axis, which covers
+    /// the rounding of t (~2^-31 cell at the largest coordinate 2^21) many times over, so the
+    /// bound never exceeds the true distance to a particle of that cell. Axes on which t is
+    /// outside the grid (clamped coordinates, query points below the origin) get no bound.
+    #[inline]
+    fn face_d2(&self, x: Vec3) -> [[f64; 3]; 3] {
+        let t = (x - self.origin) / self.cell;
+        let axis = |ta: f64| {
+            if !(0.0..(1u32 << 21) as f64 - 2.0).contains(&ta) {
+                return [0.0; 3];
+            }
+            let f = ta - ta.floor();
+            let lo = (f - 1e-6).max(0.0) * self.cell;
+            let hi = (1.0 - f - 1e-6).max(0.0) * self.cell;
+            [lo * lo, 0.0, hi * hi]
+        };
+        [axis(t.x), axis(t.y), axis(t.z)]
+    }
+
+    /// The particle ranges of the cells `adj` (adjacent to the cell of x) that may hold points
+    /// closer than sqrt(r2) to x, i.e. whose lower distance bound from [`Self::face_d2`] is below
+    /// it, in increasing order, ranges that touch merged into one. With r = the cell edge this
+    /// leaves out about a quarter of the 27 (the corner and edge cells that the sphere around x
+    /// does not reach). In 2D all offsets in y are 0, so the y faces do not count.
     #[inline]
     fn for_ranges(
         &self,
@@ -221,44 +263,264 @@ impl CellGrid {
         r2: f64,
         f: &mut impl FnMut(std::ops::Range<usize>),
     ) {
-        let two_d = self.dim == Some(Dim::Two);
-        for &a in adj.iter().take_while(|&&a| a != NONE) {
-            let lo = self.corner[a as usize];
-            // Distance from x to the box [lo, lo + cell] along each axis (0 inside).
-            let d = (lo - x)
-                .max(x - (lo + Vec3::splat(self.cell)))
-                .max(Vec3::ZERO);
-            let d2 = if two_d {
-                d.x * d.x + d.z * d.z
-            } else {
-                d.length_squared()
-            };
+        let fd = self.face_d2(x);
+        let mut run = 0u32..0u32;
+        for &e in adj.iter().take_while(|&&e| e != NONE) {
+            let o = CODE_AXES[(e >> CELL_BITS) as usize];
+            let d2 = fd[0][o[0] as usize] + fd[1][o[1] as usize] + fd[2][o[2] as usize];
             if d2 < r2 {
-                f(self.starts[a as usize] as usize..self.starts[a as usize + 1] as usize);
+                // Cells adjacent in the sorted order hold adjacent particle ranges: they are
+                // passed as one range (fewer, longer ranges for the callers' loops).
+                let a = (e & CELL_MASK) as usize;
+                let (s, e) = (self.starts[a], self.starts[a + 1]);
+                if s == run.end {
+                    run.end = e;
+                } else {
+                    if !run.is_empty() {
+                        f(run.start as usize..run.end as usize);
+                    }
+                    run = s..e;
+                }
             }
+        }
+        if !run.is_empty() {
+            f(run.start as usize..run.end as usize);
         }
     }
 }
 
-/// Append to `out` the candidates j in `range` with |x - pos[j]|^2 < r2 and j != skip, in order.
-/// Branch-free: every candidate is written, and the write position advances only for the ones
-/// inside (about one candidate in six is: a data-dependent branch here mispredicted often).
+/// Positions relative to the grid origin in single precision, one array per axis (the
+/// candidate test of [`NeighbourList::rebuild`]), padded with LANES infinite entries so that a
+/// block of LANES may start at any particle. Transient: 12 B per particle while the lists are
+/// built (the refresh is not the memory peak of a step).
+struct Coords32 {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+}
+
+/// Candidates tested per block.
+const LANES: usize = 8;
+
+/// The f32 squared-distance bounds of a radius: d2f < `inside` only if the f64 test
+/// |x_i - x_j|^2 < radius^2 holds, d2f >= `outside` only if it fails; between them the f64 test
+/// decides.
+#[derive(Clone, Copy)]
+struct Band {
+    inside: f32,
+    outside: f32,
+}
+
+impl Coords32 {
+    /// The coordinates and the [`Band`] of `radius`.
+    fn of(pos: &[Vec3], origin: Vec3, radius: f64) -> (Coords32, Band) {
+        let n = pos.len();
+        let (mut x, mut y, mut z) = (
+            vec![0f32; n + LANES],
+            vec![0f32; n + LANES],
+            vec![0f32; n + LANES],
+        );
+        const BLOCK: usize = 4096;
+        let extent = x
+            .par_chunks_mut(BLOCK)
+            .zip(y.par_chunks_mut(BLOCK))
+            .zip(z.par_chunks_mut(BLOCK))
+            .enumerate()
+            .map(|(b, ((x, y), z))| {
+                let mut e = 0.0f64;
+                for k in 0..x.len() {
+                    let i = b * BLOCK + k;
+                    let r = if i < n {
+                        let d = pos[i] - origin;
+                        e = e.max(d.abs().max_element());
+                        d.as_vec3()
+                    } else {
+                        glam::Vec3::INFINITY
+                    };
+                    (x[k], y[k], z[k]) = (r.x, r.y, r.z);
+                }
+                e
+            })
+            .reduce(|| 0.0, f64::max);
+        (Coords32 { x, y, z }, Band::of(radius, extent))
+    }
+
+    /// Bits l < LANES of the block at k0: (d2f < band.inside, d2f < band.outside), with
+    /// d2f = (dx^2 + dy^2) + dz^2 in f32.
+    #[inline]
+    fn block_masks(&self, k0: usize, xf: [f32; 3], band: Band) -> (u32, u32) {
+        let bx: &[f32; LANES] = self.x[k0..k0 + LANES].try_into().unwrap();
+        let by: &[f32; LANES] = self.y[k0..k0 + LANES].try_into().unwrap();
+        let bz: &[f32; LANES] = self.z[k0..k0 + LANES].try_into().unwrap();
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SSE is part of the x86_64 baseline; LLVM does not turn the portable loop below
+            // into packed compares and a movemask by itself.
+            use std::arch::x86_64::*;
+            // SAFETY: bx, by, bz hold LANES = 8 floats each, so the unaligned 4-float loads at
+            // offsets 0 and 4 are in bounds.
+            unsafe {
+                let (xi, yi, zi) = (_mm_set1_ps(xf[0]), _mm_set1_ps(xf[1]), _mm_set1_ps(xf[2]));
+                let (lo, hi) = (_mm_set1_ps(band.inside), _mm_set1_ps(band.outside));
+                let half = |o: usize| {
+                    let dx = _mm_sub_ps(_mm_loadu_ps(bx.as_ptr().add(o)), xi);
+                    let dy = _mm_sub_ps(_mm_loadu_ps(by.as_ptr().add(o)), yi);
+                    let dz = _mm_sub_ps(_mm_loadu_ps(bz.as_ptr().add(o)), zi);
+                    let d2 = _mm_add_ps(
+                        _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)),
+                        _mm_mul_ps(dz, dz),
+                    );
+                    (
+                        _mm_movemask_ps(_mm_cmplt_ps(d2, lo)) as u32,
+                        _mm_movemask_ps(_mm_cmplt_ps(d2, hi)) as u32,
+                    )
+                };
+                let (a, b) = (half(0), half(4));
+                (a.0 | (b.0 << 4), a.1 | (b.1 << 4))
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let (mut inside, mut maybe) = (0u32, 0u32);
+            for l in 0..LANES {
+                let (dx, dy, dz) = (bx[l] - xf[0], by[l] - xf[1], bz[l] - xf[2]);
+                let d2 = dx * dx + dy * dy + dz * dz;
+                inside |= u32::from(d2 < band.inside) << l;
+                maybe |= u32::from(d2 < band.outside) << l;
+            }
+            (inside, maybe)
+        }
+    }
+
+    #[inline]
+    fn at(&self, i: usize) -> [f32; 3] {
+        [self.x[i], self.y[i], self.z[i]]
+    }
+}
+
+impl Band {
+    /// Bounds for `radius` with coordinates of magnitude <= `extent` (relative to the origin).
+    ///
+    /// Error of the f32 distance df against the exact d (u = 2^-24): each coordinate is rounded
+    /// to f32 within ~u E (E = extent; the f64 subtraction of the origin adds 2^-53 E), so the
+    /// difference vector is within 2 sqrt(3) u E + u |d| (its own rounding) of the exact one,
+    /// and the f32 squared length carries a relative error below 3 u (below 1.5 u on df):
+    /// |df - d| < 3.5 u E + 2.5 u d. The f64 test itself is within 2^-52 of the exact one.
+    /// The band takes delta = 8 u E + 1e-5 radius, a few times that bound, and rounds its
+    /// squares outwards by 1e-6 (the f32 conversion errs by at most u).
+    fn of(radius: f64, extent: f64) -> Band {
+        let u = f64::from(f32::EPSILON) * 0.5;
+        let delta = 8.0 * u * extent + 1e-5 * radius;
+        let lo = (radius - delta).max(0.0);
+        let hi = radius + delta;
+        Band {
+            inside: (lo * lo * (1.0 - 1e-6)) as f32,
+            outside: (hi * hi * (1.0 + 1e-6)) as f32,
+        }
+    }
+}
+
+/// Left-packing table: LEFT_PACK[m] lists the set bits of the 8-bit mask m in increasing order
+/// (the rest of the entry is unused), LEFT_PACK_N[m] how many there are. 8 KiB: stays in L1.
+static LEFT_PACK: [[u32; LANES]; 256] = {
+    let mut t = [[0u32; LANES]; 256];
+    let mut m = 0;
+    while m < 256 {
+        let (mut k, mut l) = (0, 0);
+        while l < LANES {
+            if m & (1 << l) != 0 {
+                t[m][k] = l as u32;
+                k += 1;
+            }
+            l += 1;
+        }
+        m += 1;
+    }
+    t
+};
+static LEFT_PACK_N: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut m = 0;
+    while m < 256 {
+        t[m] = (m as u32).count_ones() as u8;
+        m += 1;
+    }
+    t
+};
+
+/// dst[l] = base + lanes[l] for l < LANES.
 #[inline]
-pub(crate) fn push_within(
+fn write_lanes(dst: &mut [u32; LANES], lanes: &[u32; LANES], base: u32) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: dst and lanes hold 8 u32 each: two unaligned 4-lane loads and stores.
+        unsafe {
+            let b = _mm_set1_epi32(base as i32);
+            let (s, d) = (
+                lanes.as_ptr() as *const __m128i,
+                dst.as_mut_ptr() as *mut __m128i,
+            );
+            _mm_storeu_si128(d, _mm_add_epi32(_mm_loadu_si128(s), b));
+            _mm_storeu_si128(d.add(1), _mm_add_epi32(_mm_loadu_si128(s.add(1)), b));
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for l in 0..LANES {
+        dst[l] = base + lanes[l];
+    }
+}
+
+/// Append to `out` the candidates j in `range` with |x - pos[j]|^2 < r2 (the f64 test) and
+/// j != skip, in order. Blocks of LANES candidates are tested in f32 against the [`Band`] of
+/// the radius: the lanes surely inside are taken, the (rare) lanes in the band get the f64
+/// test, and the block's accepted indices are written with one table look-up (left-packing,
+/// no data-dependent branch: the old per-candidate branch-free f64 loop cost about twice as
+/// much). The result is exactly the f64 test's.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn push_within_banded(
     out: &mut Vec<u32>,
     pos: &[Vec3],
+    c32: &Coords32,
     range: std::ops::Range<usize>,
     x: Vec3,
+    xf: [f32; 3],
     r2: f64,
+    band: Band,
     skip: usize,
 ) {
     let start = out.len();
-    out.resize(start + range.len(), 0);
+    // Room for every candidate plus one full block of slack.
+    out.resize(start + range.len() + LANES, 0);
     let slots = &mut out[start..];
     let mut m = 0;
-    for (&p, j) in pos[range.clone()].iter().zip(range) {
-        slots[m] = j as u32;
-        m += usize::from(((x - p).length_squared() < r2) & (j != skip));
+    let mut k0 = range.start;
+    while k0 < range.end {
+        // A full block (the arrays are padded); lanes past the range are masked off.
+        let (mut take, maybe) = c32.block_masks(k0, xf, band);
+        let left = range.end - k0;
+        let valid = if left < LANES {
+            (1u32 << left) - 1
+        } else {
+            0xff
+        };
+        let mut band_lanes = maybe & !take & valid;
+        while band_lanes != 0 {
+            let l = band_lanes.trailing_zeros();
+            band_lanes &= band_lanes - 1;
+            take |= u32::from((x - pos[k0 + l as usize]).length_squared() < r2) << l;
+        }
+        // The particle itself (d = 0) is not its own neighbour.
+        let own = skip.wrapping_sub(k0);
+        if own < LANES {
+            take &= !(1u32 << own);
+        }
+        let take = (take & valid) as usize;
+        let dst: &mut [u32; LANES] = (&mut slots[m..m + LANES]).try_into().unwrap();
+        write_lanes(dst, &LEFT_PACK[take], k0 as u32);
+        m += LEFT_PACK_N[take] as usize;
+        k0 += LANES;
     }
     out.truncate(start + m);
 }
@@ -293,6 +555,11 @@ impl NeighbourList {
     }
 
     /// [`Self::build`] into this list's buffers (reused: no allocation once they are big enough).
+    ///
+    /// The candidates of the cells near x_i are tested in single precision, eight at a time,
+    /// against bounds of the f32 rounding error (see [`Band`], [`push_within_banded`]); only
+    /// candidates within those bounds of the radius get the f64 test |x_i - x_j|^2 < radius^2.
+    /// The lists are exactly those of the f64 test alone, in the same order.
     pub fn rebuild(
         &mut self,
         grid: &CellGrid,
@@ -300,14 +567,34 @@ impl NeighbourList {
         radius: f64,
         wanted: impl Fn(usize) -> bool + Sync,
     ) {
+        self.rebuild_with_rows(grid, pos, radius, wanted, |_, _| 0.0);
+    }
+
+    /// [`Self::rebuild`] that also returns `row_value(i, neighbours of i)` for every row (also
+    /// for rows that are not wanted, which have no neighbours), evaluated right after row i was
+    /// built, while its neighbours' data are in cache (the density is summed this way).
+    pub fn rebuild_with_rows(
+        &mut self,
+        grid: &CellGrid,
+        pos: &[Vec3],
+        radius: f64,
+        wanted: impl Fn(usize) -> bool + Sync,
+        row_value: impl Fn(usize, &[u32]) -> f64 + Sync,
+    ) -> Vec<f64> {
         let r2 = radius * radius;
-        self.build_rows(pos.len(), |i, out, _: &mut Vec<()>| {
-            if !wanted(i) {
-                return;
+        let (c32, band) = Coords32::of(pos, grid.origin, radius);
+        let (_, values) = self.build_rows_and_values(pos.len(), |i, out, _: &mut Vec<()>| {
+            let before = out.len();
+            if wanted(i) {
+                let xi = pos[i];
+                let xf = c32.at(i);
+                grid.for_cells_of(i, xi, r2, |range| {
+                    push_within_banded(out, pos, &c32, range, xi, xf, r2, band, i)
+                });
             }
-            let xi = pos[i];
-            grid.for_cells_of(i, xi, r2, |range| push_within(out, pos, range, xi, r2, i));
+            row_value(i, &out[before..])
         });
+        values
     }
 
     /// Rows of neighbours of arbitrary query points `q[k]` among particles accepted by `accept`.
@@ -343,39 +630,58 @@ impl NeighbourList {
         n: usize,
         row: impl Fn(usize, &mut Vec<u32>, &mut Vec<V>) + Sync,
     ) -> Vec<V> {
+        let (vals, _) = self.build_rows_and_values(n, |i, idx, v| {
+            row(i, idx, v);
+            0.0
+        });
+        vals
+    }
+
+    /// [`Self::build_rows`] whose `row` also returns one value per row; returns the pair values
+    /// and the row values.
+    fn build_rows_and_values<V: Send>(
+        &mut self,
+        n: usize,
+        row: impl Fn(usize, &mut Vec<u32>, &mut Vec<V>) -> f64 + Sync,
+    ) -> (Vec<V>, Vec<f64>) {
         self.off.clear();
         self.idx.clear();
         self.off.reserve(n + 1);
         self.off.push(0);
         let mut vals = Vec::new();
+        let mut row_vals = Vec::with_capacity(n);
         let chunks = n.div_ceil(CHUNK);
         for w in (0..chunks).step_by(WINDOW) {
-            let built: Vec<(Vec<u32>, Vec<u32>, Vec<V>)> = (w..(w + WINDOW).min(chunks))
+            type Built<V> = (Vec<u32>, Vec<f64>, Vec<u32>, Vec<V>);
+            let built: Vec<Built<V>> = (w..(w + WINDOW).min(chunks))
                 .into_par_iter()
                 .map(|c| {
-                    let mut counts = Vec::with_capacity(CHUNK);
+                    let rows = c * CHUNK..((c + 1) * CHUNK).min(n);
+                    let mut counts = Vec::with_capacity(rows.len());
+                    let mut values = Vec::with_capacity(rows.len());
                     let (mut idx, mut v) = (Vec::new(), Vec::new());
-                    for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    for i in rows {
                         let before = idx.len();
-                        row(i, &mut idx, &mut v);
+                        values.push(row(i, &mut idx, &mut v));
                         debug_assert!(idx[before..].windows(2).all(|p| p[0] < p[1]));
                         counts.push((idx.len() - before) as u32);
                     }
                     debug_assert!(v.is_empty() || v.len() == idx.len());
-                    (counts, idx, v)
+                    (counts, values, idx, v)
                 })
                 .collect();
-            for (counts, idx, v) in built {
+            for (counts, values, idx, v) in built {
                 let mut last = *self.off.last().unwrap();
                 self.off.extend(counts.iter().map(|&c| {
                     last += c as usize;
                     last
                 }));
+                row_vals.extend_from_slice(&values);
                 self.idx.extend_from_slice(&idx);
                 vals.extend(v);
             }
         }
-        vals
+        (vals, row_vals)
     }
 
     #[inline]
@@ -440,6 +746,42 @@ mod tests {
                     .collect();
                 assert_eq!(ql.of(k), &brute[..], "{dim:?} point {k}");
             }
+        }
+    }
+
+    /// Pairs at exactly the radius (a lattice of spacing radius/2) and far from the origin
+    /// (the f32 band widens with the coordinates): the lists are those of the f64 test alone.
+    #[test]
+    fn lattice_pairs_at_the_radius_and_far_from_the_origin() {
+        for (dim, offset) in [
+            (Dim::Three, Vec3::ZERO),
+            (Dim::Three, Vec3::new(3.0e4, -1.0e3, 7.5e3)),
+            (Dim::Two, Vec3::new(-2.0e5, 0.0, 1.0e5)),
+        ] {
+            let (dx, radius) = (0.05, 0.1);
+            let ny = if dim == Dim::Three { 9 } else { 1 };
+            let mut raw = Vec::new();
+            for k in 0..9 {
+                for j in 0..ny {
+                    for i in 0..9 {
+                        raw.push(offset + Vec3::new(i as f64, j as f64, k as f64) * dx);
+                    }
+                }
+            }
+            let perm = CellGrid::sort_order(&raw, radius, dim);
+            let pos: Vec<Vec3> = perm.iter().map(|&i| raw[i]).collect();
+            let grid = CellGrid::build(&pos, radius, dim);
+            let nl = NeighbourList::build(&grid, &pos, radius, |_| true);
+            let mut n_pairs = 0;
+            for i in 0..pos.len() {
+                let brute: Vec<u32> = (0..pos.len())
+                    .filter(|&j| j != i && (pos[i] - pos[j]).length_squared() < radius * radius)
+                    .map(|j| j as u32)
+                    .collect();
+                assert_eq!(nl.of(i), &brute[..], "{dim:?} {offset} particle {i}");
+                n_pairs += brute.len();
+            }
+            assert!(n_pairs > 0);
         }
     }
 

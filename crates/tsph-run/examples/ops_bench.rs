@@ -50,6 +50,50 @@ fn main() {
             .rebuild(&solver.nb.grid, &parts.pos, support, |i| kind[i].moves())
     });
     println!("ms: sort {t_sort:.1} grid {t_grid:.1} nl {t_nl:.1}");
+    // The refresh of a step, piece by piece, from a moved (no longer sorted) state: the
+    // positions advanced by dt u (what the step's move does), restored before each repetition.
+    let dt = tsph_core::step::choose_dt(&parts, &prm);
+    let mut moved = parts.clone();
+    for i in 0..moved.len() {
+        if moved.kind[i].moves() {
+            let v = moved.vel[i];
+            moved.pos[i] += v * dt;
+        }
+    }
+    let (mut r_sort, mut r_perm, mut r_grid, mut r_nl, mut r_den) = [f64::INFINITY; 5].into();
+    for _ in 0..reps.min(5) {
+        let mut p = moved.clone();
+        let t = Instant::now();
+        let perm = tsph_core::neighbours::CellGrid::sort_order(&p.pos, support, dim);
+        r_sort = r_sort.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        p.permute(&perm);
+        drop(perm);
+        r_perm = r_perm.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        solver.nb.grid = tsph_core::neighbours::CellGrid::build(&p.pos, support, dim);
+        r_grid = r_grid.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let kind = &p.kind;
+        solver
+            .nb
+            .fluid
+            .rebuild(&solver.nb.grid, &p.pos, support, |i| kind[i].moves());
+        r_nl = r_nl.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        tsph_core::step::update_density_and_surface(&mut p, &solver.nb, &prm);
+        r_den = r_den.min(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "refresh ms (moved state): sort {:.1} permute {:.1} grid {:.1} nl {:.1} density+surface {:.1}",
+        r_sort * 1e3,
+        r_perm * 1e3,
+        r_grid * 1e3,
+        r_nl * 1e3,
+        r_den * 1e3
+    );
+    solver.invalidate();
+    solver.refresh(&mut parts);
     let nb = &solver.nb;
     let ctx = PairContext::of(&parts, &nb.fluid, &k);
     let t_den = best(reps, || ctx.density());
