@@ -86,6 +86,71 @@ impl Kernel {
         }
     }
 
+    /// W(r_k) for a block of distances: the same values as [`Self::w`] one by one, in a loop
+    /// over a fixed-size array that the compiler vectorises (two f64 lanes per instruction on
+    /// x86_64 SSE2; the pair loops are bound by these multiplications and the square roots, not
+    /// by memory).
+    #[inline]
+    pub fn w_block<const N: usize>(&self, r: &[f64; N]) -> [f64; N] {
+        let mut out = [0.0; N];
+        match self.kind {
+            KernelKind::CubicSpline => {
+                for k in 0..N {
+                    let q = r[k] * self.inv_h;
+                    let (a, b) = ((2.0 - q).max(0.0), (1.0 - q).max(0.0));
+                    out[k] = self.norm * (0.25 * a * a * a - b * b * b);
+                }
+            }
+            KernelKind::WendlandC2 => {
+                for k in 0..N {
+                    let q = r[k] * self.inv_h;
+                    let a = (1.0 - 0.5 * q).max(0.0);
+                    let a2 = a * a;
+                    out[k] = self.norm * (a2 * a2) * (2.0 * q + 1.0);
+                }
+            }
+        }
+        out
+    }
+
+    /// dW/dr(r_k) for a block of distances: [`Self::dw`] one by one, vectorised as
+    /// [`Self::w_block`].
+    #[inline]
+    pub fn dw_block<const N: usize>(&self, r: &[f64; N]) -> [f64; N] {
+        let mut out = [0.0; N];
+        match self.kind {
+            KernelKind::CubicSpline => {
+                for k in 0..N {
+                    let q = r[k] * self.inv_h;
+                    let (a, b) = ((2.0 - q).max(0.0), (1.0 - q).max(0.0));
+                    out[k] = self.dnorm * (3.0 * b * b - 0.75 * a * a);
+                }
+            }
+            KernelKind::WendlandC2 => {
+                for k in 0..N {
+                    let q = r[k] * self.inv_h;
+                    let a = (1.0 - 0.5 * q).max(0.0);
+                    out[k] = self.dnorm * (-5.0 * q) * (a * a * a);
+                }
+            }
+        }
+        out
+    }
+
+    /// The factor f_k with grad_i W = r_vec f_k ([`Self::grad_w`]: dW/dr / r, and 0 where
+    /// r <= 1e-12 h) for a block of squared distances; also returns the distances r_k.
+    #[inline]
+    pub fn grad_factor_block<const N: usize>(&self, r2: &[f64; N]) -> ([f64; N], [f64; N]) {
+        let r = r2.map(f64::sqrt);
+        let dw = self.dw_block(&r);
+        let tiny = 1e-12 * self.h;
+        let mut f = [0.0; N];
+        for k in 0..N {
+            f[k] = if r[k] <= tiny { 0.0 } else { dw[k] / r[k] };
+        }
+        (f, r)
+    }
+
     /// dW/dr (<= 0). Branch-free as [`Self::w`]: the cubic spline's derivative is
     /// sigma_d/h^(d+1) [ -3/4 (2 - q)+^2 + 3 (1 - q)+^2 ] (for q < 1: -3 q + 9/4 q^2).
     #[inline]

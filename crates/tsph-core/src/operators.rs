@@ -21,6 +21,44 @@ use crate::particles::Particles;
 use crate::Vec3;
 use rayon::prelude::*;
 
+/// Summation density of row i with neighbours `nb`: m_i W(0) + sum_j m_j W_ij (in the order of
+/// `nb`), or `rho[i]` for an empty row. Shared by [`PairContext::density`] and the neighbour-list
+/// build, which sums it while the row is in cache (the same value bit for bit).
+#[inline]
+pub fn density_row(
+    pos: &[Vec3],
+    mass: &[f64],
+    rho: &[f64],
+    kernel: &Kernel,
+    i: usize,
+    nb: &[u32],
+) -> f64 {
+    if nb.is_empty() {
+        return rho[i];
+    }
+    let xi = pos[i];
+    let mut s = mass[i] * kernel.w(0.0);
+    // Blocks of PAIR_BLOCK pairs: gather the distances, evaluate the kernel on the block
+    // (vectorised, `Kernel::w_block`), then add in pair order (the sum of the pair-by-pair
+    // loop, bit for bit).
+    for blk in nb.chunks(PAIR_BLOCK) {
+        let (mut r, mut m) = ([0.0; PAIR_BLOCK], [0.0; PAIR_BLOCK]);
+        for (k, &j) in blk.iter().enumerate() {
+            let j = j as usize;
+            r[k] = (xi - pos[j]).length_squared();
+            m[k] = mass[j];
+        }
+        let w = kernel.w_block(&r.map(f64::sqrt));
+        for k in 0..blk.len() {
+            s += m[k] * w[k];
+        }
+    }
+    s
+}
+
+/// Pairs per block of the vectorised kernel evaluations.
+const PAIR_BLOCK: usize = 8;
+
 /// Read-only view of what every pair sum needs.
 #[derive(Clone, Copy)]
 pub struct PairContext<'a> {
@@ -55,19 +93,7 @@ impl<'a> PairContext<'a> {
 
     /// Summation density (only rows with neighbours; other rows keep `rho`).
     pub fn density(&self) -> Vec<f64> {
-        let w0 = self.kernel.w(0.0);
-        self.rows(|i, nb| {
-            if nb.is_empty() {
-                return self.rho[i];
-            }
-            let xi = self.pos[i];
-            let mut s = self.mass[i] * w0;
-            for &j in nb {
-                let j = j as usize;
-                s += self.mass[j] * self.kernel.w((xi - self.pos[j]).length());
-            }
-            s
-        })
+        self.rows(|i, nb| density_row(self.pos, self.mass, self.rho, self.kernel, i, nb))
     }
 
     /// Position divergence div r (free-surface indicator).
@@ -87,14 +113,41 @@ impl<'a> PairContext<'a> {
     /// Gradient A applied as a divergence: (1/rho_i) sum_j m_j (u_j - u_i) . grad W_ij.
     pub fn divergence(&self, u: &[Vec3]) -> Vec<f64> {
         self.rows(|i, nb| {
-            let xi = self.pos[i];
+            let ui = u[i];
             let mut s = 0.0;
-            for &j in nb {
-                let j = j as usize;
-                s += self.mass[j] * (u[j] - u[i]).dot(self.kernel.grad_w(xi - self.pos[j]));
-            }
+            self.for_grad_blocks(i, nb, |blk, d, f| {
+                for (k, &j) in blk.iter().enumerate() {
+                    let j = j as usize;
+                    s += self.mass[j] * (u[j] - ui).dot(d[k] * f[k]);
+                }
+            });
             s / self.rho[i]
         })
+    }
+
+    /// Call `f(block, r_vec, factor)` for the pairs of row i in blocks of PAIR_BLOCK, in order:
+    /// r_vec[k] = x_i - x_j and grad W_ij = r_vec[k] factor[k] for j = block[k]
+    /// ([`Kernel::grad_factor_block`]: the square roots, kernel derivatives and divisions of a
+    /// block are vectorised). The callers' sums run in pair order, so they are bit for bit the
+    /// pair-by-pair sums with [`Kernel::grad_w`].
+    #[inline]
+    fn for_grad_blocks(
+        &self,
+        i: usize,
+        nb: &[u32],
+        mut f: impl FnMut(&[u32], &[Vec3; PAIR_BLOCK], &[f64; PAIR_BLOCK]),
+    ) {
+        let xi = self.pos[i];
+        for blk in nb.chunks(PAIR_BLOCK) {
+            let mut d = [Vec3::ZERO; PAIR_BLOCK];
+            let mut r2 = [0.0; PAIR_BLOCK];
+            for (k, &j) in blk.iter().enumerate() {
+                d[k] = xi - self.pos[j as usize];
+                r2[k] = d[k].length_squared();
+            }
+            let (g, _) = self.kernel.grad_factor_block(&r2);
+            f(blk, &d, &g);
+        }
     }
 
     /// Gradient B: rho_i sum_j m_j (phi_j/rho_j^2 + phi_i/rho_i^2) grad W_ij.
@@ -106,13 +159,14 @@ impl<'a> PairContext<'a> {
             .map(|(&p, &r)| p / (r * r))
             .collect();
         self.rows(|i, nb| {
-            let xi = self.pos[i];
             let ai = a[i];
             let mut s = Vec3::ZERO;
-            for &j in nb {
-                let j = j as usize;
-                s += self.kernel.grad_w(xi - self.pos[j]) * (self.mass[j] * (a[j] + ai));
-            }
+            self.for_grad_blocks(i, nb, |blk, d, f| {
+                for (k, &j) in blk.iter().enumerate() {
+                    let j = j as usize;
+                    s += (d[k] * f[k]) * (self.mass[j] * (a[j] + ai));
+                }
+            });
             s * self.rho[i]
         })
     }
@@ -180,12 +234,41 @@ impl<'a> PairContext<'a> {
         slices.into_par_iter().for_each(|(a, e, out)| {
             let base = nl.off[a];
             for i in a..e {
-                for (k, &j) in nl.of(i).iter().enumerate() {
-                    out[nl.off[i] - base + k] = self.laplacian_coefficient(i, j as usize) as f32;
-                }
+                let row = &mut out[nl.off[i] - base..nl.off[i + 1] - base];
+                self.laplacian_row(i, nl.of(i), row);
             }
         });
         out
+    }
+
+    /// Row i of [`Self::laplacian_coefficients`]: [`Self::laplacian_coefficient`] for every
+    /// neighbour, the same expression evaluated on blocks of PAIR_BLOCK pairs (square roots,
+    /// kernel derivatives and divisions vectorised): the same values bit for bit.
+    #[inline]
+    fn laplacian_row(&self, i: usize, nb: &[u32], out: &mut [f32]) {
+        let xi = self.pos[i];
+        let ri = self.rho[i];
+        let eta2 = 1e-4 * self.kernel.h() * self.kernel.h();
+        for (blk, o) in nb.chunks(PAIR_BLOCK).zip(out.chunks_mut(PAIR_BLOCK)) {
+            // Unused lanes: r = 0, rho = m = 1 (finite, never stored).
+            let (mut r2, mut rj, mut mj) =
+                ([0.0; PAIR_BLOCK], [1.0; PAIR_BLOCK], [1.0; PAIR_BLOCK]);
+            for (k, &j) in blk.iter().enumerate() {
+                let j = j as usize;
+                r2[k] = (xi - self.pos[j]).length_squared();
+                rj[k] = self.rho[j];
+                mj[k] = self.mass[j];
+            }
+            let r = r2.map(f64::sqrt);
+            let dw = self.kernel.dw_block(&r);
+            let mut l = [0.0; PAIR_BLOCK];
+            for k in 0..PAIR_BLOCK {
+                l[k] = mj[k] * (ri + rj[k]) * (r[k] * dw[k]) / (ri * rj[k] * (r2[k] + eta2));
+            }
+            for (o, &l) in o.iter_mut().zip(&l) {
+                *o = l as f32;
+            }
+        }
     }
 
     /// Row i of the Laplacian of a vector field (viscous term) from precomputed coefficients
