@@ -51,6 +51,40 @@ pub struct StepStats {
     pub volume_error: f64,
     /// Wall seconds spent in each phase.
     pub timing: PhaseTiming,
+    /// The same wall time, finer (for benchmarks; not written to the run's outputs).
+    #[serde(skip)]
+    pub detail: StepDetail,
+}
+
+/// Wall seconds of the sub-phases of one step ([`Solver::step`]); `refresh` is the neighbour
+/// search and density at the end of the step (and at its start, when the state was not fresh).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepDetail {
+    pub refresh: f64,
+    pub markers: f64,
+    pub laplacian_coefficients: f64,
+    pub predictor: f64,
+    pub mirror_divergence: f64,
+    pub assembly: f64,
+    pub ppe: f64,
+    pub corrector: f64,
+    pub wall_limit: f64,
+    pub move_eject: f64,
+}
+
+impl std::ops::AddAssign for StepDetail {
+    fn add_assign(&mut self, o: Self) {
+        self.refresh += o.refresh;
+        self.markers += o.markers;
+        self.laplacian_coefficients += o.laplacian_coefficients;
+        self.predictor += o.predictor;
+        self.mirror_divergence += o.mirror_divergence;
+        self.assembly += o.assembly;
+        self.ppe += o.ppe;
+        self.corrector += o.corrector;
+        self.wall_limit += o.wall_limit;
+        self.move_eject += o.move_eject;
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
@@ -105,13 +139,39 @@ impl Neighbourhood {
     /// [`Self::rebuild`] in place: the neighbour-list buffers of the previous configuration are
     /// reused, so the old and the new lists never coexist.
     pub fn update(&mut self, parts: &mut Particles, support: f64, params: &SolverParams) {
+        self.sort_and_bin(parts, support, params);
+        let kind = &parts.kind;
+        self.fluid
+            .rebuild(&self.grid, &parts.pos, support, |i| kind[i].moves());
+    }
+
+    /// [`Self::update`] that also returns the summation density of every row
+    /// ([`crate::operators::density_row`]), summed while each list row is built (the same values
+    /// as [`PairContext::density`] afterwards, without a second pass over the lists).
+    pub fn update_with_density(
+        &mut self,
+        parts: &mut Particles,
+        params: &SolverParams,
+    ) -> Vec<f64> {
+        let kernel = params.kernel();
+        let support = kernel.support();
+        self.sort_and_bin(parts, support, params);
+        let (pos, mass, rho, kind) = (&parts.pos, &parts.mass, &parts.rho, &parts.kind);
+        self.fluid.rebuild_with_rows(
+            &self.grid,
+            pos,
+            support,
+            |i| kind[i].moves(),
+            |i, nb| crate::operators::density_row(pos, mass, rho, &kernel, i, nb),
+        )
+    }
+
+    /// Sort `parts` by cell and rebuild the cells.
+    fn sort_and_bin(&mut self, parts: &mut Particles, support: f64, params: &SolverParams) {
         let perm = CellGrid::sort_order(&parts.pos, support, params.dim);
         parts.permute(&perm);
         drop(perm);
         self.grid = CellGrid::build(&parts.pos, support, params.dim);
-        let kind = &parts.kind;
-        self.fluid
-            .rebuild(&self.grid, &parts.pos, support, |i| kind[i].moves());
     }
 }
 
@@ -125,6 +185,16 @@ pub fn update_density_and_surface(
 ) {
     let kernel = params.kernel();
     let rho = PairContext::of(parts, &nb.fluid, &kernel).density();
+    set_density_and_surface(parts, nb, params, &rho);
+}
+
+/// [`update_density_and_surface`] with the summation density `rho` of every row given.
+fn set_density_and_surface(
+    parts: &mut Particles,
+    nb: &Neighbourhood,
+    params: &SolverParams,
+    rho: &[f64],
+) {
     let thr = params.free_surface_density * params.rho0;
     (parts.rho.par_iter_mut(), parts.surface.par_iter_mut())
         .into_par_iter()
@@ -293,9 +363,8 @@ impl Solver {
     /// so that they see the state the next step starts from.
     pub fn refresh(&mut self, parts: &mut Particles) {
         if !self.fresh {
-            let support = self.params.kernel().support();
-            self.nb.update(parts, support, &self.params);
-            update_density_and_surface(parts, &self.nb, &self.params);
+            let rho = self.nb.update_with_density(parts, &self.params);
+            set_density_and_surface(parts, &self.nb, &self.params, &rho);
             self.fresh = true;
         }
     }
@@ -319,11 +388,13 @@ impl Solver {
         let markers = Markers::build(parts, &self.nb.grid, &self.nb.fluid, &kernel);
         let mut u = parts.vel.clone();
         markers.mirror_velocity(parts, prm.wall_velocity, &mut u);
+        let t_mk = t0.elapsed().as_secs_f64();
 
         let ctx = PairContext::of(parts, &self.nb.fluid, &kernel);
         // 4. Predictor (the viscous Laplacian row by row, no array of it, from the L_ij that
         // the PPE matrix reuses); u^n is not needed after it.
         let lap_coeffs = ctx.laplacian_coefficients();
+        let t_lc = t0.elapsed().as_secs_f64();
         let mut u_star: Vec<Vec3> = (0..parts.len())
             .into_par_iter()
             .with_min_len(256)
@@ -336,6 +407,7 @@ impl Solver {
             })
             .collect();
         drop(u);
+        let t_pred = t0.elapsed().as_secs_f64();
         // 5. Wall velocities from u*, divergence of u*.
         markers.mirror_velocity(parts, prm.wall_velocity, &mut u_star);
         let div_u = ctx.divergence(&u_star);
@@ -393,7 +465,9 @@ impl Solver {
                 *u -= g * (dt / prm.rho0);
             });
         drop(grad_p);
+        let t_corr = t0.elapsed().as_secs_f64();
         crate::penetration::limit_wall_approach(parts, &self.nb.fluid, &mut new_vel, dt, prm.dx);
+        let t_wall = t0.elapsed().as_secs_f64();
 
         diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time)?;
 
@@ -429,6 +503,18 @@ impl Solver {
                 operators: (t_ops - t_nb) + (t_end - t_ppe),
                 assembly: t_asm - t_ops,
                 ppe: t_ppe - t_asm,
+            },
+            detail: StepDetail {
+                refresh: t_nb + t_nb2,
+                markers: t_mk - t_nb,
+                laplacian_coefficients: t_lc - t_mk,
+                predictor: t_pred - t_lc,
+                mirror_divergence: t_ops - t_pred,
+                assembly: t_asm - t_ops,
+                ppe: t_ppe - t_asm,
+                corrector: t_corr - t_ppe,
+                wall_limit: t_wall - t_corr,
+                move_eject: t_end - t_wall,
             },
         })
     }

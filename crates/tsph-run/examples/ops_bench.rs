@@ -92,6 +92,19 @@ fn main() {
         r_nl * 1e3,
         r_den * 1e3
     );
+    // The whole refresh as the step runs it (the density summed while the lists are built).
+    let mut r_all = f64::INFINITY;
+    for _ in 0..reps.min(5) {
+        let mut p = moved.clone();
+        solver.invalidate();
+        let t = Instant::now();
+        solver.refresh(&mut p);
+        r_all = r_all.min(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "refresh ms (moved state): Solver::refresh {:.1}",
+        r_all * 1e3
+    );
     solver.invalidate();
     solver.refresh(&mut parts);
     let nb = &solver.nb;

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::time::Instant;
 use tsph_core::boundary::Markers;
 use tsph_core::particles::{Kind, Particles};
-use tsph_core::step::{PhaseTiming, Solver};
+use tsph_core::step::{PhaseTiming, Solver, StepDetail};
 use tsph_run::{build, validate};
 
 fn main() {
@@ -25,6 +25,7 @@ fn main() {
     );
     let mut solver = Solver::new(model.params.clone());
     let mut total = PhaseTiming::default();
+    let mut detail = StepDetail::default();
     let (mut wall, mut iters) = (0.0, 0usize);
     for k in 0..warmup + steps {
         let t0 = Instant::now();
@@ -42,6 +43,7 @@ fn main() {
         );
         if k >= warmup {
             total += st.timing;
+            detail += st.detail;
             wall += sec;
             iters += st.ppe.iterations;
         }
@@ -57,6 +59,21 @@ fn main() {
         total.assembly / s,
         total.ppe / s,
         tsph_io::memory::peak_memory_bytes().unwrap_or(0) as f64 / n as f64
+    );
+    let d = detail;
+    println!(
+        "detail s/step: refresh {:.3} markers {:.3} L_ij {:.3} predictor {:.3} mirror+div {:.3} assembly {:.3} PPE {:.3} corrector {:.3} wall-limit {:.3} move+eject {:.3} | non-PPE {:.3}",
+        d.refresh / s,
+        d.markers / s,
+        d.laplacian_coefficients / s,
+        d.predictor / s,
+        d.mirror_divergence / s,
+        d.assembly / s,
+        d.ppe / s,
+        d.corrector / s,
+        d.wall_limit / s,
+        d.move_eject / s,
+        (d.refresh + d.markers + d.laplacian_coefficients + d.predictor + d.mirror_divergence + d.corrector + d.wall_limit + d.move_eject) / s,
     );
     // The largest per-particle arrays of a step (docs/performance.md, byte budget), after the
     // peak was read: the markers are rebuilt here for their size.
