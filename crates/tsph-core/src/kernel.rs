@@ -90,7 +90,7 @@ impl Kernel {
     /// over a fixed-size array that the compiler vectorises (two f64 lanes per instruction on
     /// x86_64 SSE2; the pair loops are bound by these multiplications and the square roots, not
     /// by memory).
-    #[inline]
+    #[inline(always)]
     pub fn w_block<const N: usize>(&self, r: &[f64; N]) -> [f64; N] {
         let mut out = [0.0; N];
         match self.kind {
@@ -115,7 +115,7 @@ impl Kernel {
 
     /// dW/dr(r_k) for a block of distances: [`Self::dw`] one by one, vectorised as
     /// [`Self::w_block`].
-    #[inline]
+    #[inline(always)]
     pub fn dw_block<const N: usize>(&self, r: &[f64; N]) -> [f64; N] {
         let mut out = [0.0; N];
         match self.kind {
@@ -139,7 +139,7 @@ impl Kernel {
 
     /// The factor f_k with grad_i W = r_vec f_k ([`Self::grad_w`]: dW/dr / r, and 0 where
     /// r <= 1e-12 h) for a block of squared distances; also returns the distances r_k.
-    #[inline]
+    #[inline(always)]
     pub fn grad_factor_block<const N: usize>(&self, r2: &[f64; N]) -> ([f64; N], [f64; N]) {
         let r = r2.map(f64::sqrt);
         let dw = self.dw_block(&r);

@@ -177,6 +177,31 @@ impl CellGrid {
         out
     }
 
+    /// The particle index ranges (increasing, disjoint) of the cells that have, among their
+    /// adjacent cells (themselves included), one holding a particle j with `has(j)`. The
+    /// neighbour lists are built from these adjacent cells, so a particle outside the ranges has
+    /// no such particle in its list (the wall safeguards visit only the rows near walls).
+    pub fn ranges_near(&self, has: impl Fn(usize) -> bool + Sync) -> Vec<std::ops::Range<usize>> {
+        let cells = self.keys.len();
+        let range = |c: usize| self.starts[c] as usize..self.starts[c + 1] as usize;
+        let holds: Vec<bool> = (0..cells)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|c| range(c).any(&has))
+            .collect();
+        (0..cells)
+            .into_par_iter()
+            .with_min_len(64)
+            .filter(|&c| {
+                self.adjacent[c]
+                    .iter()
+                    .take_while(|&&e| e != NONE)
+                    .any(|&e| holds[(e & CELL_MASK) as usize])
+            })
+            .map(range)
+            .collect()
+    }
+
     /// Cell index of the particle at sorted index i.
     fn cell_of_particle(&self, i: usize) -> usize {
         // starts is sorted: the last start <= i.

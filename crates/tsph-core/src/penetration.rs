@@ -21,6 +21,7 @@ use crate::neighbours::NeighbourList;
 use crate::particles::{Kind, Particles};
 use crate::Vec3;
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// Closest allowed distance to a wall surface, in particle spacings (the first fluid layer of
 /// a lattice sits at 0.5).
@@ -37,46 +38,85 @@ pub fn limit_wall_approach(
     dt: f64,
     dx: f64,
 ) {
-    let gap = MIN_GAP * dx;
-    let reach2 = (PLANE_REACH * dx).powi(2);
     vel.par_iter_mut()
         .enumerate()
         .with_min_len(256)
-        .for_each(|(i, u)| {
-            if parts.kind[i] != Kind::Fluid {
-                return;
-            }
-            let xi = parts.pos[i];
-            let walls = || {
-                nl.of(i)
-                    .iter()
-                    .map(|&j| j as usize)
-                    .filter(|&j| parts.kind[j] == Kind::Wall)
-            };
-            let Some(nearest) = walls().min_by(|&a, &b| {
-                (xi - parts.pos[a])
-                    .length_squared()
-                    .total_cmp(&(xi - parts.pos[b]).length_squared())
-            }) else {
-                return;
-            };
-            for d in walls() {
-                let n = parts.normal[d];
-                let s = (xi - parts.wall_point[d]).dot(n);
-                // The nearest wall's plane always; other planes within reach only where the
-                // particle is on their fluid side (at a convex step edge the nearest plane can
-                // be the step top while the particle sits beside the riser).
-                let near = (xi - parts.pos[d]).length_squared() < reach2;
-                if d != nearest && !(s >= 0.0 && near) {
-                    continue;
-                }
-                let un = u.dot(n);
-                let allowed = ((gap - s) / dt).min(0.0);
-                if un < allowed {
-                    *u += (allowed - un) * n;
-                }
+        .for_each(|(i, u)| limit_one(parts, nl, i, u, dt, dx));
+}
+
+/// [`limit_wall_approach`] visiting only the particles of `rows` (increasing, disjoint ranges,
+/// e.g. [`crate::neighbours::CellGrid::ranges_near`] of the wall particles): the same result
+/// when every particle with a wall neighbour is in them, without a scan of all the lists.
+pub fn limit_wall_approach_in(
+    parts: &Particles,
+    nl: &NeighbourList,
+    vel: &mut [Vec3],
+    dt: f64,
+    dx: f64,
+    rows: &[Range<usize>],
+) {
+    disjoint_pieces(vel, rows)
+        .into_par_iter()
+        .with_min_len(16)
+        .for_each(|(start, piece)| {
+            for (k, u) in piece.iter_mut().enumerate() {
+                limit_one(parts, nl, start + k, u, dt, dx);
             }
         });
+}
+
+/// The mutable sub-slices of `v` at the increasing, disjoint `rows`, with their start indices.
+fn disjoint_pieces<'a, T>(mut v: &'a mut [T], rows: &[Range<usize>]) -> Vec<(usize, &'a mut [T])> {
+    let mut pieces = Vec::with_capacity(rows.len());
+    let mut at = 0;
+    for r in rows {
+        let (_, tail) = std::mem::take(&mut v).split_at_mut(r.start - at);
+        let (piece, tail) = tail.split_at_mut(r.len());
+        pieces.push((r.start, piece));
+        v = tail;
+        at = r.end;
+    }
+    pieces
+}
+
+/// The velocity safeguard of particle i (module comment).
+#[inline]
+fn limit_one(parts: &Particles, nl: &NeighbourList, i: usize, u: &mut Vec3, dt: f64, dx: f64) {
+    let gap = MIN_GAP * dx;
+    let reach2 = (PLANE_REACH * dx).powi(2);
+    if parts.kind[i] != Kind::Fluid {
+        return;
+    }
+    let xi = parts.pos[i];
+    let walls = || {
+        nl.of(i)
+            .iter()
+            .map(|&j| j as usize)
+            .filter(|&j| parts.kind[j] == Kind::Wall)
+    };
+    let Some(nearest) = walls().min_by(|&a, &b| {
+        (xi - parts.pos[a])
+            .length_squared()
+            .total_cmp(&(xi - parts.pos[b]).length_squared())
+    }) else {
+        return;
+    };
+    for d in walls() {
+        let n = parts.normal[d];
+        let s = (xi - parts.wall_point[d]).dot(n);
+        // The nearest wall's plane always; other planes within reach only where the
+        // particle is on their fluid side (at a convex step edge the nearest plane can
+        // be the step top while the particle sits beside the riser).
+        let near = (xi - parts.pos[d]).length_squared() < reach2;
+        if d != nearest && !(s >= 0.0 && near) {
+            continue;
+        }
+        let un = u.dot(n);
+        let allowed = ((gap - s) / dt).min(0.0);
+        if un < allowed {
+            *u += (allowed - un) * n;
+        }
+    }
 }
 
 /// Position safeguard after the move: a fluid particle that ended up inside the lattice cell of a
@@ -89,11 +129,24 @@ pub fn limit_wall_approach(
 /// before the move (walls do not move; a step moves a particle by well under the support).
 /// Returns how many particles were put back.
 pub fn eject_from_walls(parts: &mut Particles, nl: &NeighbourList, dx: f64, two_d: bool) -> usize {
+    let all = 0..parts.len();
+    eject_from_walls_in(parts, nl, dx, two_d, std::slice::from_ref(&all))
+}
+
+/// [`eject_from_walls`] visiting only the particles of `rows` (as [`limit_wall_approach_in`]).
+pub fn eject_from_walls_in(
+    parts: &mut Particles,
+    nl: &NeighbourList,
+    dx: f64,
+    two_d: bool,
+    rows: &[Range<usize>],
+) -> usize {
     let gap = MIN_GAP * dx;
     let half = 0.5 * dx;
-    let fixes: Vec<(usize, Vec3, Vec3)> = (0..parts.len())
-        .into_par_iter()
-        .with_min_len(256)
+    let fixes: Vec<(usize, Vec3, Vec3)> = rows
+        .par_iter()
+        .with_min_len(16)
+        .flat_map_iter(|r| r.clone())
         .filter_map(|i| {
             if parts.kind[i] != Kind::Fluid {
                 return None;
@@ -183,6 +236,34 @@ mod tests {
         assert_eq!(vel[a].x, 0.2, "tangential velocity untouched");
         // A slow particle far from the floor is untouched.
         assert_eq!(vel[a + 1], p.vel[a + 1]);
+    }
+
+    /// The safeguards restricted to the rows near walls give the results of the full scans.
+    #[test]
+    fn the_near_wall_rows_give_the_full_results() {
+        let dx = 0.1;
+        let mut p = floor(dx);
+        // A column of fluid particles from inside the floor up to well beyond one cell (0.26).
+        for k in 0..12 {
+            let x = Vec3::new(0.03 * k as f64 - 0.15, 0.0, -0.02 + 0.07 * k as f64);
+            p.push_fluid(x, Vec3::new(0.1, 0.0, -3.0), 1000.0, 1.0);
+        }
+        let perm = CellGrid::sort_order(&p.pos, 0.26, crate::dim::Dim::Two);
+        p.permute(&perm);
+        let grid = CellGrid::build(&p.pos, 0.26, crate::dim::Dim::Two);
+        let nl = NeighbourList::build(&grid, &p.pos, 0.26, |i| p.kind[i] == Kind::Fluid);
+        let rows = grid.ranges_near(|j| p.kind[j] == Kind::Wall);
+        assert!(rows.iter().map(|r| r.len()).sum::<usize>() < p.len(), "some rows are skipped");
+        let (mut a, mut b) = (p.vel.clone(), p.vel.clone());
+        limit_wall_approach(&p, &nl, &mut a, 0.01, dx);
+        limit_wall_approach_in(&p, &nl, &mut b, 0.01, dx, &rows);
+        assert_eq!(a, b);
+        assert_ne!(a, p.vel, "some velocity is limited");
+        let mut q = p.clone();
+        let n_all = eject_from_walls(&mut p, &nl, dx, true);
+        let n_in = eject_from_walls_in(&mut q, &nl, dx, true, &rows);
+        assert_eq!((n_all, &p.pos, &p.vel), (n_in, &q.pos, &q.vel));
+        assert!(n_all > 0);
     }
 
     #[test]

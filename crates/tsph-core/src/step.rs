@@ -466,7 +466,17 @@ impl Solver {
             });
         drop(grad_p);
         let t_corr = t0.elapsed().as_secs_f64();
-        crate::penetration::limit_wall_approach(parts, &self.nb.fluid, &mut new_vel, dt, prm.dx);
+        // Only rows near wall particles can have wall neighbours (the same result as visiting
+        // all rows); the walls do not move, so the ranges serve both safeguards.
+        let near_walls = self.nb.grid.ranges_near(|j| parts.kind[j] == Kind::Wall);
+        crate::penetration::limit_wall_approach_in(
+            parts,
+            &self.nb.fluid,
+            &mut new_vel,
+            dt,
+            prm.dx,
+            &near_walls,
+        );
         let t_wall = t0.elapsed().as_secs_f64();
 
         diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time)?;
@@ -481,7 +491,7 @@ impl Solver {
                 *x += vel[i] * dt;
             }
         });
-        crate::penetration::eject_from_walls(parts, &self.nb.fluid, prm.dx, two_d);
+        crate::penetration::eject_from_walls_in(parts, &self.nb.fluid, prm.dx, two_d, &near_walls);
         let t_end = t0.elapsed().as_secs_f64();
         let rho0 = prm.rho0;
 
