@@ -44,6 +44,67 @@ pub struct CellGrid {
     adjacent: Vec<[u32; 27]>,
 }
 
+/// Occupied cells in a dense array over their bounding box (transient, for the adjacency).
+struct DenseCells {
+    lo: [u32; 3],
+    n: [usize; 3],
+    cell: Vec<u32>,
+}
+
+impl DenseCells {
+    /// The table of the cells at `coords` (cell c at coords[c]), or None if the bounding box has
+    /// more than 16 times as many cells as are occupied (a sparse, city-scale domain: the
+    /// binary search of the keys is used there).
+    fn of(coords: &[[u32; 3]]) -> Option<DenseCells> {
+        let (lo, hi) = coords
+            .par_iter()
+            .fold_with(([u32::MAX; 3], [0u32; 3]), |(lo, hi), c| {
+                (
+                    [lo[0].min(c[0]), lo[1].min(c[1]), lo[2].min(c[2])],
+                    [hi[0].max(c[0]), hi[1].max(c[1]), hi[2].max(c[2])],
+                )
+            })
+            .reduce(
+                || ([u32::MAX; 3], [0u32; 3]),
+                |(a, b), (c, d)| {
+                    (
+                        [a[0].min(c[0]), a[1].min(c[1]), a[2].min(c[2])],
+                        [b[0].max(d[0]), b[1].max(d[1]), b[2].max(d[2])],
+                    )
+                },
+            );
+        if coords.is_empty() {
+            return None;
+        }
+        let n = [0, 1, 2].map(|a| (hi[a] - lo[a]) as usize + 1);
+        let volume = n[0].checked_mul(n[1])?.checked_mul(n[2])?;
+        if volume > 16 * coords.len() + 4096 {
+            return None;
+        }
+        let mut cell = vec![NONE; volume];
+        for (c, q) in coords.iter().enumerate() {
+            let k = ((q[2] - lo[2]) as usize * n[1] + (q[1] - lo[1]) as usize) * n[0]
+                + (q[0] - lo[0]) as usize;
+            cell[k] = c as u32;
+        }
+        Some(DenseCells { lo, n, cell })
+    }
+
+    /// Index of the occupied cell at coordinate q, NONE if empty or outside the box.
+    #[inline]
+    fn find(&self, q: [u32; 3]) -> u32 {
+        let mut k = 0;
+        for a in [2, 1, 0] {
+            let d = q[a].wrapping_sub(self.lo[a]) as usize;
+            if d >= self.n[a] {
+                return NONE;
+            }
+            k = k * self.n[a] + d;
+        }
+        self.cell[k]
+    }
+}
+
 /// Bits of a cell index in an adjacency entry; the 5 bits above hold the offset code.
 const CELL_BITS: u32 = 27;
 const CELL_MASK: u32 = (1 << CELL_BITS) - 1;
@@ -133,11 +194,19 @@ impl CellGrid {
             "too many cells for the adjacency entries"
         );
         // Representative coordinate of each cell: from its first particle.
-        let adjacent: Vec<[u32; 27]> = (0..grid.keys.len())
+        let coords: Vec<[u32; 3]> = (0..grid.keys.len())
             .into_par_iter()
-            .map(|c| grid.adjacent_of(Self::coord(origin, cell, dim, pos[grid.starts[c] as usize])))
+            .map(|c| Self::coord(origin, cell, dim, pos[grid.starts[c] as usize]))
             .collect();
-        grid.adjacent = adjacent;
+        grid.adjacent = match DenseCells::of(&coords) {
+            // The 27 look-ups of every cell in a dense table of the cells' bounding box
+            // instead of binary searches of the keys (these were most of the grid build).
+            Some(dense) => coords
+                .par_iter()
+                .map(|&c| grid.adjacent_with(c, |q| dense.find(q)))
+                .collect(),
+            None => coords.par_iter().map(|&c| grid.adjacent_of(c)).collect(),
+        };
         grid
     }
 
@@ -151,6 +220,13 @@ impl CellGrid {
     /// The occupied cells adjacent to cell coordinate c (itself included), in increasing order,
     /// with their offset codes.
     fn adjacent_of(&self, c: [u32; 3]) -> [u32; 27] {
+        self.adjacent_with(c, |q| self.find(morton(q)))
+    }
+
+    /// [`Self::adjacent_of`] with `find(q)` the index of the occupied cell at coordinate q (NONE
+    /// if empty).
+    #[inline]
+    fn adjacent_with(&self, c: [u32; 3], find: impl Fn([u32; 3]) -> u32) -> [u32; 27] {
         let mut out = [NONE; 27];
         let mut n = 0;
         let yr: &[i64] = if self.dim == Some(Dim::Two) {
@@ -165,7 +241,7 @@ impl CellGrid {
                     if q.iter().any(|&v| v < 0) {
                         continue;
                     }
-                    let f = self.find(morton([q[0] as u32, q[1] as u32, q[2] as u32]));
+                    let f = find([q[0] as u32, q[1] as u32, q[2] as u32]);
                     if f != NONE {
                         out[n] = f | offset_code(dx, dy, dz) << CELL_BITS;
                         n += 1;
@@ -807,6 +883,41 @@ mod tests {
                 n_pairs += brute.len();
             }
             assert!(n_pairs > 0);
+        }
+    }
+
+    /// Two clumps far apart: the bounding box of the cells is mostly empty, so the adjacency
+    /// comes from the binary search of the keys instead of the dense table.
+    #[test]
+    fn sparse_domain_matches_brute_force() {
+        let radius = 0.07;
+        let mut raw = cloud(800, Dim::Three);
+        raw.extend(
+            cloud(800, Dim::Three)
+                .iter()
+                .map(|&x| x + Vec3::new(40.0, 3.0, 25.0)),
+        );
+        let perm = CellGrid::sort_order(&raw, radius, Dim::Three);
+        let pos: Vec<Vec3> = perm.iter().map(|&i| raw[i]).collect();
+        let grid = CellGrid::build(&pos, radius, Dim::Three);
+        let coords: Vec<[u32; 3]> = (0..grid.keys.len())
+            .map(|c| {
+                CellGrid::coord(
+                    grid.origin,
+                    radius,
+                    Dim::Three,
+                    pos[grid.starts[c] as usize],
+                )
+            })
+            .collect();
+        assert!(DenseCells::of(&coords).is_none());
+        let nl = NeighbourList::build(&grid, &pos, radius, |_| true);
+        for i in 0..pos.len() {
+            let brute: Vec<u32> = (0..pos.len())
+                .filter(|&j| j != i && (pos[i] - pos[j]).length_squared() < radius * radius)
+                .map(|j| j as u32)
+                .collect();
+            assert_eq!(nl.of(i), &brute[..], "particle {i}");
         }
     }
 
