@@ -253,7 +253,10 @@ mod tests {
         let grid = CellGrid::build(&p.pos, 0.26, crate::dim::Dim::Two);
         let nl = NeighbourList::build(&grid, &p.pos, 0.26, |i| p.kind[i] == Kind::Fluid);
         let rows = grid.ranges_near(|j| p.kind[j] == Kind::Wall);
-        assert!(rows.iter().map(|r| r.len()).sum::<usize>() < p.len(), "some rows are skipped");
+        assert!(
+            rows.iter().map(|r| r.len()).sum::<usize>() < p.len(),
+            "some rows are skipped"
+        );
         let (mut a, mut b) = (p.vel.clone(), p.vel.clone());
         limit_wall_approach(&p, &nl, &mut a, 0.01, dx);
         limit_wall_approach_in(&p, &nl, &mut b, 0.01, dx, &rows);
