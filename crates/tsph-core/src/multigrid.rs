@@ -31,6 +31,12 @@
 //! twice a coarse-grid correction followed by a sweep. The more accurate coarse solve is what
 //! the plain aggregates need: at 1 M particles 9.7 -> 6.0 BiCGSTAB iterations for ~10 % more
 //! work per iteration, with the correction scaled by 1.4 instead of 1.6 (1.3: 6.7 iterations).
+//!
+//! Reuse. The coarse part ([`Hierarchy`]) is built on the PPE of one step and may precondition
+//! the next few (the solver decides when to rebuild, `step.rs`); [`Multigrid::new`] maps each
+//! step's fluid rows onto its cells and rebuilds only the wall prolongation. The build is about
+//! an eighth of a 1M step (the Galerkin product A_1 two thirds of it).
+//!
 //! Every loop has a fixed order, so the result does not depend on the thread count.
 
 use crate::dim::Dim;
@@ -124,6 +130,40 @@ impl Transfer {
             off.push(members.len() as u32);
         }
         (Transfer { agg, off, members }, ccoords)
+    }
+
+    /// The rows with a cell coordinate assigned to the aggregate of that cell among `keys`
+    /// (the ascending Morton keys of an existing level's cells, so aggregate I is the cell
+    /// `keys[I]`); a row whose cell is not there, or without a coordinate, is in no aggregate.
+    /// Members in row order, as in [`Transfer::of`], so on the cells of the same step both
+    /// give the same transfer.
+    fn lookup(coords: &[Option<[u32; 3]>], keys: &[u64]) -> Transfer {
+        let agg: Vec<u32> = coords
+            .par_iter()
+            .map(|c| {
+                c.and_then(|c| keys.binary_search(&morton(c)).ok())
+                    .map_or(NONE, |k| k as u32)
+            })
+            .collect();
+        // Counting sort of the rows by aggregate.
+        let mut off = vec![0u32; keys.len() + 1];
+        for &a in &agg {
+            if a != NONE {
+                off[a as usize + 1] += 1;
+            }
+        }
+        for k in 0..keys.len() {
+            off[k + 1] += off[k];
+        }
+        let mut fill = off.clone();
+        let mut members = vec![0u32; off[keys.len()] as usize];
+        for (i, &a) in agg.iter().enumerate() {
+            if a != NONE {
+                members[fill[a as usize] as usize] = i as u32;
+                fill[a as usize] += 1;
+            }
+        }
+        Transfer { agg, off, members }
     }
 
     /// rc_I = sum of r over the members of I.
@@ -407,37 +447,44 @@ struct Work {
     coarse: Vec<[Vec<f64>; 3]>,
 }
 
-/// The multigrid preconditioner of one PPE system.
-pub struct Multigrid<'a> {
-    sys: &'a PpeSystem<'a>,
+/// The part of the multigrid that is kept for several steps: the aggregate cells of the first
+/// coarse level (on a fixed grid), every coarse matrix and the coarsest solve. Each step's
+/// fluid rows are assigned to the kept cells by their cell coordinate (a row in a cell the
+/// hierarchy does not have gets no coarse correction, only the smoother) and the wall
+/// prolongation is redone from that step's markers ([`Multigrid::new`]); the coarse matrices
+/// stay those of the step of the build. A preconditioner only has to stay close to the
+/// operator: particles move a fraction of a cell per step (docs/performance.md has the
+/// iteration counts against the rebuild interval).
+pub struct Hierarchy {
+    origin: Vec3,
+    cell: f64,
+    dim: Dim,
+    /// Morton keys of the first-level aggregate cells, ascending (= the coarse row order).
+    keys: Vec<u64>,
     opts: MultigridOptions,
-    fine: Transfer,
-    wall: WallProlongation,
     levels: Vec<Level>,
     last: LastSolve,
-    work: Mutex<Work>,
 }
 
-impl<'a> Multigrid<'a> {
+impl Hierarchy {
     /// The hierarchy of `sys` for particles at `pos` with spacing `dx`.
     pub fn build(
-        sys: &'a PpeSystem<'a>,
+        sys: &PpeSystem,
         pos: &[Vec3],
         dx: f64,
         dim: Dim,
         opts: MultigridOptions,
-    ) -> Multigrid<'a> {
+    ) -> Hierarchy {
         let rows = &sys.rows;
         // Aggregates: cells of edge 2 dx, the grid starting half a spacing below the lowest
-        // particle (the neighbour grid's origin and coordinates, on this cell size).
+        // particle (the neighbour grid's origin and coordinates, on this cell size). The walls
+        // are the lowest particles and do not move, so the grid stays put between rebuilds.
         let cell = 2.0 * dx;
         let origin = CellGrid::origin_of(pos, 0.5 * dx);
-        let coords: Vec<Option<[u32; 3]>> = (0..pos.len())
-            .into_par_iter()
-            .map(|i| (rows[i] == Row::Fluid).then(|| CellGrid::coord(origin, cell, dim, pos[i])))
-            .collect();
+        let coords = fluid_coords(sys, pos, origin, cell, dim);
         let (fine, mut ccoords) = Transfer::of(&coords);
         drop(coords);
+        let keys: Vec<u64> = ccoords.iter().map(|&c| morton(c)).collect();
         let nl = sys.fluid_nl;
         let wall = WallProlongation::of(sys, &fine);
         // A_1 = P_f^T (A_ff + A_fw W) P_f (module comment).
@@ -457,6 +504,7 @@ impl<'a> Multigrid<'a> {
                 }
             }
         });
+        drop((fine, wall));
         let mut levels = vec![Level { a: a1, down: None }];
         loop {
             let cur = levels.last_mut().expect("one level at least");
@@ -483,20 +531,72 @@ impl<'a> Multigrid<'a> {
         } else {
             LastSolve::Jacobi
         };
+        Hierarchy {
+            origin,
+            cell,
+            dim,
+            keys,
+            opts,
+            levels,
+            last,
+        }
+    }
+
+    /// Heap bytes of the coarse levels.
+    pub fn bytes(&self) -> usize {
+        let t = |t: &Transfer| (t.agg.len() + t.off.len() + t.members.len()) * 4;
+        let mut b = self.keys.len() * 8;
+        for l in &self.levels {
+            b += l.a.off.len() * 8 + l.a.idx.len() * 8 + l.a.diag.len() * 8 * 4;
+            b += l.down.as_ref().map_or(0, t);
+        }
+        b
+    }
+}
+
+/// The cell coordinate of every fluid row (None for the other rows).
+fn fluid_coords(
+    sys: &PpeSystem,
+    pos: &[Vec3],
+    origin: Vec3,
+    cell: f64,
+    dim: Dim,
+) -> Vec<Option<[u32; 3]>> {
+    (0..pos.len())
+        .into_par_iter()
+        .map(|i| (sys.rows[i] == Row::Fluid).then(|| CellGrid::coord(origin, cell, dim, pos[i])))
+        .collect()
+}
+
+/// The multigrid preconditioner of one PPE system, on a (possibly older) [`Hierarchy`].
+pub struct Multigrid<'a> {
+    sys: &'a PpeSystem<'a>,
+    hier: &'a Hierarchy,
+    fine: Transfer,
+    wall: WallProlongation,
+    work: Mutex<Work>,
+}
+
+impl<'a> Multigrid<'a> {
+    /// The preconditioner of `sys` (particles at `pos`) on `hier`.
+    pub fn new(sys: &'a PpeSystem<'a>, hier: &'a Hierarchy, pos: &[Vec3]) -> Multigrid<'a> {
+        let coords = fluid_coords(sys, pos, hier.origin, hier.cell, hier.dim);
+        let fine = Transfer::lookup(&coords, &hier.keys);
+        drop(coords);
+        let wall = WallProlongation::of(sys, &fine);
         let work = Work {
-            fine_t: vec![0.0; rows.len()],
-            coarse: levels
+            fine_t: vec![0.0; sys.rows.len()],
+            coarse: hier
+                .levels
                 .iter()
                 .map(|l| std::array::from_fn(|_| vec![0.0; l.a.n()]))
                 .collect(),
         };
         Multigrid {
             sys,
-            opts,
+            hier,
             fine,
             wall,
-            levels,
-            last,
             work: Mutex::new(work),
         }
     }
@@ -504,21 +604,17 @@ impl<'a> Multigrid<'a> {
     /// Rows per level, fine first (for diagnostics and tests).
     pub fn level_sizes(&self) -> Vec<usize> {
         std::iter::once(self.sys.rows.len())
-            .chain(self.levels.iter().map(|l| l.a.n()))
+            .chain(self.hier.levels.iter().map(|l| l.a.n()))
             .collect()
     }
 
-    /// Heap bytes of the hierarchy.
+    /// Heap bytes of the preconditioner, the hierarchy included.
     pub fn bytes(&self) -> usize {
-        let t = |t: &Transfer| (t.agg.len() + t.off.len() + t.members.len()) * 4;
+        let t = &self.fine;
         let w = &self.wall;
-        let mut b = t(&self.fine);
+        let mut b = (t.agg.len() + t.off.len() + t.members.len()) * 4;
         b += w.off.len() * 4 + w.agg.len() * 12;
-        for l in &self.levels {
-            b += l.a.off.len() * 8 + l.a.idx.len() * 8 + l.a.diag.len() * 8 * 4;
-            b += l.down.as_ref().map_or(0, t);
-        }
-        b + self.sys.rows.len() * 8
+        b + self.hier.bytes() + self.sys.rows.len() * 8
     }
 
     /// x ~ A_k^-1 b on coarse level k (a cycle of index `gamma` from a zero guess: one Jacobi
@@ -527,11 +623,11 @@ impl<'a> Multigrid<'a> {
     fn cycle(&self, k: usize, work: &mut [[Vec<f64>; 3]]) {
         let (here, below) = work.split_at_mut(1);
         let [b, x, t] = &mut here[0];
-        let lvl = &self.levels[k];
+        let lvl = &self.hier.levels[k];
         let a = &lvl.a;
-        let omega = self.opts.omega;
+        let omega = self.hier.opts.omega;
         let Some(down) = &lvl.down else {
-            match &self.last {
+            match &self.hier.last {
                 LastSolve::Lu(lu) => lu.solve(b, x),
                 LastSolve::Jacobi => {
                     x.iter_mut().for_each(|v| *v = 0.0);
@@ -545,12 +641,12 @@ impl<'a> Multigrid<'a> {
         x.par_iter_mut()
             .zip(b.par_iter().zip(a.diag.par_iter()))
             .for_each(|(x, (b, d))| *x = omega * b * inv(*d));
-        for _ in 0..self.opts.gamma.max(1) {
+        for _ in 0..self.hier.opts.gamma.max(1) {
             residual(a, b, x, t);
             down.restrict(t, &mut below[0][0]);
             self.cycle(k + 1, below);
             let xc = &below[0][1];
-            let s = self.opts.coarse_scale;
+            let s = self.hier.opts.coarse_scale;
             x.par_iter_mut()
                 .zip(down.agg.par_iter())
                 .for_each(|(x, &c)| *x += s * xc[c as usize]);
@@ -592,7 +688,7 @@ impl Preconditioner for Multigrid<'_> {
         let mut guard = self.work.lock().unwrap_or_else(|e| e.into_inner());
         let work = &mut *guard;
         let sys = self.sys;
-        let omega = self.opts.omega;
+        let omega = self.hier.opts.omega;
         // Pre-smoothing from zero.
         z.par_iter_mut()
             .zip(r.par_iter().zip(sys.diag.par_iter()))
@@ -607,13 +703,15 @@ impl Preconditioner for Multigrid<'_> {
         self.fine.restrict(t, &mut work.coarse[0][0]);
         self.cycle(0, &mut work.coarse);
         let ec = &work.coarse[0][1];
-        let s = self.opts.coarse_scale;
+        let s = self.hier.opts.coarse_scale;
         let (agg, wall) = (&self.fine.agg, &self.wall);
         z.par_iter_mut()
             .enumerate()
             .with_min_len(512)
             .for_each(|(i, z)| match sys.rows[i] {
-                Row::Fluid => *z += s * ec[agg[i] as usize],
+                // A row in a cell the kept hierarchy does not have gets no correction.
+                Row::Fluid if agg[i] != NONE => *z += s * ec[agg[i] as usize],
+                Row::Fluid => {}
                 Row::Wall => *z += s * wall.at(i, ec),
                 Row::Dirichlet => {}
             });
@@ -643,6 +741,12 @@ mod tests {
     }
 
     fn tank() -> Tank {
+        tank_moved(0.0, 0.0)
+    }
+
+    /// The tank with every fluid particle displaced by up to `shift` spacings (a smooth
+    /// pattern, as after a few steps of flow) and the water lifted by `lift` spacings.
+    fn tank_moved(shift: f64, lift: f64) -> Tank {
         let dx = 0.01;
         let params = SolverParams::defaults(Dim::Two, dx);
         let rho0 = params.rho0;
@@ -654,6 +758,10 @@ mod tests {
             for i in 0..nx {
                 let jitter = 0.05 * dx * (((i * 7 + k * 13) % 11) as f64 / 11.0 - 0.5);
                 let x = Vec3::new((i as f64 + 0.5) * dx + jitter, 0.0, (k as f64 + 0.5) * dx);
+                let (a, b) = (0.4 * i as f64, 0.3 * k as f64);
+                let x = x
+                    + Vec3::new(a.sin() * b.cos(), 0.0, 0.5 * a.cos() * b.sin()) * (shift * dx)
+                    + Vec3::new(0.0, 0.0, lift * dx);
                 parts.push_fluid(x, Vec3::new(0.0, 0.0, -0.1 * x.x), rho0, mass);
             }
         }
@@ -707,13 +815,14 @@ mod tests {
         let t = tank();
         let kernel = t.params.kernel();
         let sys = system(&t, &kernel);
-        let mg = Multigrid::build(
+        let h = Hierarchy::build(
             &sys,
             &t.parts.pos,
             t.params.dx,
             Dim::Two,
             Default::default(),
         );
+        let mg = Multigrid::new(&sys, &h, &t.parts.pos);
         let n = sys.rows.len();
         let nc = mg.fine.n_coarse();
         assert!(nc > 40 && nc < n / 3, "{nc} aggregates of {n} rows");
@@ -741,7 +850,7 @@ mod tests {
         assert!(walls > 50);
         let mut ptapv = vec![0.0; nc];
         mg.fine.restrict(&apv, &mut ptapv);
-        let a1 = &mg.levels[0].a;
+        let a1 = &mg.hier.levels[0].a;
         for (c, y) in ptapv.iter().enumerate() {
             let direct = a1.row(c, &v);
             assert!(
@@ -759,13 +868,14 @@ mod tests {
         let n = sys.rows.len();
         let mut p_jacobi = vec![0.0; n];
         let sj = bicgstab(&sys, &sys.rhs, &mut p_jacobi, 1e-9, 2000);
-        let mg = Multigrid::build(
+        let h = Hierarchy::build(
             &sys,
             &t.parts.pos,
             t.params.dx,
             Dim::Two,
             Default::default(),
         );
+        let mg = Multigrid::new(&sys, &h, &t.parts.pos);
         let mut p_mg = vec![0.0; n];
         let sm = bicgstab_with(&sys, &mg, &sys.rhs, &mut p_mg, 1e-9, 2000);
         assert!(sj.converged && sm.converged, "{sj:?} {sm:?}");
@@ -796,13 +906,14 @@ mod tests {
                 .build()
                 .expect("pool");
             pool.install(|| {
-                let mg = Multigrid::build(
+                let h = Hierarchy::build(
                     &sys,
                     &t.parts.pos,
                     t.params.dx,
                     Dim::Two,
                     Default::default(),
                 );
+                let mg = Multigrid::new(&sys, &h, &t.parts.pos);
                 let mut z = vec![0.0; r.len()];
                 mg.apply(&r, &mut z);
                 z
@@ -811,5 +922,66 @@ mod tests {
         let (z1, z2) = (run(1), run(2));
         assert!(z1.iter().zip(&z2).all(|(a, b)| a.to_bits() == b.to_bits()));
         assert!(z1.iter().any(|&v| v != 0.0));
+    }
+
+    #[test]
+    fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
+        // Moved by the travel at which the step rebuilds a kept hierarchy.
+        let (t0, t1) = (tank(), tank_moved(crate::step::HIERARCHY_TRAVEL, 0.0));
+        let kernel = t0.params.kernel();
+        let (sys0, sys1) = (system(&t0, &kernel), system(&t1, &kernel));
+        let build = |sys: &PpeSystem, t: &Tank| {
+            Hierarchy::build(sys, &t.parts.pos, t.params.dx, Dim::Two, Default::default())
+        };
+        let (kept, fresh) = (build(&sys0, &t0), build(&sys1, &t1));
+        // On the configuration of its own build the cell look-up gives the aggregates of the
+        // build (the same transfer as Transfer::of).
+        let coords = fluid_coords(&sys0, &t0.parts.pos, kept.origin, kept.cell, Dim::Two);
+        let (of, _) = Transfer::of(&coords);
+        let looked = Transfer::lookup(&coords, &kept.keys);
+        assert_eq!(
+            (of.agg, of.off, of.members),
+            (looked.agg, looked.off, looked.members)
+        );
+        // After the particles moved: the kept hierarchy still converges to the same pressure,
+        // with at most one iteration more than a fresh one and far fewer than Jacobi.
+        let n = sys1.rows.len();
+        let solve = |h: &Hierarchy| {
+            let mg = Multigrid::new(&sys1, h, &t1.parts.pos);
+            let mut p = vec![0.0; n];
+            let s = bicgstab_with(&sys1, &mg, &sys1.rhs, &mut p, 1e-9, 2000);
+            (s, p)
+        };
+        let ((sk, pk), (sf, pf)) = (solve(&kept), solve(&fresh));
+        let mut pj = vec![0.0; n];
+        let sj = bicgstab(&sys1, &sys1.rhs, &mut pj, 1e-9, 2000);
+        assert!(
+            sk.converged && sf.converged && sj.converged,
+            "{sk:?} {sf:?} {sj:?}"
+        );
+        assert!(
+            sk.iterations <= sf.iterations + 1 && 3 * sk.iterations < sj.iterations,
+            "kept {} fresh {} Jacobi {}",
+            sk.iterations,
+            sf.iterations,
+            sj.iterations
+        );
+        let pmax = pf.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        assert!(pk.iter().zip(&pf).all(|(a, b)| (a - b).abs() < 1e-6 * pmax));
+        // Far beyond the rebuild travel (the water lifted by 4 dx) some fluid rows sit in
+        // cells the hierarchy does not have (no coarse correction for them): still a valid
+        // preconditioner.
+        let t2 = tank_moved(0.0, 4.0);
+        let sys2 = system(&t2, &kernel);
+        let mg2 = Multigrid::new(&sys2, &kept, &t2.parts.pos);
+        let unmapped = (0..sys2.rows.len())
+            .filter(|&i| sys2.rows[i] == Row::Fluid && mg2.fine.agg[i] == NONE)
+            .count();
+        assert!(unmapped > 0, "no fluid row left the kept cells");
+        let mut p2 = vec![0.0; sys2.rows.len()];
+        let s2 = bicgstab_with(&sys2, &mg2, &sys2.rhs, &mut p2, 1e-9, 2000);
+        assert!(s2.converged, "{s2:?}");
+        // The displacement was real: the system differs from the one of the build.
+        assert!(sys0.rhs.len() == sys1.rhs.len() && sys0.rhs != sys1.rhs);
     }
 }

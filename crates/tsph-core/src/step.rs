@@ -27,7 +27,7 @@
 use crate::boundary::Markers;
 use crate::diagnostics::{self, BlowUp};
 use crate::linalg::{self, SolveStats};
-use crate::multigrid::{Multigrid, MultigridOptions};
+use crate::multigrid::{Hierarchy, Multigrid, MultigridOptions};
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::operators::PairContext;
 use crate::params::{PpePreconditioner, SolverParams};
@@ -232,22 +232,67 @@ fn set_density_and_surface(
     }
 }
 
+/// Steps a multigrid [`Hierarchy`] is kept at most before it is rebuilt.
+pub const HIERARCHY_STEPS: u32 = 4;
+/// A kept hierarchy is rebuilt once the fastest fluid particle may have moved this many
+/// spacings since its build (the sum of u_max dt). On the multigrid test tank a hierarchy
+/// built before a displacement of 0.05 dx costs one BiCGSTAB iteration more than a fresh one
+/// (10 vs 9), at 0.1 dx two, at 0.2 dx five; a rebuild costs about 1.5-2 iterations at 1M
+/// (docs/performance.md). So slow flows (still water, the first steps of a dam break, slow
+/// inundation) keep it for [`HIERARCHY_STEPS`] steps, and a fast flow (0.2 dx per step at
+/// CFL 0.2) rebuilds it every step.
+pub const HIERARCHY_TRAVEL: f64 = 0.05;
+
+/// A multigrid hierarchy kept between steps, with the steps and the travel since its build.
+pub struct KeptHierarchy {
+    pub hierarchy: Hierarchy,
+    pub steps: u32,
+    /// Sum of u_max dt since the build (m).
+    pub travel: f64,
+}
+
+impl KeptHierarchy {
+    fn is_fresh_enough(&self, dx: f64) -> bool {
+        self.steps < HIERARCHY_STEPS && self.travel < HIERARCHY_TRAVEL * dx
+    }
+}
+
 /// BiCGSTAB on the PPE with the case's preconditioner, warm-started from `p`.
 ///
-/// A multigrid solve that does not converge is continued with Jacobi from where it stopped (from
-/// zero if it produced non-finite values), so a configuration the aggregation handles badly
-/// costs iterations instead of a failed step; the reported iterations are the sum.
-fn solve_ppe(sys: &PpeSystem, p: &mut [f64], parts: &Particles, prm: &SolverParams) -> SolveStats {
+/// The multigrid hierarchy in `kept` is reused while it is fresh enough
+/// ([`HIERARCHY_STEPS`], [`HIERARCHY_TRAVEL`]) and built when `kept` is empty: the first step,
+/// after a checkpoint, after a resume, so a resumed run rebuilds where the uninterrupted one
+/// did. A multigrid solve that does not converge is continued with Jacobi from where it
+/// stopped (from zero if it produced non-finite values), so a configuration the aggregation
+/// handles badly costs iterations instead of a failed step; the reported iterations are the
+/// sum, and the hierarchy is dropped, so the next step builds a fresh one.
+fn solve_ppe(
+    sys: &PpeSystem,
+    p: &mut [f64],
+    parts: &Particles,
+    prm: &SolverParams,
+    kept: &mut Option<KeptHierarchy>,
+) -> SolveStats {
     let (tol, max) = (prm.ppe_tolerance, prm.ppe_max_iterations);
     match prm.ppe_preconditioner {
         PpePreconditioner::Jacobi => linalg::bicgstab(sys, &sys.rhs, p, tol, max),
         PpePreconditioner::Multigrid => {
-            let opts = MultigridOptions::default();
-            let mg = Multigrid::build(sys, &parts.pos, prm.dx, prm.dim, opts);
+            if !kept.as_ref().is_some_and(|k| k.is_fresh_enough(prm.dx)) {
+                let opts = MultigridOptions::default();
+                *kept = Some(KeptHierarchy {
+                    hierarchy: Hierarchy::build(sys, &parts.pos, prm.dx, prm.dim, opts),
+                    steps: 0,
+                    travel: 0.0,
+                });
+            }
+            let hier = &kept.as_ref().expect("built above").hierarchy;
+            let mg = Multigrid::new(sys, hier, &parts.pos);
             let first = linalg::bicgstab_with(sys, &mg, &sys.rhs, p, tol, max);
+            drop(mg);
             if first.converged {
                 return first;
             }
+            *kept = None;
             if p.iter().any(|v| !v.is_finite()) {
                 p.iter_mut().for_each(|v| *v = 0.0);
             }
@@ -344,6 +389,8 @@ pub struct Solver {
     /// step length approaches it with [`land_softly`]. Infinite: no such instant.
     pub dt_limit: f64,
     fresh: bool,
+    /// The multigrid hierarchy kept between steps (see [`solve_ppe`]).
+    hierarchy: Option<KeptHierarchy>,
 }
 
 impl Solver {
@@ -355,6 +402,7 @@ impl Solver {
             nb: Neighbourhood::default(),
             dt_limit: f64::INFINITY,
             fresh: false,
+            hierarchy: None,
         }
     }
 
@@ -372,6 +420,13 @@ impl Solver {
     /// Mark the neighbour structures stale (after particles were added or removed).
     pub fn invalidate(&mut self) {
         self.fresh = false;
+    }
+
+    /// Drop the kept multigrid hierarchy, so the next step builds one: called after a
+    /// checkpoint is written, because a run resumed from it starts without one, and both must
+    /// take the same steps.
+    pub fn restart_preconditioner(&mut self) {
+        self.hierarchy = None;
     }
 
     /// Advance one step. On a blow-up the particles are left unchanged.
@@ -436,7 +491,7 @@ impl Solver {
             })
             .collect();
         let t_asm = t0.elapsed().as_secs_f64();
-        let stats = solve_ppe(&sys, &mut p, parts, prm);
+        let stats = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
         let t_ppe = t0.elapsed().as_secs_f64();
         drop(sys);
 
@@ -501,12 +556,17 @@ impl Solver {
         self.refresh(parts);
         let t_nb2 = t0.elapsed().as_secs_f64() - t_end;
         let n_fluid = parts.count(Kind::Fluid);
+        let u_max = fluid_speed_max(parts);
+        if let Some(k) = &mut self.hierarchy {
+            k.steps += 1;
+            k.travel += u_max * dt;
+        }
         Ok(StepStats {
             dt,
             ppe: stats.into(),
             n_fluid,
             n_surface: parts.surface.iter().filter(|&&s| s).count(),
-            u_max: fluid_speed_max(parts),
+            u_max,
             volume_error: fluid_volume_error(parts, rho0),
             timing: PhaseTiming {
                 neighbours: t_nb + t_nb2,

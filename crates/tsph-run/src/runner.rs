@@ -329,6 +329,8 @@ pub fn run(
         });
         if by_steps || by_time || finished || !keep_going {
             save_checkpoint(&dir, &mut st, t_start)?;
+            // A run resumed from this checkpoint starts without a multigrid hierarchy.
+            solver.restart_preconditioner();
             last_ckpt = Instant::now();
         }
         if !keep_going {
