@@ -61,13 +61,27 @@ impl Markers {
         fluid_nl: &NeighbourList,
         kernel: &Kernel,
     ) -> Markers {
+        let all = std::iter::once(0..parts.len()).collect::<Vec<_>>();
+        Self::build_in(parts, grid, fluid_nl, kernel, &all)
+    }
+
+    /// [`Self::build`] looking for wall neighbours only in the fluid rows of `rows`
+    /// (increasing, disjoint ranges that hold every row with a wall neighbour, e.g.
+    /// [`CellGrid::ranges_near`] of the wall particles): the same markers without a scan of
+    /// all the lists.
+    pub fn build_in(
+        parts: &Particles,
+        grid: &CellGrid,
+        fluid_nl: &NeighbourList,
+        kernel: &Kernel,
+        rows: &[std::ops::Range<usize>],
+    ) -> Markers {
         let n = parts.len();
         // Active walls. Setting a flag does not depend on the order, so the fluid rows mark
         // their wall neighbours in parallel.
         let active: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
-        (0..n)
-            .into_par_iter()
-            .with_min_len(1024)
+        rows.par_iter()
+            .flat_map_iter(|r| r.clone())
             .filter(|&i| parts.kind[i].moves())
             .for_each(|i| {
                 for &j in fluid_nl.of(i) {
@@ -177,5 +191,51 @@ impl Markers {
 
     pub fn bytes(&self) -> usize {
         self.nl.bytes() + self.w.capacity() * 8
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dim::Dim;
+    use crate::kernel::KernelKind;
+
+    /// A 2D tank (x-z plane): water 0 < x < 1, 0 < z < 0.5 on a lattice of spacing 0.05, three
+    /// layers of wall particles below the floor and beside it up to z = 0.8.
+    fn tank() -> (Particles, NeighbourList, CellGrid, Kernel) {
+        let (dx, rho0) = (0.05, 1000.0);
+        let kernel = Kernel::new(KernelKind::CubicSpline, 1.3 * dx, Dim::Two);
+        let mut p = Particles::default();
+        let (nx, nz, nwall, ntop) = (20i32, 10i32, 3i32, 16i32);
+        for k in -nwall..ntop {
+            for i in -nwall..nx + nwall {
+                let x = Vec3::new((i as f64 + 0.5) * dx, 0.0, (k as f64 + 0.5) * dx);
+                if (0..nx).contains(&i) && (0..nz).contains(&k) {
+                    p.push_fluid(x, Vec3::ZERO, rho0, rho0 * dx * dx);
+                } else if k < 0 || i < 0 || i >= nx {
+                    let w = Vec3::new(x.x.clamp(0.0, nx as f64 * dx), 0.0, x.z.max(0.0));
+                    p.push_wall(x, w, (w - x).normalize(), 0, rho0, rho0 * dx * dx);
+                }
+            }
+        }
+        let perm = CellGrid::sort_order(&p.pos, kernel.support(), Dim::Two);
+        p.permute(&perm);
+        let grid = CellGrid::build(&p.pos, kernel.support(), Dim::Two);
+        let kind = p.kind.clone();
+        let nl = NeighbourList::build(&grid, &p.pos, kernel.support(), |i| kind[i].moves());
+        (p, nl, grid, kernel)
+    }
+
+    #[test]
+    fn markers_from_the_rows_near_walls_are_the_markers_from_all_rows() {
+        let (p, nl, grid, kernel) = tank();
+        let rows = grid.ranges_near(|j| p.kind[j] == Kind::Wall);
+        assert!(rows.iter().map(|r| r.len()).sum::<usize>() < p.len());
+        let all = Markers::build(&p, &grid, &nl, &kernel);
+        let near = Markers::build_in(&p, &grid, &nl, &kernel, &rows);
+        assert_eq!((&all.nl.off, &all.nl.idx), (&near.nl.off, &near.nl.idx));
+        assert_eq!(all.w, near.w);
+        let wet = (0..p.len()).filter(|&d| all.is_wet(d)).count();
+        assert!(wet > 50, "{wet} wet walls");
     }
 }

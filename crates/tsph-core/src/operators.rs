@@ -218,9 +218,17 @@ impl<'a> PairContext<'a> {
     /// (`ppe.rs`), which would otherwise evaluate the kernel gradient of every pair twice.
     /// Written in place into one vector of the final size (no second copy at the peak).
     pub fn laplacian_coefficients(&self) -> Vec<f32> {
+        self.laplacian_coefficients_into(Vec::new())
+    }
+
+    /// [`Self::laplacian_coefficients`] written into `buffer` (the previous step's, so the
+    /// ~4 B per pair are not allocated and faulted in again every step).
+    pub fn laplacian_coefficients_into(&self, buffer: Vec<f32>) -> Vec<f32> {
         let nl = self.nl;
         let n = self.pos.len();
-        let mut out = vec![0.0f32; nl.idx.len()];
+        let mut out = buffer;
+        out.clear();
+        out.resize(nl.idx.len(), 0.0);
         // Fixed blocks of rows; each block owns the contiguous slice of its pairs.
         const ROWS: usize = 1024;
         let mut slices = Vec::with_capacity(n.div_ceil(ROWS));

@@ -114,6 +114,11 @@ impl<'a> PpeSystem<'a> {
         }
     }
 
+    /// The matrix values' storage, for the next step's [`PairContext::laplacian_coefficients_into`].
+    pub fn into_buffer(self) -> Vec<f32> {
+        self.fluid_vals
+    }
+
     /// Heap bytes of the assembled system (without the shared neighbour lists).
     pub fn bytes(&self) -> usize {
         self.rows.capacity()

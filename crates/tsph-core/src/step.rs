@@ -391,6 +391,8 @@ pub struct Solver {
     fresh: bool,
     /// The multigrid hierarchy kept between steps (see [`solve_ppe`]).
     hierarchy: Option<KeptHierarchy>,
+    /// The storage of the Laplacian coefficients, kept for the next step.
+    lap_buffer: Vec<f32>,
 }
 
 impl Solver {
@@ -403,6 +405,7 @@ impl Solver {
             dt_limit: f64::INFINITY,
             fresh: false,
             hierarchy: None,
+            lap_buffer: Vec::new(),
         }
     }
 
@@ -439,8 +442,11 @@ impl Solver {
         let kernel = prm.kernel();
         let dt = land_softly(choose_dt(parts, prm), self.dt_limit);
 
-        // 3. Markers and wall velocities from u^n.
-        let markers = Markers::build(parts, &self.nb.grid, &self.nb.fluid, &kernel);
+        // 3. Markers and wall velocities from u^n. Only rows near wall particles can have
+        // wall neighbours (the same result as visiting all rows); the walls do not move, so
+        // the ranges also serve both safeguards of step 8.
+        let near_walls = self.nb.grid.ranges_near(|j| parts.kind[j] == Kind::Wall);
+        let markers = Markers::build_in(parts, &self.nb.grid, &self.nb.fluid, &kernel, &near_walls);
         let mut u = parts.vel.clone();
         markers.mirror_velocity(parts, prm.wall_velocity, &mut u);
         let t_mk = t0.elapsed().as_secs_f64();
@@ -448,7 +454,7 @@ impl Solver {
         let ctx = PairContext::of(parts, &self.nb.fluid, &kernel);
         // 4. Predictor (the viscous Laplacian row by row, no array of it, from the L_ij that
         // the PPE matrix reuses); u^n is not needed after it.
-        let lap_coeffs = ctx.laplacian_coefficients();
+        let lap_coeffs = ctx.laplacian_coefficients_into(std::mem::take(&mut self.lap_buffer));
         let t_lc = t0.elapsed().as_secs_f64();
         let mut u_star: Vec<Vec3> = (0..parts.len())
             .into_par_iter()
@@ -493,7 +499,7 @@ impl Solver {
         let t_asm = t0.elapsed().as_secs_f64();
         let stats = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
         let t_ppe = t0.elapsed().as_secs_f64();
-        drop(sys);
+        self.lap_buffer = sys.into_buffer();
 
         // 7. Corrector (gradient B with the wall pressures of the solve).
         // Interior: gradient B (momentum-conserving). Free-surface rows: the corrected gradient,
@@ -521,9 +527,6 @@ impl Solver {
             });
         drop(grad_p);
         let t_corr = t0.elapsed().as_secs_f64();
-        // Only rows near wall particles can have wall neighbours (the same result as visiting
-        // all rows); the walls do not move, so the ranges serve both safeguards.
-        let near_walls = self.nb.grid.ranges_near(|j| parts.kind[j] == Kind::Wall);
         crate::penetration::limit_wall_approach_in(
             parts,
             &self.nb.fluid,
