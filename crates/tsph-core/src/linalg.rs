@@ -3,7 +3,7 @@
 //!
 //! - [`bicgstab`]: right-preconditioned BiCGSTAB (van der Vorst 1992, SIAM J. Sci. Stat. Comput.
 //!   13), for the non-symmetric system that couples wall (virtual-marker) rows to fluid rows;
-//!   the preconditioner is [`Jacobi`] or the multigrid of `multigrid.rs`.
+//!   the preconditioner is [`Jacobi`] or the multigrid of `multigrid/`.
 //! - [`cg`]: Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952) for SPD systems.
 //!
 //! Both start from the given `x` (warm start) and stop at |b - A x| <= tol |b|.

@@ -23,7 +23,7 @@ pub enum WallVelocity {
 pub enum PpePreconditioner {
     /// diag(A): cheapest per iteration; the iteration count grows like 1/dx.
     Jacobi,
-    /// One V-cycle of aggregation multigrid on 2 dx cells (`multigrid.rs`).
+    /// Aggregation multigrid on 2 dx cells, one cycle per application (`multigrid/`).
     Multigrid,
 }
 

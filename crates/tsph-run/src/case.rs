@@ -167,7 +167,8 @@ pub struct Numerics {
     pub ppe_tolerance: f64,
     /// PPE iteration limit.
     pub ppe_max_iterations: usize,
-    /// PPE preconditioner: "multigrid" (aggregation multigrid, one V-cycle) or "jacobi".
+    /// PPE preconditioner: "multigrid" (aggregation multigrid, one cycle per application) or
+    /// "jacobi".
     pub ppe_preconditioner: PpePreconditioner,
     /// Free-surface threshold on rho/rho0 (-): fluid particles below it get p = 0.
     pub free_surface_density: f64,

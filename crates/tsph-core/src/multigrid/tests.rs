@@ -1,0 +1,266 @@
+//! Tests of the multigrid preconditioner (`mod.rs`).
+
+use super::*;
+use crate::boundary::Markers;
+use crate::dim::Dim;
+use crate::linalg::{bicgstab, bicgstab_with, LinearOperator};
+use crate::operators::PairContext;
+use crate::params::SolverParams;
+use crate::particles::Particles;
+use crate::ppe::PpeInputs;
+use crate::step::{update_density_and_surface, Neighbourhood};
+
+/// A 2D tank (floor and two side walls, 3 layers) with a jittered water block 24 x 16, and
+/// what the PPE assembly needs.
+struct Tank {
+    parts: Particles,
+    nb: Neighbourhood,
+    markers: Markers,
+    div: Vec<f64>,
+    params: SolverParams,
+}
+
+fn tank() -> Tank {
+    tank_moved(0.0, 0.0)
+}
+
+/// The tank with every fluid particle displaced by up to `shift` spacings (a smooth
+/// pattern, as after a few steps of flow) and the water lifted by `lift` spacings.
+fn tank_moved(shift: f64, lift: f64) -> Tank {
+    let dx = 0.01;
+    let params = SolverParams::defaults(Dim::Two, dx);
+    let rho0 = params.rho0;
+    let mass = rho0 * dx * dx;
+    let (nx, nz) = (24, 16);
+    let width = nx as f64 * dx;
+    let mut parts = Particles::default();
+    for k in 0..nz {
+        for i in 0..nx {
+            let jitter = 0.05 * dx * (((i * 7 + k * 13) % 11) as f64 / 11.0 - 0.5);
+            let x = Vec3::new((i as f64 + 0.5) * dx + jitter, 0.0, (k as f64 + 0.5) * dx);
+            let (a, b) = (0.4 * i as f64, 0.3 * k as f64);
+            let x = x
+                + Vec3::new(a.sin() * b.cos(), 0.0, 0.5 * a.cos() * b.sin()) * (shift * dx)
+                + Vec3::new(0.0, 0.0, lift * dx);
+            parts.push_fluid(x, Vec3::new(0.0, 0.0, -0.1 * x.x), rho0, mass);
+        }
+    }
+    for layer in 0..3 {
+        let depth = (layer as f64 + 0.5) * dx;
+        for i in -3..nx + 3 {
+            let x = Vec3::new((i as f64 + 0.5) * dx, 0.0, -depth);
+            let wp = Vec3::new(x.x.clamp(0.0, width), 0.0, 0.0);
+            parts.push_wall(x, wp, Vec3::Z, 0, rho0, mass);
+        }
+        for k in 0..nz + 4 {
+            let z = (k as f64 + 0.5) * dx;
+            let xl = Vec3::new(-depth, 0.0, z);
+            parts.push_wall(xl, Vec3::new(0.0, 0.0, z), Vec3::X, 0, rho0, mass);
+            let xr = Vec3::new(width + depth, 0.0, z);
+            parts.push_wall(xr, Vec3::new(width, 0.0, z), -Vec3::X, 0, rho0, mass);
+        }
+    }
+    let support = params.kernel().support();
+    let nb = Neighbourhood::rebuild(&mut parts, support, &params);
+    update_density_and_surface(&mut parts, &nb, &params);
+    let kernel = params.kernel();
+    let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &kernel);
+    let div = PairContext::of(&parts, &nb.fluid, &kernel).divergence(&parts.vel);
+    Tank {
+        parts,
+        nb,
+        markers,
+        div,
+        params,
+    }
+}
+
+fn system<'a>(t: &'a Tank, kernel: &'a crate::kernel::Kernel) -> PpeSystem<'a> {
+    let ctx = PairContext::of(&t.parts, &t.nb.fluid, kernel);
+    PpeSystem::assemble(PpeInputs {
+        parts: &t.parts,
+        ctx,
+        laplacian: ctx.laplacian_coefficients(),
+        markers: &t.markers,
+        div_u_star: &t.div,
+        dt: 1e-3,
+        rho0: t.params.rho0,
+        alpha: t.params.alpha,
+        gravity: t.params.gravity,
+    })
+}
+
+#[test]
+fn the_first_coarse_operator_is_p_transpose_a_p_with_walls_eliminated() {
+    let t = tank();
+    let kernel = t.params.kernel();
+    let sys = system(&t, &kernel);
+    let h = Hierarchy::build(
+        &sys,
+        &t.parts.pos,
+        t.params.dx,
+        Dim::Two,
+        Default::default(),
+    );
+    let mg = Multigrid::new(&sys, &h, &t.parts.pos);
+    let n = sys.rows.len();
+    let nc = mg.fine.n_coarse();
+    assert!(nc > 40 && nc < n / 3, "{nc} aggregates of {n} rows");
+    let v: Vec<f64> = (0..nc)
+        .map(|c| ((c * 37 % 101) as f64 / 50.0).sin())
+        .collect();
+    // P v: fluid rows the aggregate's value, wall rows W P_f v, Dirichlet rows 0.
+    let pv: Vec<f64> = (0..n)
+        .map(|i| match sys.rows[i] {
+            Row::Fluid => v[mg.fine.agg[i] as usize],
+            Row::Wall => mg.wall.at(i, &v),
+            Row::Dirichlet => 0.0,
+        })
+        .collect();
+    let mut apv = vec![0.0; n];
+    sys.apply(&pv, &mut apv);
+    let scale = sys.diag.iter().fold(0.0f64, |m, d| m.max(*d));
+    let mut walls = 0;
+    for (i, y) in apv.iter().enumerate() {
+        if sys.rows[i] == Row::Wall {
+            assert!(y.abs() < 1e-12, "wall row {i}: {y}");
+            walls += 1;
+        }
+    }
+    assert!(walls > 50);
+    let mut ptapv = vec![0.0; nc];
+    mg.fine.restrict(&apv, &mut ptapv);
+    let a1 = &mg.hier.levels[0].a;
+    for (c, y) in ptapv.iter().enumerate() {
+        let direct = a1.row(c, &v);
+        assert!(
+            (direct - y).abs() < 1e-5 * scale,
+            "row {c}: {direct} vs {y}"
+        );
+    }
+}
+
+#[test]
+fn multigrid_solves_the_same_system_in_far_fewer_iterations() {
+    let t = tank();
+    let kernel = t.params.kernel();
+    let sys = system(&t, &kernel);
+    let n = sys.rows.len();
+    let mut p_jacobi = vec![0.0; n];
+    let sj = bicgstab(&sys, &sys.rhs, &mut p_jacobi, 1e-9, 2000);
+    let h = Hierarchy::build(
+        &sys,
+        &t.parts.pos,
+        t.params.dx,
+        Dim::Two,
+        Default::default(),
+    );
+    let mg = Multigrid::new(&sys, &h, &t.parts.pos);
+    let mut p_mg = vec![0.0; n];
+    let sm = bicgstab_with(&sys, &mg, &sys.rhs, &mut p_mg, 1e-9, 2000);
+    assert!(sj.converged && sm.converged, "{sj:?} {sm:?}");
+    assert!(
+        3 * sm.iterations < sj.iterations,
+        "multigrid {} vs Jacobi {} iterations",
+        sm.iterations,
+        sj.iterations
+    );
+    let pmax = p_jacobi.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    assert!(pmax > 10.0);
+    for i in 0..n {
+        assert!((p_mg[i] - p_jacobi[i]).abs() < 1e-6 * pmax);
+    }
+}
+
+#[test]
+fn the_preconditioner_does_not_depend_on_the_thread_count() {
+    let t = tank();
+    let kernel = t.params.kernel();
+    let sys = system(&t, &kernel);
+    let r: Vec<f64> = (0..sys.rows.len())
+        .map(|i| (i as f64 * 0.37).cos())
+        .collect();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let h = Hierarchy::build(
+                &sys,
+                &t.parts.pos,
+                t.params.dx,
+                Dim::Two,
+                Default::default(),
+            );
+            let mg = Multigrid::new(&sys, &h, &t.parts.pos);
+            let mut z = vec![0.0; r.len()];
+            mg.apply(&r, &mut z);
+            z
+        })
+    };
+    let (z1, z2) = (run(1), run(2));
+    assert!(z1.iter().zip(&z2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(z1.iter().any(|&v| v != 0.0));
+}
+
+#[test]
+fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
+    // Moved by the travel at which the step rebuilds a kept hierarchy.
+    let (t0, t1) = (tank(), tank_moved(crate::step::HIERARCHY_TRAVEL, 0.0));
+    let kernel = t0.params.kernel();
+    let (sys0, sys1) = (system(&t0, &kernel), system(&t1, &kernel));
+    let build = |sys: &PpeSystem, t: &Tank| {
+        Hierarchy::build(sys, &t.parts.pos, t.params.dx, Dim::Two, Default::default())
+    };
+    let (kept, fresh) = (build(&sys0, &t0), build(&sys1, &t1));
+    // On the configuration of its own build the cell look-up gives the aggregates of the
+    // build (the same transfer as Transfer::of).
+    let coords = fluid_coords(&sys0, &t0.parts.pos, kept.origin, kept.cell, Dim::Two);
+    let (of, _) = Transfer::of(&coords);
+    let looked = Transfer::lookup(&coords, &kept.keys);
+    assert_eq!(
+        (of.agg, of.off, of.members),
+        (looked.agg, looked.off, looked.members)
+    );
+    // After the particles moved: the kept hierarchy still converges to the same pressure,
+    // with at most one iteration more than a fresh one and far fewer than Jacobi.
+    let n = sys1.rows.len();
+    let solve = |h: &Hierarchy| {
+        let mg = Multigrid::new(&sys1, h, &t1.parts.pos);
+        let mut p = vec![0.0; n];
+        let s = bicgstab_with(&sys1, &mg, &sys1.rhs, &mut p, 1e-9, 2000);
+        (s, p)
+    };
+    let ((sk, pk), (sf, pf)) = (solve(&kept), solve(&fresh));
+    let mut pj = vec![0.0; n];
+    let sj = bicgstab(&sys1, &sys1.rhs, &mut pj, 1e-9, 2000);
+    assert!(
+        sk.converged && sf.converged && sj.converged,
+        "{sk:?} {sf:?} {sj:?}"
+    );
+    assert!(
+        sk.iterations <= sf.iterations + 1 && 3 * sk.iterations < sj.iterations,
+        "kept {} fresh {} Jacobi {}",
+        sk.iterations,
+        sf.iterations,
+        sj.iterations
+    );
+    let pmax = pf.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    assert!(pk.iter().zip(&pf).all(|(a, b)| (a - b).abs() < 1e-6 * pmax));
+    // Far beyond the rebuild travel (the water lifted by 4 dx) some fluid rows sit in
+    // cells the hierarchy does not have (no coarse correction for them): still a valid
+    // preconditioner.
+    let t2 = tank_moved(0.0, 4.0);
+    let sys2 = system(&t2, &kernel);
+    let mg2 = Multigrid::new(&sys2, &kept, &t2.parts.pos);
+    let unmapped = (0..sys2.rows.len())
+        .filter(|&i| sys2.rows[i] == Row::Fluid && mg2.fine.agg[i] == NONE)
+        .count();
+    assert!(unmapped > 0, "no fluid row left the kept cells");
+    let mut p2 = vec![0.0; sys2.rows.len()];
+    let s2 = bicgstab_with(&sys2, &mg2, &sys2.rhs, &mut p2, 1e-9, 2000);
+    assert!(s2.converged, "{s2:?}");
+    // The displacement was real: the system differs from the one of the build.
+    assert!(sys0.rhs.len() == sys1.rhs.len() && sys0.rhs != sys1.rhs);
+}
