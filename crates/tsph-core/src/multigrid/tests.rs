@@ -75,6 +75,11 @@ fn tank_moved(shift: f64, lift: f64) -> Tank {
     }
 }
 
+/// The hierarchy of `sys` (the system of tank `t`) with the default options.
+fn hierarchy(sys: &PpeSystem, t: &Tank) -> Hierarchy {
+    Hierarchy::build(sys, &t.parts.pos, t.params.dx, Dim::Two, Default::default())
+}
+
 fn system<'a>(t: &'a Tank, kernel: &'a crate::kernel::Kernel) -> PpeSystem<'a> {
     let ctx = PairContext::of(&t.parts, &t.nb.fluid, kernel);
     PpeSystem::assemble(PpeInputs {
@@ -95,13 +100,7 @@ fn the_first_coarse_operator_is_p_transpose_a_p_with_walls_eliminated() {
     let t = tank();
     let kernel = t.params.kernel();
     let sys = system(&t, &kernel);
-    let h = Hierarchy::build(
-        &sys,
-        &t.parts.pos,
-        t.params.dx,
-        Dim::Two,
-        Default::default(),
-    );
+    let h = hierarchy(&sys, &t);
     let mg = Multigrid::new(&sys, &h, &t.parts.pos);
     let n = sys.rows.len();
     let nc = mg.fine.n_coarse();
@@ -148,13 +147,7 @@ fn multigrid_solves_the_same_system_in_far_fewer_iterations() {
     let n = sys.rows.len();
     let mut p_jacobi = vec![0.0; n];
     let sj = bicgstab(&sys, &sys.rhs, &mut p_jacobi, 1e-9, 2000);
-    let h = Hierarchy::build(
-        &sys,
-        &t.parts.pos,
-        t.params.dx,
-        Dim::Two,
-        Default::default(),
-    );
+    let h = hierarchy(&sys, &t);
     let mg = Multigrid::new(&sys, &h, &t.parts.pos);
     let mut p_mg = vec![0.0; n];
     let sm = bicgstab_with(&sys, &mg, &sys.rhs, &mut p_mg, 1e-9, 2000);
@@ -186,13 +179,7 @@ fn the_preconditioner_does_not_depend_on_the_thread_count() {
             .build()
             .expect("pool");
         pool.install(|| {
-            let h = Hierarchy::build(
-                &sys,
-                &t.parts.pos,
-                t.params.dx,
-                Dim::Two,
-                Default::default(),
-            );
+            let h = hierarchy(&sys, &t);
             let mg = Multigrid::new(&sys, &h, &t.parts.pos);
             let mut z = vec![0.0; r.len()];
             mg.apply(&r, &mut z);
@@ -210,10 +197,7 @@ fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
     let (t0, t1) = (tank(), tank_moved(crate::step::HIERARCHY_TRAVEL, 0.0));
     let kernel = t0.params.kernel();
     let (sys0, sys1) = (system(&t0, &kernel), system(&t1, &kernel));
-    let build = |sys: &PpeSystem, t: &Tank| {
-        Hierarchy::build(sys, &t.parts.pos, t.params.dx, Dim::Two, Default::default())
-    };
-    let (kept, fresh) = (build(&sys0, &t0), build(&sys1, &t1));
+    let (kept, fresh) = (hierarchy(&sys0, &t0), hierarchy(&sys1, &t1));
     // On the configuration of its own build the cell look-up gives the aggregates of the
     // build (the same transfer as Transfer::of).
     let coords = fluid_coords(&sys0, &t0.parts.pos, kept.origin, kept.cell, Dim::Two);
