@@ -821,6 +821,14 @@ mod tests {
             .collect()
     }
 
+    /// The particles closer than `radius` to particle i, by testing every particle.
+    fn brute_force(pos: &[Vec3], i: usize, radius: f64) -> Vec<u32> {
+        (0..pos.len())
+            .filter(|&j| j != i && (pos[i] - pos[j]).length_squared() < radius * radius)
+            .map(|j| j as u32)
+            .collect()
+    }
+
     #[test]
     fn matches_brute_force_2d_and_3d() {
         for dim in [Dim::Two, Dim::Three] {
@@ -831,11 +839,11 @@ mod tests {
             let grid = CellGrid::build(&pos, radius, dim);
             let nl = NeighbourList::build(&grid, &pos, radius, |_| true);
             for i in 0..pos.len() {
-                let brute: Vec<u32> = (0..pos.len())
-                    .filter(|&j| j != i && (pos[i] - pos[j]).length_squared() < radius * radius)
-                    .map(|j| j as u32)
-                    .collect();
-                assert_eq!(nl.of(i), &brute[..], "{dim:?} particle {i}");
+                assert_eq!(
+                    nl.of(i),
+                    &brute_force(&pos, i, radius)[..],
+                    "{dim:?} particle {i}"
+                );
             }
             // Arbitrary points, including one outside the cloud.
             let q = vec![Vec3::new(0.5, 0.0, 0.4), Vec3::new(2.0, 0.0, 2.0), pos[17]];
@@ -875,10 +883,7 @@ mod tests {
             let nl = NeighbourList::build(&grid, &pos, radius, |_| true);
             let mut n_pairs = 0;
             for i in 0..pos.len() {
-                let brute: Vec<u32> = (0..pos.len())
-                    .filter(|&j| j != i && (pos[i] - pos[j]).length_squared() < radius * radius)
-                    .map(|j| j as u32)
-                    .collect();
+                let brute = brute_force(&pos, i, radius);
                 assert_eq!(nl.of(i), &brute[..], "{dim:?} {offset} particle {i}");
                 n_pairs += brute.len();
             }
@@ -913,11 +918,7 @@ mod tests {
         assert!(DenseCells::of(&coords).is_none());
         let nl = NeighbourList::build(&grid, &pos, radius, |_| true);
         for i in 0..pos.len() {
-            let brute: Vec<u32> = (0..pos.len())
-                .filter(|&j| j != i && (pos[i] - pos[j]).length_squared() < radius * radius)
-                .map(|j| j as u32)
-                .collect();
-            assert_eq!(nl.of(i), &brute[..], "particle {i}");
+            assert_eq!(nl.of(i), &brute_force(&pos, i, radius)[..], "particle {i}");
         }
     }
 
