@@ -27,7 +27,7 @@
 use crate::boundary::Markers;
 use crate::diagnostics::{self, BlowUp};
 use crate::linalg::{self, SolveStats};
-use crate::multigrid::{Hierarchy, Multigrid, MultigridOptions};
+use crate::multigrid::{FineMap, Hierarchy, Multigrid, MultigridOptions};
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::operators::PairContext;
 use crate::params::{PpePreconditioner, SolverParams};
@@ -277,16 +277,22 @@ fn solve_ppe(
     match prm.ppe_preconditioner {
         PpePreconditioner::Jacobi => linalg::bicgstab(sys, &sys.rhs, p, tol, max),
         PpePreconditioner::Multigrid => {
+            // A fresh build maps this step's rows itself; a kept hierarchy maps them anew.
+            let mut map = None;
             if !kept.as_ref().is_some_and(|k| k.is_fresh_enough(prm.dx)) {
                 let opts = MultigridOptions::default();
+                let (hierarchy, m) =
+                    Hierarchy::build_mapped(sys, &parts.pos, prm.dx, prm.dim, opts);
+                map = Some(m);
                 *kept = Some(KeptHierarchy {
-                    hierarchy: Hierarchy::build(sys, &parts.pos, prm.dx, prm.dim, opts),
+                    hierarchy,
                     steps: 0,
                     travel: 0.0,
                 });
             }
             let hier = &kept.as_ref().expect("built above").hierarchy;
-            let mg = Multigrid::new(sys, hier, &parts.pos);
+            let map = map.unwrap_or_else(|| FineMap::of(sys, hier, &parts.pos));
+            let mg = Multigrid::with_map(sys, hier, map);
             let first = linalg::bicgstab_with(sys, &mg, &sys.rhs, p, tol, max);
             drop(mg);
             if first.converged {

@@ -33,7 +33,7 @@
 //! work per iteration, with the correction scaled by 1.4 instead of 1.6 (1.3: 6.7 iterations).
 //!
 //! Reuse. The coarse part ([`Hierarchy`]) is built on the PPE of one step and may precondition
-//! the next few (the solver decides when to rebuild, `step.rs`); [`Multigrid::new`] maps each
+//! the next few (the solver decides when to rebuild, `step.rs`); [`FineMap::of`] maps each
 //! step's fluid rows onto its cells and rebuilds only the wall prolongation. The build is about
 //! an eighth of a 1M step (the Galerkin product A_1 two thirds of it).
 //!
@@ -290,6 +290,18 @@ impl Hierarchy {
         dim: Dim,
         opts: MultigridOptions,
     ) -> Hierarchy {
+        Self::build_mapped(sys, pos, dx, dim, opts).0
+    }
+
+    /// [`Self::build`] and the map of `sys`'s rows onto it, which the build computes anyway
+    /// (the same as [`FineMap::of`] on this configuration).
+    pub fn build_mapped(
+        sys: &PpeSystem,
+        pos: &[Vec3],
+        dx: f64,
+        dim: Dim,
+        opts: MultigridOptions,
+    ) -> (Hierarchy, FineMap) {
         let rows = &sys.rows;
         // Aggregates: cells of edge 2 dx, the grid starting half a spacing below the lowest
         // particle (the neighbour grid's origin and coordinates, on this cell size). The walls
@@ -319,7 +331,6 @@ impl Hierarchy {
                 }
             }
         });
-        drop((fine, wall));
         let mut levels = vec![Level { a: a1, down: None }];
         loop {
             let cur = levels.last_mut().expect("one level at least");
@@ -346,7 +357,7 @@ impl Hierarchy {
         } else {
             LastSolve::Jacobi
         };
-        Hierarchy {
+        let hier = Hierarchy {
             origin,
             cell,
             dim,
@@ -354,7 +365,8 @@ impl Hierarchy {
             opts,
             levels,
             last,
-        }
+        };
+        (hier, FineMap { fine, wall })
     }
 
     /// Heap bytes of the coarse levels.
@@ -383,6 +395,24 @@ fn fluid_coords(
         .collect()
 }
 
+/// The rows of one PPE system mapped onto a [`Hierarchy`]: the fine aggregates (by cell
+/// coordinate) and the wall prolongation from that system's markers.
+pub struct FineMap {
+    fine: Transfer,
+    wall: WallProlongation,
+}
+
+impl FineMap {
+    /// The map of `sys` (particles at `pos`) onto `hier`.
+    pub fn of(sys: &PpeSystem, hier: &Hierarchy, pos: &[Vec3]) -> FineMap {
+        let coords = fluid_coords(sys, pos, hier.origin, hier.cell, hier.dim);
+        let fine = Transfer::lookup(&coords, &hier.keys);
+        drop(coords);
+        let wall = WallProlongation::of(sys, &fine);
+        FineMap { fine, wall }
+    }
+}
+
 /// The multigrid preconditioner of one PPE system, on a (possibly older) [`Hierarchy`].
 pub struct Multigrid<'a> {
     sys: &'a PpeSystem<'a>,
@@ -395,10 +425,12 @@ pub struct Multigrid<'a> {
 impl<'a> Multigrid<'a> {
     /// The preconditioner of `sys` (particles at `pos`) on `hier`.
     pub fn new(sys: &'a PpeSystem<'a>, hier: &'a Hierarchy, pos: &[Vec3]) -> Multigrid<'a> {
-        let coords = fluid_coords(sys, pos, hier.origin, hier.cell, hier.dim);
-        let fine = Transfer::lookup(&coords, &hier.keys);
-        drop(coords);
-        let wall = WallProlongation::of(sys, &fine);
+        Self::with_map(sys, hier, FineMap::of(sys, hier, pos))
+    }
+
+    /// The preconditioner of `sys` on `hier` with the rows already mapped.
+    pub fn with_map(sys: &'a PpeSystem<'a>, hier: &'a Hierarchy, map: FineMap) -> Multigrid<'a> {
+        let FineMap { fine, wall } = map;
         let work = Work {
             fine_t: vec![0.0; sys.rows.len()],
             coarse: hier

@@ -207,6 +207,22 @@ fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
         (of.agg, of.off, of.members),
         (looked.agg, looked.off, looked.members)
     );
+    // So the map the build returns and a map made afterwards give the same preconditioner.
+    let (h0, map0) = Hierarchy::build_mapped(
+        &sys0,
+        &t0.parts.pos,
+        t0.params.dx,
+        Dim::Two,
+        Default::default(),
+    );
+    let r: Vec<f64> = (0..sys0.rows.len())
+        .map(|i| (i as f64 * 0.37).cos())
+        .collect();
+    let (mut za, mut zb) = (vec![0.0; r.len()], vec![0.0; r.len()]);
+    Multigrid::with_map(&sys0, &h0, map0).apply(&r, &mut za);
+    Multigrid::new(&sys0, &h0, &t0.parts.pos).apply(&r, &mut zb);
+    assert!(za.iter().zip(&zb).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(za.iter().any(|&v| v != 0.0));
     // After the particles moved: the kept hierarchy still converges to the same pressure,
     // with at most one iteration more than a fresh one and far fewer than Jacobi.
     let n = sys1.rows.len();
