@@ -632,6 +632,9 @@ fn push_within_banded(
 pub struct NeighbourList {
     pub off: Vec<usize>,
     pub idx: Vec<u32>,
+    /// Per-chunk buffers of the build (indices, row counts), kept so that a rebuild neither
+    /// allocates nor faults in fresh pages for them.
+    scratch: Vec<(Vec<u32>, Vec<u32>)>,
 }
 
 /// Rows built per parallel task (fixed, so the CSR layout does not depend on the thread count).
@@ -746,42 +749,69 @@ impl NeighbourList {
         row: impl Fn(usize, &mut Vec<u32>, &mut Vec<V>) -> f64 + Sync,
     ) -> (Vec<V>, Vec<f64>) {
         self.off.clear();
+        self.off.resize(n + 1, 0);
         self.idx.clear();
-        self.off.reserve(n + 1);
-        self.off.push(0);
         let mut vals = Vec::new();
-        let mut row_vals = Vec::with_capacity(n);
+        let mut row_vals = vec![0.0; n];
         let chunks = n.div_ceil(CHUNK);
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.resize_with(WINDOW, Default::default);
         for w in (0..chunks).step_by(WINDOW) {
-            type Built<V> = (Vec<u32>, Vec<f64>, Vec<u32>, Vec<V>);
-            let built: Vec<Built<V>> = (w..(w + WINDOW).min(chunks))
-                .into_par_iter()
-                .map(|c| {
-                    let rows = c * CHUNK..((c + 1) * CHUNK).min(n);
-                    let mut counts = Vec::with_capacity(rows.len());
-                    let mut values = Vec::with_capacity(rows.len());
-                    let (mut idx, mut v) = (Vec::new(), Vec::new());
-                    for i in rows {
+            let wn = (w + WINDOW).min(chunks) - w;
+            let rows = w * CHUNK..((w + wn) * CHUNK).min(n);
+            // Rows of the window's chunks in parallel, each chunk into its own buffers; the
+            // row values straight into their place.
+            let pair_vals: Vec<Vec<V>> = scratch[..wn]
+                .par_iter_mut()
+                .zip(row_vals[rows.clone()].par_chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(k, ((idx, counts), rv))| {
+                    let first = (w + k) * CHUNK;
+                    idx.clear();
+                    counts.clear();
+                    let mut v = Vec::new();
+                    for (l, rv) in rv.iter_mut().enumerate() {
                         let before = idx.len();
-                        values.push(row(i, &mut idx, &mut v));
+                        *rv = row(first + l, idx, &mut v);
                         debug_assert!(idx[before..].windows(2).all(|p| p[0] < p[1]));
                         counts.push((idx.len() - before) as u32);
                     }
                     debug_assert!(v.is_empty() || v.len() == idx.len());
-                    (counts, values, idx, v)
+                    v
                 })
                 .collect();
-            for (counts, values, idx, v) in built {
-                let mut last = *self.off.last().unwrap();
-                self.off.extend(counts.iter().map(|&c| {
+            let mut last = self.off[rows.start];
+            let mut i = rows.start;
+            for (_, counts) in &scratch[..wn] {
+                for &c in counts {
                     last += c as usize;
-                    last
-                }));
-                row_vals.extend_from_slice(&values);
-                self.idx.extend_from_slice(&idx);
+                    i += 1;
+                    self.off[i] = last;
+                }
+            }
+            // Append the window's indices, chunk by chunk in parallel.
+            let start = self.idx.len();
+            let total = last - start;
+            self.idx.reserve(total);
+            let mut rest = &mut self.idx.spare_capacity_mut()[..total];
+            let mut parts = Vec::with_capacity(wn);
+            for (idx, _) in &scratch[..wn] {
+                let (head, tail) = rest.split_at_mut(idx.len());
+                parts.push((head, idx));
+                rest = tail;
+            }
+            parts.into_par_iter().for_each(|(dst, src)| {
+                for (d, &s) in dst.iter_mut().zip(src.iter()) {
+                    d.write(s);
+                }
+            });
+            // SAFETY: the `total` entries after `start` were all written just above.
+            unsafe { self.idx.set_len(start + total) };
+            for v in pair_vals {
                 vals.extend(v);
             }
         }
+        self.scratch = scratch;
         (vals, row_vals)
     }
 
@@ -796,7 +826,12 @@ impl NeighbourList {
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.off.capacity() * 8 + self.idx.capacity() * 4
+        let scratch: usize = self
+            .scratch
+            .iter()
+            .map(|(i, c)| (i.capacity() + c.capacity()) * 4)
+            .sum();
+        self.off.capacity() * 8 + self.idx.capacity() * 4 + scratch
     }
 }
 

@@ -1,10 +1,14 @@
 //! Single operator passes of one case, each timed as the best of 10 (robust on a shared
 //! machine; run it with RAYON_NUM_THREADS=1 for per-core figures): `cargo run --release -p
 //! tsph-run --example ops_bench -- CASE.toml`. The state is the one after one step.
+use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
 use tsph_core::boundary::Markers;
+use tsph_core::linalg::{LinearOperator, Preconditioner};
+use tsph_core::multigrid::{FineMap, Hierarchy, Multigrid, MultigridOptions};
 use tsph_core::operators::PairContext;
+use tsph_core::ppe::{PpeInputs, PpeSystem};
 use tsph_core::step::Solver;
 use tsph_run::{build, validate};
 
@@ -117,4 +121,60 @@ fn main() {
     let t_gb = best(reps, || ctx.gradient_b(&parts.p));
     let t_mk = best(reps, || Markers::build(&parts, &nb.grid, &nb.fluid, &k));
     println!("ms: nb {t_nb:.1} density {t_den:.1} div {t_div:.1} lap_vec {t_lap:.1} grad_b {t_gb:.1} markers {t_mk:.1} lapcoef {t_lc:.1}");
+    // The PPE's pieces: one matrix product, one preconditioner application, one hierarchy
+    // build, one fine-row mapping (a kept-hierarchy step), one vector pass.
+    let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &k);
+    let dt = tsph_core::step::choose_dt(&parts, &prm);
+    let div = ctx.divergence(&parts.vel);
+    let sys = PpeSystem::assemble(PpeInputs {
+        parts: &parts,
+        ctx,
+        markers: &markers,
+        div_u_star: &div,
+        laplacian: lap,
+        dt,
+        rho0: prm.rho0,
+        alpha: prm.alpha,
+        gravity: prm.gravity,
+    });
+    let n = parts.len();
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+    let mut y = vec![0.0; n];
+    let t_spmv = best(reps, || sys.apply(&x, &mut y));
+    let opts = MultigridOptions::default();
+    let t_build = best(3, || {
+        Hierarchy::build(&sys, &parts.pos, prm.dx, prm.dim, opts)
+    });
+    let hier = Hierarchy::build(&sys, &parts.pos, prm.dx, prm.dim, opts);
+    let t_map = best(3, || FineMap::of(&sys, &hier, &parts.pos));
+    let mg = Multigrid::new(&sys, &hier, &parts.pos);
+    let t_pc = best(reps, || mg.apply(&x, &mut y));
+    let t_axpy = best(reps, || {
+        y.par_iter_mut()
+            .zip(x.par_iter())
+            .for_each(|(y, x)| *y += 0.5 * x)
+    });
+    // The memory-bandwidth reference: the matrix values and indices streamed once, vectorised.
+    let fl = &nb.fluid;
+    let t_stream = best(reps, || {
+        let (v, w) = (&sys.fluid_vals, &fl.idx);
+        v.par_chunks(1 << 16)
+            .zip(w.par_chunks(1 << 16))
+            .map(|(c, d)| {
+                let mut acc = [0.0f32; 16];
+                for (q, e) in c.chunks_exact(16).zip(d.chunks_exact(16)) {
+                    for l in 0..16 {
+                        acc[l] += q[l] + e[l] as f32;
+                    }
+                }
+                acc.iter().sum::<f32>()
+            })
+            .sum::<f32>()
+    });
+    println!(
+        "PPE ms: spmv {t_spmv:.1} precond {t_pc:.1} hierarchy build {t_build:.1} fine map {t_map:.1} axpy {t_axpy:.2}; values+indices streamed ({} MB) {t_stream:.1} (nnz fluid {}, {:.1} per particle)",
+        sys.fluid_vals.len() * 8 / 1_000_000,
+        sys.fluid_vals.len(),
+        sys.fluid_vals.len() as f64 / n as f64
+    );
 }
