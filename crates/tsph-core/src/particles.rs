@@ -45,6 +45,9 @@ pub struct Particles {
     pub rho: Vec<f64>,
     /// Pressure p (Pa). For walls: the virtual-marker (Neumann) value.
     pub p: Vec<f64>,
+    /// Pressure rate of the last step (p^n - p^(n-1)) / dt (Pa/s): the PPE starts from
+    /// p^n + dt dp/dt (`step.rs`). 0 for new particles.
+    pub p_rate: Vec<f64>,
     /// Mass m (kg).
     pub mass: Vec<f64>,
     /// Kind code (see [`Kind`]).
@@ -73,6 +76,7 @@ macro_rules! for_each_array {
         $f(&mut $s.vel, $arg);
         $f(&mut $s.rho, $arg);
         $f(&mut $s.p, $arg);
+        $f(&mut $s.p_rate, $arg);
         $f(&mut $s.mass, $arg);
         $f(&mut $s.kind, $arg);
         $f(&mut $s.surface, $arg);
@@ -173,6 +177,7 @@ impl Particles {
         self.vel.push(u);
         self.rho.push(rho);
         self.p.push(0.0);
+        self.p_rate.push(0.0);
         self.mass.push(mass);
         self.kind.push(kind);
         self.surface.push(false);
@@ -219,7 +224,7 @@ impl Particles {
     /// Bytes held per particle by the arrays above.
     pub fn bytes_per_particle() -> usize {
         4 * std::mem::size_of::<Vec3>()
-            + 3 * std::mem::size_of::<f64>()
+            + 4 * std::mem::size_of::<f64>()
             + std::mem::size_of::<Kind>()
             + std::mem::size_of::<bool>()
             + std::mem::size_of::<u64>()

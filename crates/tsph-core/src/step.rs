@@ -311,6 +311,23 @@ fn solve_ppe(
     }
 }
 
+/// rate = (new - old) / dt, the pressure trend the next PPE starts along (`p^n + dt rate`,
+/// linear extrapolation in time; at 1M particles 5.1 instead of 5.7 BiCGSTAB iterations over
+/// 16 steps, docs/performance.md). No trend from the initial state (`first`: not a solution of
+/// the PPE) nor across a change of row kind: a pressure of exactly 0 is a Dirichlet row's
+/// (free surface, dry wall), never a solved value.
+pub fn update_pressure_rate(rate: &mut [f64], new: &[f64], old: &[f64], dt: f64, first: bool) {
+    rate.par_iter_mut()
+        .zip(new.par_iter().zip(old.par_iter()))
+        .for_each(|(r, (&new, &old))| {
+            *r = if first || new == 0.0 || old == 0.0 {
+                0.0
+            } else {
+                (new - old) / dt
+            }
+        });
+}
+
 /// Time step from the current state: min(C dx/u_max, C_v h^2/nu, C_f sqrt(h/|g|), dt_max), or
 /// the fixed one.
 pub fn choose_dt(parts: &Particles, params: &SolverParams) -> f64 {
@@ -492,13 +509,14 @@ impl Solver {
             alpha: prm.alpha,
             gravity: prm.gravity,
         });
+        // Start: p^n extrapolated with the last step's rate, p^n + dt (p^n - p^(n-1)) / dt_(n-1).
         let mut p: Vec<f64> = (0..parts.len())
             .into_par_iter()
             .map(|i| {
                 if sys.rows[i] == crate::ppe::Row::Dirichlet {
                     0.0
                 } else {
-                    parts.p[i]
+                    parts.p[i] + dt * parts.p_rate[i]
                 }
             })
             .collect();
@@ -546,6 +564,7 @@ impl Solver {
         diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time)?;
 
         // 8. Move.
+        update_pressure_rate(&mut parts.p_rate, &p, &parts.p, dt, self.step == 0);
         parts.p = p;
         parts.vel = new_vel;
         let kinds = &parts.kind;
@@ -601,7 +620,18 @@ impl Solver {
 
 #[cfg(test)]
 mod tests {
-    use super::land_softly;
+    use super::{land_softly, update_pressure_rate};
+
+    #[test]
+    fn the_pressure_rate_has_no_trend_from_the_start_or_across_dirichlet_rows() {
+        let old = [100.0, 0.0, 50.0, 20.0];
+        let new = [110.0, 30.0, 0.0, 20.0];
+        let mut rate = [7.0; 4];
+        update_pressure_rate(&mut rate, &new, &old, 0.5, false);
+        assert_eq!(rate, [20.0, 0.0, 0.0, 0.0]);
+        update_pressure_rate(&mut rate, &new, &old, 0.5, true);
+        assert_eq!(rate, [0.0; 4]);
+    }
 
     #[test]
     fn the_last_steps_land_on_the_target_without_a_tiny_step() {

@@ -23,8 +23,9 @@ use std::path::{Path, PathBuf};
 
 /// First bytes of every checkpoint.
 pub const MAGIC: &[u8; 8] = b"TSPHCKPT";
-/// The format version this build writes and reads.
-pub const VERSION: u32 = 1;
+/// The format version this build writes and reads. 2: the particles carry the pressure rate
+/// (`Particles::p_rate`, 2026-12-14); version 1 files cannot be resumed by this build.
+pub const VERSION: u32 = 2;
 /// Bytes before the payload: magic, version, length.
 const HEADER: u64 = 8 + 4 + 8;
 /// Bytes after the payload: the CRC.
@@ -318,17 +319,14 @@ mod tests {
     fn wrong_version_and_magic_and_trailing_bytes() {
         let (_d, path, bytes) = saved();
         let mut b = bytes.clone();
-        b[8..12].copy_from_slice(&2u32.to_le_bytes());
+        b[8..12].copy_from_slice(&(VERSION + 1).to_le_bytes());
         std::fs::write(&path, &b).unwrap();
         let e = load::<State>(&path).unwrap_err();
         assert!(
             matches!(
                 e,
-                CheckpointError::WrongVersion {
-                    found: 2,
-                    expected: 1,
-                    ..
-                }
+                CheckpointError::WrongVersion { found, expected, .. }
+                    if found == VERSION + 1 && expected == VERSION
             ),
             "{e}"
         );

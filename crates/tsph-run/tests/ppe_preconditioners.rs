@@ -68,3 +68,54 @@ fn an_unconverged_multigrid_solve_is_continued_with_jacobi() {
     assert_eq!(st.ppe.iterations, 8, "{:?}", st.ppe);
     assert!(st.ppe.residual < 1e-2, "{:?}", st.ppe);
 }
+
+/// BiCGSTAB iterations summed over steps 5..steps of the dam break with a box, with the
+/// extrapolated start (`extrapolate`) or with p^n itself (the rate zeroed before every step);
+/// also checks that the rate the solver keeps is the pressure change of the step over dt,
+/// particle by particle through the re-sorting.
+fn extrapolation_run(extrapolate: bool, steps: usize) -> usize {
+    let case = common::case("spheric_test2.toml", Some(0.06), None);
+    let model = build::build(&case);
+    let mut parts = model.particles;
+    let mut solver = Solver::new(model.params.clone());
+    let mut iterations = 0;
+    for s in 0..steps {
+        if !extrapolate {
+            parts.p_rate.iter_mut().for_each(|r| *r = 0.0);
+        }
+        let before: std::collections::HashMap<u64, f64> = parts
+            .id
+            .iter()
+            .copied()
+            .zip(parts.p.iter().copied())
+            .collect();
+        let st = solver.step(&mut parts).expect("a stable step");
+        if s >= 5 {
+            iterations += st.ppe.iterations;
+        }
+        let mut checked = 0;
+        for i in 0..parts.len() {
+            let (old, new) = (before[&parts.id[i]], parts.p[i]);
+            let want = if s == 0 || old == 0.0 || new == 0.0 {
+                0.0
+            } else {
+                (new - old) / st.dt
+            };
+            assert_eq!(parts.p_rate[i], want, "step {s}, particle {}", parts.id[i]);
+            checked += usize::from(want != 0.0);
+        }
+        assert!(s == 0 || checked > 1000, "step {s}: only {checked} rates");
+    }
+    iterations
+}
+
+#[test]
+fn the_extrapolated_start_saves_iterations() {
+    let steps = 30;
+    let with = extrapolation_run(true, steps);
+    let without = extrapolation_run(false, steps);
+    eprintln!(
+        "BiCGSTAB iterations, steps 5-{steps}: extrapolated start {with}, p^n start {without}"
+    );
+    assert!(with < without, "{with} vs {without}");
+}
