@@ -232,8 +232,12 @@ fn set_density_and_surface(
     }
 }
 
-/// Steps a multigrid [`Hierarchy`] is kept at most before it is rebuilt.
-pub const HIERARCHY_STEPS: u32 = 4;
+/// Steps a multigrid [`Hierarchy`] is kept at most before it is rebuilt (the travel limit below
+/// usually comes first). 8 and 4 give the same BiCGSTAB iterations on the 1M bench (16 steps:
+/// one step of 16 differs by one, 5 vs 6), on cases/still_water_3d.toml and on
+/// cases/spheric_test2.toml (300 steps each: 3.7 and 6.6 mean); 8 saves a build (~0.3 s at 1M)
+/// every 8 steps of a very slow phase.
+pub const HIERARCHY_STEPS: u32 = 8;
 /// A kept hierarchy is rebuilt once the fastest fluid particle may have moved this many
 /// spacings since its build (the sum of u_max dt). On the multigrid test tank a hierarchy
 /// built before a displacement of 0.05 dx costs one BiCGSTAB iteration more than a fresh one
