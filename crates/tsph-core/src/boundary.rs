@@ -43,8 +43,10 @@ pub const DRY_SHEPARD: f64 = 0.05;
 pub struct Markers {
     /// Fluid neighbours of each marker (CSR rows indexed by particle).
     pub nl: NeighbourList,
-    /// Pressure weights w_dj aligned with `nl.idx`.
-    pub w: Vec<f64>,
+    /// Pressure weights w_dj aligned with `nl.idx`, computed in f64 and stored in single
+    /// precision (relative rounding 6e-8, far below the PPE tolerance; 14 B per particle less
+    /// at 1M, docs/performance.md).
+    pub w: Vec<f32>,
 }
 
 /// Marker position x_v = 2 x_w - x_d of wall particle d.
@@ -124,6 +126,7 @@ impl Markers {
             let air = (1.0 - s_f - s_w).max(0.0);
             raw.iter_mut().for_each(|v| *v /= s_f + air);
         });
+        let w = w.into_par_iter().map(|v| v as f32).collect();
         Markers { nl, w }
     }
 
@@ -135,8 +138,9 @@ impl Markers {
         let mut s = Vec3::ZERO;
         let mut sw = 0.0;
         for k in self.nl.off[d]..self.nl.off[d + 1] {
-            s += u[self.nl.idx[k] as usize] * self.w[k];
-            sw += self.w[k];
+            let w = self.w[k] as f64;
+            s += u[self.nl.idx[k] as usize] * w;
+            sw += w;
         }
         if sw > 0.0 {
             s / sw
@@ -150,7 +154,7 @@ impl Markers {
     pub fn marker_pressure(&self, d: usize, p: &[f64]) -> f64 {
         let mut s = 0.0;
         for k in self.nl.off[d]..self.nl.off[d + 1] {
-            s += p[self.nl.idx[k] as usize] * self.w[k];
+            s += p[self.nl.idx[k] as usize] * self.w[k] as f64;
         }
         s
     }
@@ -190,7 +194,7 @@ impl Markers {
     }
 
     pub fn bytes(&self) -> usize {
-        self.nl.bytes() + self.w.capacity() * 8
+        self.nl.bytes() + self.w.capacity() * 4
     }
 }
 

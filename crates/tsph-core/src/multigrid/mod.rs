@@ -204,7 +204,7 @@ impl WallProlongation {
                         for q in m.nl.off[d]..m.nl.off[d + 1] {
                             let c = fine.agg[m.nl.idx[q] as usize];
                             if c != NONE {
-                                row.push((c, m.w[q]));
+                                row.push((c, m.w[q] as f64));
                             }
                         }
                         // Stable sort: equal aggregates keep their marker order, so the sums
