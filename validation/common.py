@@ -77,8 +77,10 @@ def run_case(
     spacing: float | None = None,
     t_end: float | None = None,
     edits: dict[str, dict[str, object]] | None = None,
+    append: str = "",
 ) -> dict:
-    """Run ``case`` (with ``edits``: table -> {key: value}) into ``out``; returns summary.json.
+    """Run ``case`` (with ``edits``: table -> {key: value}, and the TOML text ``append`` added at
+    the end, e.g. more ``[[probe]]`` tables) into ``out``; returns summary.json.
 
     The case actually run is ``out.parent / (out.name + ".toml")``."""
     from tsunamisph.run import run
@@ -86,6 +88,7 @@ def run_case(
     text = case.read_text()
     for table, values in (edits or {}).items():
         text = set_keys(text, table, values)
+    text += append
     out.parent.mkdir(parents=True, exist_ok=True)
     case_copy = out.parent / f"{out.name}.toml"
     case_copy.write_text(text)

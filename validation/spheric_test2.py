@@ -21,13 +21,19 @@ onto the experiment's times):
   reservoir probe H4 the first time it falls below 0.3 m (drawdown time);
 - peak value and its time (H1..H3, P1, P3; for H4 the minimum over the window);
 - RMS error sqrt(mean (s_sim - s_exp)^2), and RMS / max|s_exp| (relative);
-- the same RMS after a 51 ms running median of both signals (``rms_median``): the level probe
-  reports the highest fluid crossing of its line, so spray and the jet from the box count as
-  water (spikes up to the lid), and the pressure shows one-sample spikes; the median keeps the
-  bulk signal.
+- the same RMS after a 51 ms running median of both signals (``rms_median``): the pressure
+  shows one-sample spikes; the median keeps the bulk signal.
+
+The level probes H1..H4 read ``column`` (the case default: the top of the water standing on the
+floor, DualSPHysics' gauge rule). For H1..H3 the run also records the two other readings of the
+same lines as extra probes ``<name>_wetted`` (floor + wetted length, as a wire gauge) and
+``<name>_highest`` (the highest water, spray and the jet from the box included: the reading of
+every level probe before 2026-12-14), compared with the same data column.
 """
 
 from __future__ import annotations
+
+import tomllib
 
 import numpy as np
 
@@ -61,6 +67,25 @@ PROBES = {
     "P1": ("P1", 500.0, "rise"),
     "P3": ("P3", 500.0, "rise"),
 }
+
+
+#: Level probes that also get the other two readings, and those readings.
+VARIANT_PROBES = ("H1", "H2", "H3")
+VARIANT_READINGS = ("wetted", "highest")
+
+
+def variant_probes() -> str:
+    """``[[probe]]`` tables for the other readings of the lines of VARIANT_PROBES."""
+    case = tomllib.loads((CASES / "spheric_test2.toml").read_text())
+    out = []
+    for p in case["probe"]:
+        if p["type"] == "level" and p["name"] in VARIANT_PROBES:
+            for r in VARIANT_READINGS:
+                out.append(
+                    f'\n[[probe]]\ntype = "level"\nname = "{p["name"]}_{r}"\n'
+                    f'position = {p["position"]}\ntop = {p["top"]}\nreading = "{r}"\n'
+                )
+    return "".join(out)
 
 
 def load_experiment() -> dict[str, np.ndarray]:
@@ -157,6 +182,7 @@ def main(quick: bool = False, lid: bool = False) -> dict:
             spacing=dx,
             t_end=t_end,
             edits=LID if lid else None,
+            append=variant_probes(),
         )
         pr = read_csv(run_dir / "probes.csv")
         sims[dx] = pr
@@ -178,7 +204,8 @@ def main(quick: bool = False, lid: bool = False) -> dict:
             "leak": leak_diagnosis(run_dir),
         }
         print(f"SPHERIC 2 dx={dx} fluid outside the walls (max over snapshots): {m['leak']}")
-        for name, (col, thr, mode) in PROBES.items():
+        variants = {f"{n}_{r}": PROBES[n] for n in VARIANT_PROBES for r in VARIANT_READINGS}
+        for name, (col, thr, mode) in (PROBES | variants).items():
             c = compare(pr["time"], pr[name], exp["time"], exp[col], thr, mode, t_end)
             c["data_column"] = col
             m["probes"][name] = c
@@ -209,6 +236,16 @@ def main(quick: bool = False, lid: bool = False) -> dict:
         ax.plot(exp["time"][me], exp[col][me], "k-", lw=0.8, label=f"experiment ({col} column)")
         for dx, pr in sims.items():
             ax.plot(pr["time"], pr[name], lw=0.9, label=f"tsunamisph dx={dx} m")
+        if name in VARIANT_PROBES:
+            dx, pr = next(iter(sims.items()))
+            ax.plot(
+                pr["time"],
+                pr[f"{name}_highest"],
+                ":",
+                lw=0.7,
+                color="0.5",
+                label=f"dx={dx} m, highest water",
+            )
         unit = "level (m)" if name[0] == "H" else "pressure (Pa)"
         ax.set(title=f"{name}", xlabel="t (s)", ylabel=unit)
         ax.grid(alpha=0.3)

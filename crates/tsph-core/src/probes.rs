@@ -3,8 +3,10 @@
 //! - point pressure (Pa): Shepard-normalised SPH interpolation over fluid and (virtual-marker)
 //!   wall particles, p(x) = sum_j V_j W(x - x_j) p_j / sum_j V_j W(x - x_j); a point where the
 //!   fluid share of the Shepard sum is below `DRY_FRACTION` is dry and reads 0;
-//! - water level (m) on a vertical line from z0 to z1 at (x, y): the highest z where the fluid
-//!   colour c = sum_fluid V_j W(x - x_j) crosses 1/2;
+//! - water level (m) on a vertical line from z0 to z1 at (x, y), from the fluid colour
+//!   c(z) = sum_fluid (m_j / rho0) W(x - x_j) (nominal volumes: the summation density of the
+//!   surface particles is low where their support is cut, and m_j / rho_j would lift the
+//!   reading by ~0.3-0.4 dx) and its crossings of 1/2, read as [`LevelReading`] says;
 //! - force on a solid (N): the reaction of the pairwise pressure forces between fluid particles
 //!   i and the solid's wall particles d,
 //!   F = sum_i sum_d m_i m_d (p_i/rho_i^2 + p_d/rho_d^2) grad_i W_id
@@ -19,6 +21,8 @@ use crate::kernel::Kernel;
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::particles::{Kind, Particles};
 use crate::Vec3;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 
 /// Shepard sums at x: (sum_all V W, sum_fluid V W, sum_all V W p).
 fn shepard(parts: &Particles, grid: &CellGrid, kernel: &Kernel, x: Vec3) -> (f64, f64, f64) {
@@ -51,35 +55,112 @@ pub fn pressure_at(parts: &Particles, grid: &CellGrid, kernel: &Kernel, x: Vec3)
     }
 }
 
-/// Water level (m) on the vertical line (x, y, z0..z1), sampled every `dz`: scanning down from
-/// the top, the first height where the fluid colour c(z) = sum_fluid V_j W reaches 1/2 (linear
-/// interpolation between samples); z0 where it never does. Splashes thinner than the kernel
-/// (c < 1/2) do not count; a layer thinner than about h may read as dry.
+/// How a level probe turns the colour profile c(z) of its line into one level (case-file name
+/// in snake_case). For a single water column standing on the line's bottom all three agree.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum LevelReading {
+    /// The top of the first wet stretch (c >= 1/2) met scanning up from the bottom: the rule of
+    /// DualSPHysics' free-surface gauge (GaugeSwl, "change of fluid to empty" along the line).
+    /// A jet or spray above the standing water does not count; over a dry bottom the first
+    /// water above it does.
+    #[default]
+    Column,
+    /// The bottom plus the total wetted length of the line (the length where c >= 1/2): what a
+    /// resistance or capacitance wire gauge measures, and the depth h = int alpha dz of a
+    /// depth-averaged model. A jet above the water adds its thickness, not its height.
+    Wetted,
+    /// The highest crossing (scanning down from the top): spray and jets above the water count.
+    Highest,
+}
+
+/// Fluid colour at x with nominal volumes: sum_fluid (m_j / rho0) W(x - x_j).
+fn colour(parts: &Particles, grid: &CellGrid, kernel: &Kernel, rho0: f64, x: Vec3) -> f64 {
+    let r2 = kernel.support() * kernel.support();
+    let mut c = 0.0;
+    grid.for_candidates_near(x, |j| {
+        let d2 = (x - parts.pos[j]).length_squared();
+        if d2 < r2 && parts.kind[j] == Kind::Fluid {
+            c += parts.mass[j] * kernel.w(d2.sqrt());
+        }
+    });
+    c / rho0
+}
+
+/// A level probe: the vertical line from `bottom` up to z = `top`, sampled every `dz` (m).
+#[derive(Clone, Copy, Debug)]
+pub struct LevelLine {
+    pub bottom: Vec3,
+    pub top: f64,
+    pub dz: f64,
+    pub reading: LevelReading,
+}
+
+/// Water level (m, an elevation z) on `line`, from the colour samples c_k at z_k = z0 + k step
+/// (k = 0..=n, n = ceil((top - z0) / dz)); crossings of c = 1/2 are interpolated linearly between
+/// samples. A dry line reads z0. Water thinner than about h may not reach c = 1/2 and reads dry.
 pub fn water_level(
     parts: &Particles,
     grid: &CellGrid,
     kernel: &Kernel,
-    x: Vec3,
-    z1: f64,
-    dz: f64,
+    rho0: f64,
+    line: &LevelLine,
 ) -> f64 {
-    let z0 = x.z;
-    let n = ((z1 - z0) / dz).ceil().max(1.0) as usize;
-    let step = (z1 - z0) / n as f64;
-    let colour = |z: f64| shepard(parts, grid, kernel, Vec3::new(x.x, x.y, z)).1;
-    let mut above = colour(z1);
-    for k in (0..n).rev() {
-        let z = z0 + k as f64 * step;
-        let c = colour(z);
-        if c >= 0.5 {
-            if above >= 0.5 {
-                return z + step;
+    let z0 = line.bottom.z;
+    let n = ((line.top - z0) / line.dz).ceil().max(1.0) as usize;
+    let step = (line.top - z0) / n as f64;
+    let c: Vec<f64> = (0..=n)
+        .map(|k| {
+            let z = z0 + k as f64 * step;
+            colour(
+                parts,
+                grid,
+                kernel,
+                rho0,
+                Vec3::new(line.bottom.x, line.bottom.y, z),
+            )
+        })
+        .collect();
+    level_of_profile(&c, z0, step, line.reading)
+}
+
+/// The level of a colour profile `c` sampled at z0 + k step ([`water_level`]).
+fn level_of_profile(c: &[f64], z0: f64, step: f64, reading: LevelReading) -> f64 {
+    const WET: f64 = 0.5;
+    let z = |k: usize| z0 + k as f64 * step;
+    // Where c crosses 1/2 between samples k and k + 1 (one of them wet, the other dry).
+    let crossing = |k: usize| z(k) + step * (c[k] - WET) / (c[k] - c[k + 1]);
+    let wet = |k: usize| c[k] >= WET;
+    let last = c.len() - 1;
+    match reading {
+        LevelReading::Column => {
+            let Some(first) = (0..=last).find(|&k| wet(k)) else {
+                return z0;
+            };
+            match (first..last).find(|&k| !wet(k + 1)) {
+                Some(k) => crossing(k),
+                None => z(last),
             }
-            return z + step * (c - 0.5) / (c - above);
         }
-        above = c;
+        LevelReading::Highest => match (0..=last).rev().find(|&k| wet(k)) {
+            None => z0,
+            Some(k) if k == last => z(last),
+            Some(k) => crossing(k),
+        },
+        LevelReading::Wetted => {
+            let mut len = 0.0;
+            for k in 0..last {
+                len += match (wet(k), wet(k + 1)) {
+                    (true, true) => step,
+                    (false, false) => 0.0,
+                    // The wet part of the interval: from the crossing to the wet end.
+                    (true, false) => crossing(k) - z(k),
+                    (false, true) => z(k + 1) - crossing(k),
+                };
+            }
+            z0 + len
+        }
     }
-    z0
 }
 
 /// Pressure force (N) of the fluid on the wall particles of `body`.
@@ -203,4 +284,99 @@ pub fn body_loads(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dim::Dim;
+    use crate::kernel::KernelKind;
+
+    const DX: f64 = 0.02;
+    const RHO0: f64 = 1000.0;
+
+    /// 2D particles on the lattice (i + 1/2, k + 1/2) dx for i < 40 and the rows k0 <= k < k1 of
+    /// `rows` = [(k0, k1), ...], sorted by cell, with their grid and kernel (h = 1.3 dx).
+    fn lattice(rows: &[(usize, usize)]) -> (Particles, CellGrid, Kernel) {
+        let kernel = Kernel::new(KernelKind::CubicSpline, 1.3 * DX, Dim::Two);
+        let mut p = Particles::default();
+        for &(k0, k1) in rows {
+            for k in k0..k1 {
+                for i in 0..40 {
+                    let x = Vec3::new((i as f64 + 0.5) * DX, 0.0, (k as f64 + 0.5) * DX);
+                    p.push_fluid(x, Vec3::ZERO, RHO0, RHO0 * DX * DX);
+                }
+            }
+        }
+        let perm = CellGrid::sort_order(&p.pos, kernel.support(), Dim::Two);
+        p.permute(&perm);
+        let grid = CellGrid::build(&p.pos, kernel.support(), Dim::Two);
+        (p, grid, kernel)
+    }
+
+    fn read(rows: &[(usize, usize)], reading: LevelReading) -> f64 {
+        let (p, grid, kernel) = lattice(rows);
+        let line = LevelLine {
+            bottom: Vec3::new(20.0 * DX, 0.0, 0.0),
+            top: 50.0 * DX,
+            dz: 0.25 * DX,
+            reading,
+        };
+        water_level(&p, &grid, &kernel, RHO0, &line)
+    }
+
+    #[test]
+    fn a_standing_column_reads_its_depth_in_every_reading() {
+        // 20 rows: the water's surface is at z = 20 dx (the particles' volumes end there).
+        for reading in [
+            LevelReading::Column,
+            LevelReading::Wetted,
+            LevelReading::Highest,
+        ] {
+            let z = read(&[(0, 20)], reading);
+            assert!(
+                (z - 20.0 * DX).abs() < 0.1 * DX,
+                "{reading:?}: {} dx",
+                z / DX
+            );
+        }
+    }
+
+    #[test]
+    fn a_sheet_above_the_water_counts_only_where_the_reading_says() {
+        // 20 rows of water, a gap of 10 dx, a sheet of 4 rows (z = 30..34 dx).
+        let rows = [(0, 20), (30, 34)];
+        let column = read(&rows, LevelReading::Column) / DX;
+        let wetted = read(&rows, LevelReading::Wetted) / DX;
+        let highest = read(&rows, LevelReading::Highest) / DX;
+        assert!((column - 20.0).abs() < 0.1, "column {column} dx");
+        assert!((highest - 34.0).abs() < 0.2, "highest {highest} dx");
+        assert!((wetted - 24.0).abs() < 0.3, "wetted {wetted} dx");
+        // Over a dry bottom the first water met is the sheet (the GaugeSwl rule).
+        let sheet_only = read(&[(30, 34)], LevelReading::Column) / DX;
+        assert!(
+            (sheet_only - 34.0).abs() < 0.2,
+            "sheet only {sheet_only} dx"
+        );
+        assert_eq!(read(&[], LevelReading::Column), 0.0);
+    }
+
+    #[test]
+    fn profiles_are_read_with_interpolated_crossings() {
+        // Wet 0-2 (crossing at 2.5 between 1.0 and 0.0), dry, wet at 5-6 (crossings 4.5, 6.5).
+        let c = [1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0];
+        let at = |r| level_of_profile(&c, 10.0, 1.0, r);
+        assert_eq!(at(LevelReading::Column), 12.5);
+        assert_eq!(at(LevelReading::Highest), 16.5);
+        assert_eq!(at(LevelReading::Wetted), 10.0 + 2.5 + 2.0);
+        // Wet up to the top sample: the line's top.
+        let full = [1.0, 1.0];
+        for r in [
+            LevelReading::Column,
+            LevelReading::Wetted,
+            LevelReading::Highest,
+        ] {
+            assert_eq!(level_of_profile(&full, 0.0, 1.0, r), 1.0);
+        }
+    }
 }

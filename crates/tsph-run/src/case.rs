@@ -9,6 +9,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use tsph_core::kernel::KernelKind;
 use tsph_core::params::{PpePreconditioner, WallVelocity};
+use tsph_core::probes::LevelReading;
 
 /// A simulation case.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
@@ -437,6 +438,11 @@ pub struct LevelProbe {
     pub position: Vec<f64>,
     /// Top of the line, z (m).
     pub top: f64,
+    /// How the colour profile along the line becomes one level (default `column`: the top of
+    /// the water standing on the bottom; `wetted`: bottom + wetted length, as a wire gauge;
+    /// `highest`: the highest water, spray included).
+    #[serde(default)]
+    pub reading: LevelReading,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]

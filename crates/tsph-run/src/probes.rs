@@ -9,7 +9,7 @@ use tsph_core::Vec3;
 
 enum Resolved {
     Pressure(Vec3),
-    Level { bottom: Vec3, top: f64 },
+    Level(probes::LevelLine),
     Force(i32),
     Velocity(Vec3),
 }
@@ -31,10 +31,12 @@ impl ProbeSet {
                     columns.push(pp.name.clone());
                 }
                 Probe::Level(lp) => {
-                    probes.push(Resolved::Level {
+                    probes.push(Resolved::Level(probes::LevelLine {
                         bottom: vec3(&lp.position),
                         top: lp.top,
-                    });
+                        dz: 0.25 * case.spacing,
+                        reading: lp.reading,
+                    }));
                     columns.push(lp.name.clone());
                 }
                 Probe::Velocity(vp) => {
@@ -67,13 +69,12 @@ impl ProbeSet {
         for p in &self.probes {
             match p {
                 Resolved::Pressure(x) => row.push(probes::pressure_at(parts, grid, &kernel, *x)),
-                Resolved::Level { bottom, top } => row.push(probes::water_level(
+                Resolved::Level(line) => row.push(probes::water_level(
                     parts,
                     grid,
                     &kernel,
-                    *bottom,
-                    *top,
-                    0.25 * solver.params.dx,
+                    solver.params.rho0,
+                    line,
                 )),
                 Resolved::Velocity(x) => {
                     let u = probes::velocity_at(parts, grid, &kernel, *x);
