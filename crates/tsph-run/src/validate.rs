@@ -47,13 +47,24 @@ pub fn load_case(path: &Path) -> Result<Case, CaseError> {
 /// The 1-based line of byte offset `at` in `text`, and the dotted key written on that line
 /// (`section.key`, from the nearest `[section]` / `[[section]]` header above), if the line is a
 /// `key = value` line. toml's serde errors carry the span of the offending value but not the key.
-fn key_at(text: &str, at: usize) -> (usize, Option<String>) {
+///
+/// An error inside a `[[probe]]` table (an internally tagged enum: serde reads the whole table
+/// before it knows the type, and the span is that of the table, starting at its header) points
+/// at the header line. Then the field is the table, with its `name` if it has one, and, when
+/// the message quotes the offending value (`unknown variant `x``, `invalid type: string "x"`),
+/// the key of the table's line that holds that value.
+fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
     let at = at.min(text.len());
     let line_no = text[..at].matches('\n').count() + 1;
     let lines: Vec<&str> = text.lines().collect();
     let Some(line) = lines.get(line_no - 1) else {
         return (line_no, None);
     };
+    let header = |l: &str| l.trim().trim_matches(|c| c == '[' || c == ']').to_string();
+    if line.trim().starts_with('[') {
+        let (at, field) = table_field(&lines, line_no, msg);
+        return (at, Some(field));
+    }
     let key = line
         .split_once('=')
         .map(|(k, _)| k.trim().to_string())
@@ -63,7 +74,7 @@ fn key_at(text: &str, at: usize) -> (usize, Option<String>) {
         .rev()
         .map(|l| l.trim())
         .find(|l| l.starts_with('['))
-        .map(|l| l.trim_matches(|c| c == '[' || c == ']').to_string());
+        .map(header);
     let dotted = match (section, key) {
         (Some(s), Some(k)) => Some(format!("{s}.{k}")),
         (None, Some(k)) => Some(k),
@@ -71,6 +82,61 @@ fn key_at(text: &str, at: usize) -> (usize, Option<String>) {
         (None, None) => None,
     };
     (line_no, dotted)
+}
+
+/// The line and field of an error whose span starts at the table header on line `line_no`
+/// ([`key_at`]). For an array of tables the span may cover all of them, so every table with the
+/// same header from there on is searched for the key the message names or the value it quotes;
+/// the field is `probe "name".key` of the first match (and the line that of its key), else
+/// the table (with its `name` if it is the only one).
+fn table_field(lines: &[&str], line_no: usize, msg: &str) -> (usize, String) {
+    let head = lines[line_no - 1].trim();
+    let table = head.trim_matches(|c| c == '[' || c == ']');
+    // (1-based line of the key, key, raw value) of the table whose header has index h.
+    let body = |h: usize| -> Vec<(usize, &str, &str)> {
+        lines[h + 1..]
+            .iter()
+            .enumerate()
+            .take_while(|(_, l)| !l.trim().starts_with('['))
+            .filter_map(|(k, l)| {
+                l.split_once('=')
+                    .map(|(a, v)| (h + 2 + k, a.trim(), v.trim()))
+            })
+            .collect()
+    };
+    let tables: Vec<usize> = (line_no - 1..lines.len())
+        .filter(|&h| lines[h].trim() == head)
+        .collect();
+    let name_of = |h: usize| {
+        body(h)
+            .iter()
+            .find(|(_, k, _)| *k == "name")
+            .map_or(String::new(), |(_, _, v)| format!(" {v}"))
+    };
+    // The value the message quotes: `x` (an enum variant) or "x" (a string of the wrong type);
+    // an unknown key is named by the message itself.
+    let quoted = |open: &str, close: char| {
+        msg.split_once(open)
+            .and_then(|(_, rest)| rest.split_once(close))
+            .map(|(v, _)| v.to_string())
+    };
+    let unknown = quoted("unknown field `", '`');
+    let value = quoted("variant `", '`')
+        .or_else(|| quoted("string \"", '"'))
+        .map(|v| format!("\"{v}\""));
+    let matches = |k: &str, raw: &str| match &unknown {
+        Some(u) => u == k,
+        None => value.as_deref() == raw.split('#').next().map(str::trim),
+    };
+    for &h in &tables {
+        if let Some((at, k, _)) = body(h).into_iter().find(|(_, k, v)| matches(k, v)) {
+            return (at, format!("{table}{}.{k}", name_of(h)));
+        }
+    }
+    match tables.as_slice() {
+        [h] => (line_no, format!("{table}{}", name_of(*h))),
+        _ => (line_no, table.to_string()),
+    }
 }
 
 /// Parse and check case text (`file` names it in messages).
@@ -84,7 +150,7 @@ pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
             None => e.message().to_string(),
         };
         let (line_no, key) = match e.span() {
-            Some(span) => key_at(text, span.start),
+            Some(span) => key_at(text, e.message(), span.start),
             None => (0, None),
         };
         let line = if line_no > 0 {
@@ -497,6 +563,25 @@ mod tests {
         ));
         assert_eq!(e.field, "numerics.alfa", "{e}");
         assert!(e.message.contains("unknown field"), "{e}");
+    }
+
+    #[test]
+    fn errors_inside_a_probe_table_name_the_probe_and_its_key() {
+        // The error is in the second of two probes.
+        let first = "[[probe]]\ntype = \"pressure\"\nname = \"p\"\nposition = [0.2, 0.0]\n\n";
+        let probe = "[[probe]]\ntype = \"level\"\nname = \"gauge\"\nposition = [0.2, 0.0]\n";
+        let case = |extra: &str| format!("{HEAD}spacing = 0.05\n{BODY}\n{first}{probe}{extra}");
+        let e = err(&case("top = 0.8\nreading = \"top\"\n"));
+        assert_eq!(e.field, "probe \"gauge\".reading", "{e}");
+        assert!(e.message.contains("unknown variant `top`"), "{e}");
+        let line = case("top = 0.8\nreading = \"top\"\n").lines().count();
+        assert!(e.message.ends_with(&format!("(line {line})")), "{e}");
+        let e = err(&case("top = \"high\"\n"));
+        assert_eq!(e.field, "probe \"gauge\".top", "{e}");
+        // Not the table above the probe (the fluid), whatever the message.
+        let e = err(&case("top = 0.8\nspeed = 2.0\n"));
+        assert_eq!(e.field, "probe \"gauge\".speed", "{e}");
+        assert!(e.message.contains("speed"), "{e}");
     }
 
     #[test]
