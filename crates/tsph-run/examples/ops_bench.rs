@@ -119,7 +119,13 @@ fn main() {
     let lap = ctx.laplacian_coefficients();
     let t_lap = best(reps, || ctx.laplacian_vec_with(&lap, &parts.vel));
     let t_gb = best(reps, || ctx.gradient_b(&parts.p));
-    let t_mk = best(reps, || Markers::build(&parts, &nb.grid, &nb.fluid, &k));
+    // As the step builds them: only the rows near walls look for wall neighbours.
+    let near = nb
+        .grid
+        .ranges_near(|j| parts.kind[j] == tsph_core::particles::Kind::Wall);
+    let t_mk = best(reps, || {
+        Markers::build_in(&parts, &nb.grid, &nb.fluid, &k, &near)
+    });
     println!("ms: nb {t_nb:.1} density {t_den:.1} div {t_div:.1} lap_vec {t_lap:.1} grad_b {t_gb:.1} markers {t_mk:.1} lapcoef {t_lc:.1}");
     // The PPE's pieces: one matrix product, one preconditioner application, one hierarchy
     // build, one fine-row mapping (a kept-hierarchy step), one vector pass.

@@ -1,7 +1,7 @@
 //! Step throughput of one case without Python (for profiling with perf and for comparing
 //! solver changes): `cargo run --release -p tsph-run --example step_bench -- CASE.toml [STEPS]
 //! [WARMUP]`. Prints one line per timed step and a summary with the phase split, the PPE
-//! iterations and the peak RSS per particle. The cases of `tsunamisph bench` are written by
+//! iterations, the peak RSS per particle and a digest of the final state. The cases of `tsunamisph bench` are written by
 //! `python -c "from tsunamisph.bench import write_case; ..."` (docs/performance.md).
 use std::path::Path;
 use std::time::Instant;
@@ -88,4 +88,15 @@ fn main() {
         per(markers.bytes()),
         per(markers.nl.idx.len()),
     );
+    // A digest of the final state (the bits of positions, velocities and pressures, in particle
+    // order): equal digests = identical results, for A/B runs of a change meant to be exact.
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for i in 0..n {
+        let (x, u) = (parts.pos[i], parts.vel[i]);
+        for v in [x.x, x.y, x.z, u.x, u.y, u.z, parts.p[i]] {
+            v.to_bits().hash(&mut h);
+        }
+    }
+    println!("state digest: {:016x}", h.finish());
 }

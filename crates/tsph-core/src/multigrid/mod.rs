@@ -135,31 +135,33 @@ impl Transfer {
         (Transfer { agg, off, members }, ccoords)
     }
 
-    /// The rows with a cell coordinate assigned to the aggregate of that cell among `keys`
-    /// (the ascending Morton keys of an existing level's cells, so aggregate I is the cell
-    /// `keys[I]`); a row whose cell is not there, or without a coordinate, is in no aggregate.
-    /// Members in row order, as in [`Transfer::of`], so on the cells of the same step both
-    /// give the same transfer.
-    fn lookup(coords: &[Option<[u32; 3]>], keys: &[u64]) -> Transfer {
-        let agg: Vec<u32> = coords
-            .par_iter()
-            .map(|c| {
-                c.and_then(|c| keys.binary_search(&morton(c)).ok())
-                    .map_or(NONE, |k| k as u32)
-            })
+    /// The rows with a cell coordinate assigned to the aggregate of that cell in `cells` (an
+    /// existing level's cells); a row whose cell is not there, or without a coordinate, is in
+    /// no aggregate. Members in row order, as in [`Transfer::of`], so on the cells of the same
+    /// step both give the same transfer.
+    fn lookup(
+        n: usize,
+        coord: impl Fn(usize) -> Option<[u32; 3]> + Sync,
+        cells: &CellIndex,
+    ) -> Transfer {
+        let agg: Vec<u32> = (0..n)
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| coord(i).map_or(NONE, |c| cells.find(c)))
             .collect();
+        let n_coarse = cells.keys.len();
         // Counting sort of the rows by aggregate.
-        let mut off = vec![0u32; keys.len() + 1];
+        let mut off = vec![0u32; n_coarse + 1];
         for &a in &agg {
             if a != NONE {
                 off[a as usize + 1] += 1;
             }
         }
-        for k in 0..keys.len() {
+        for k in 0..n_coarse {
             off[k + 1] += off[k];
         }
         let mut fill = off.clone();
-        let mut members = vec![0u32; off[keys.len()] as usize];
+        let mut members = vec![0u32; off[n_coarse] as usize];
         for (i, &a) in agg.iter().enumerate() {
             if a != NONE {
                 members[fill[a as usize] as usize] = i as u32;
@@ -175,6 +177,79 @@ impl Transfer {
             let (a, b) = (self.off[c] as usize, self.off[c + 1] as usize);
             *v = self.members[a..b].iter().map(|&i| r[i as usize]).sum();
         });
+    }
+}
+
+/// The aggregate of a cell coordinate among the first-level cells of a [`Hierarchy`]: a dense
+/// table over the cells' bounding box, or, where that box holds more than 16 times as many
+/// cells as there are aggregates (a sparse, city-scale domain), a binary search of the sorted
+/// Morton keys. Both give the same aggregate (tested); the table replaces ~17 dependent loads
+/// per fluid row with one.
+struct CellIndex {
+    /// Morton keys of the cells, ascending: aggregate I is the cell keys[I].
+    keys: Vec<u64>,
+    dense: Option<DenseIndex>,
+}
+
+struct DenseIndex {
+    lo: [u32; 3],
+    dims: [usize; 3],
+    /// Aggregate of the cell at lo + (x, y, z), at x + dims[0] (y + dims[1] z); NONE if absent.
+    table: Vec<u32>,
+}
+
+impl CellIndex {
+    fn of(coords: &[[u32; 3]]) -> CellIndex {
+        let keys: Vec<u64> = coords.iter().map(|&c| morton(c)).collect();
+        let dense = (!coords.is_empty())
+            .then(|| {
+                let mut lo = [u32::MAX; 3];
+                let mut hi = [0u32; 3];
+                for c in coords {
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(c[a]);
+                        hi[a] = hi[a].max(c[a]);
+                    }
+                }
+                let dims = [0, 1, 2].map(|a| (hi[a] - lo[a]) as usize + 1);
+                let size = dims[0] * dims[1] * dims[2];
+                (size <= 16 * coords.len()).then(|| {
+                    let mut table = vec![NONE; size];
+                    for (k, c) in coords.iter().enumerate() {
+                        let [x, y, z] = [0, 1, 2].map(|a| (c[a] - lo[a]) as usize);
+                        table[x + dims[0] * (y + dims[1] * z)] = k as u32;
+                    }
+                    DenseIndex { lo, dims, table }
+                })
+            })
+            .flatten();
+        CellIndex { keys, dense }
+    }
+
+    /// The aggregate of cell coordinate c, NONE if it is not one of the cells.
+    #[inline]
+    fn find(&self, c: [u32; 3]) -> u32 {
+        match &self.dense {
+            Some(d) => {
+                let mut at = [0usize; 3];
+                for a in 0..3 {
+                    let o = c[a].wrapping_sub(d.lo[a]) as usize;
+                    if o >= d.dims[a] {
+                        return NONE;
+                    }
+                    at[a] = o;
+                }
+                d.table[at[0] + d.dims[0] * (at[1] + d.dims[1] * at[2])]
+            }
+            None => self
+                .keys
+                .binary_search(&morton(c))
+                .map_or(NONE, |k| k as u32),
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        self.keys.len() * 8 + self.dense.as_ref().map_or(0, |d| d.table.len() * 4)
     }
 }
 
@@ -197,28 +272,32 @@ impl WallProlongation {
             .into_par_iter()
             .map(|ch| {
                 let (mut len, mut agg, mut w) = (vec![], vec![], vec![]);
+                // The row's aggregates with their weight sums, in the order first met; a
+                // marker's ~50 fluid neighbours fall into ~15 aggregates, so a linear search
+                // beats sorting the entries. Each sum runs in marker order, and the row is then
+                // sorted by aggregate: the same values, bit for bit, as summing the runs of a
+                // stable sort by aggregate.
                 let mut row: Vec<(u32, f64)> = Vec::new();
                 for d in ch * rows_per..((ch + 1) * rows_per).min(n) {
                     row.clear();
                     if sys.rows[d] == Row::Wall {
                         for q in m.nl.off[d]..m.nl.off[d + 1] {
                             let c = fine.agg[m.nl.idx[q] as usize];
-                            if c != NONE {
-                                row.push((c, m.w[q] as f64));
+                            if c == NONE {
+                                continue;
+                            }
+                            let v = m.w[q] as f64;
+                            match row.iter_mut().find(|e| e.0 == c) {
+                                Some(e) => e.1 += v,
+                                None => row.push((c, v)),
                             }
                         }
-                        // Stable sort: equal aggregates keep their marker order, so the sums
-                        // below are in a fixed order.
-                        row.sort_by_key(|e| e.0);
+                        row.sort_unstable_by_key(|e| e.0);
                     }
                     let before = agg.len();
                     for &(c, v) in &row {
-                        if agg.len() > before && agg.last() == Some(&c) {
-                            *w.last_mut().expect("pushed with agg") += v;
-                        } else {
-                            agg.push(c);
-                            w.push(v);
-                        }
+                        agg.push(c);
+                        w.push(v);
                     }
                     len.push((agg.len() - before) as u32);
                 }
@@ -274,8 +353,8 @@ pub struct Hierarchy {
     origin: Vec3,
     cell: f64,
     dim: Dim,
-    /// Morton keys of the first-level aggregate cells, ascending (= the coarse row order).
-    keys: Vec<u64>,
+    /// The first-level aggregate cells (their Morton keys ascending = the coarse row order).
+    cells: CellIndex,
     opts: MultigridOptions,
     levels: Vec<Level>,
     last: LastSolve,
@@ -311,7 +390,7 @@ impl Hierarchy {
         let coords = fluid_coords(sys, pos, origin, cell, dim);
         let (fine, mut ccoords) = Transfer::of(&coords);
         drop(coords);
-        let keys: Vec<u64> = ccoords.iter().map(|&c| morton(c)).collect();
+        let cells = CellIndex::of(&ccoords);
         let nl = sys.fluid_nl;
         let wall = WallProlongation::of(sys, &fine);
         // A_1 = P_f^T (A_ff + A_fw W) P_f (module comment).
@@ -361,7 +440,7 @@ impl Hierarchy {
             origin,
             cell,
             dim,
-            keys,
+            cells,
             opts,
             levels,
             last,
@@ -372,7 +451,7 @@ impl Hierarchy {
     /// Heap bytes of the coarse levels.
     pub fn bytes(&self) -> usize {
         let t = |t: &Transfer| (t.agg.len() + t.off.len() + t.members.len()) * 4;
-        let mut b = self.keys.len() * 8;
+        let mut b = self.cells.bytes();
         for l in &self.levels {
             b += l.a.off.len() * 8 + l.a.idx.len() * 8 + l.a.diag.len() * 8 * 4;
             b += l.down.as_ref().map_or(0, t);
@@ -391,8 +470,21 @@ fn fluid_coords(
 ) -> Vec<Option<[u32; 3]>> {
     (0..pos.len())
         .into_par_iter()
-        .map(|i| (sys.rows[i] == Row::Fluid).then(|| CellGrid::coord(origin, cell, dim, pos[i])))
+        .map(|i| fluid_coord(sys, pos, origin, cell, dim, i))
         .collect()
+}
+
+/// The cell coordinate of row i if it is a fluid row.
+#[inline]
+fn fluid_coord(
+    sys: &PpeSystem,
+    pos: &[Vec3],
+    origin: Vec3,
+    cell: f64,
+    dim: Dim,
+    i: usize,
+) -> Option<[u32; 3]> {
+    (sys.rows[i] == Row::Fluid).then(|| CellGrid::coord(origin, cell, dim, pos[i]))
 }
 
 /// The rows of one PPE system mapped onto a [`Hierarchy`]: the fine aggregates (by cell
@@ -405,9 +497,12 @@ pub struct FineMap {
 impl FineMap {
     /// The map of `sys` (particles at `pos`) onto `hier`.
     pub fn of(sys: &PpeSystem, hier: &Hierarchy, pos: &[Vec3]) -> FineMap {
-        let coords = fluid_coords(sys, pos, hier.origin, hier.cell, hier.dim);
-        let fine = Transfer::lookup(&coords, &hier.keys);
-        drop(coords);
+        let (origin, cell, dim) = (hier.origin, hier.cell, hier.dim);
+        let fine = Transfer::lookup(
+            pos.len(),
+            |i| fluid_coord(sys, pos, origin, cell, dim, i),
+            &hier.cells,
+        );
         let wall = WallProlongation::of(sys, &fine);
         FineMap { fine, wall }
     }

@@ -202,7 +202,7 @@ fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
     // build (the same transfer as Transfer::of).
     let coords = fluid_coords(&sys0, &t0.parts.pos, kept.origin, kept.cell, Dim::Two);
     let (of, _) = Transfer::of(&coords);
-    let looked = Transfer::lookup(&coords, &kept.keys);
+    let looked = Transfer::lookup(coords.len(), |i| coords[i], &kept.cells);
     assert_eq!(
         (of.agg, of.off, of.members),
         (looked.agg, looked.off, looked.members)
@@ -263,4 +263,44 @@ fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
     assert!(s2.converged, "{s2:?}");
     // The displacement was real: the system differs from the one of the build.
     assert!(sys0.rhs.len() == sys1.rhs.len() && sys0.rhs != sys1.rhs);
+}
+
+#[test]
+fn the_dense_cell_table_finds_what_the_key_search_finds() {
+    // Occupied cells: a slab with holes, in Morton order as the hierarchy keeps them.
+    let mut coords: Vec<[u32; 3]> = Vec::new();
+    for z in 3..9u32 {
+        for y in 5..12u32 {
+            for x in 2..20u32 {
+                if (x * 7 + y * 3 + z) % 5 != 0 {
+                    coords.push([x, y, z]);
+                }
+            }
+        }
+    }
+    coords.sort_by_key(|&c| morton(c));
+    let cells = CellIndex::of(&coords);
+    assert!(cells.dense.is_some());
+    let searched = |c: [u32; 3]| {
+        cells
+            .keys
+            .binary_search(&morton(c))
+            .map_or(NONE, |k| k as u32)
+    };
+    let mut found = 0;
+    for z in 0..12u32 {
+        for y in 0..15u32 {
+            for x in 0..24u32 {
+                let c = [x, y, z];
+                assert_eq!(cells.find(c), searched(c), "{c:?}");
+                found += usize::from(cells.find(c) != NONE);
+            }
+        }
+    }
+    assert_eq!(found, coords.len());
+    // Two far-apart cells: the box would be mostly empty, so the keys are searched.
+    let sparse = CellIndex::of(&[[0, 0, 0], [1000, 1000, 1000]]);
+    assert!(sparse.dense.is_none());
+    assert_eq!(sparse.find([1000, 1000, 1000]), 1);
+    assert_eq!(sparse.find([5, 5, 5]), NONE);
 }
