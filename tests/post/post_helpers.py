@@ -113,15 +113,21 @@ def channel_case(path: Path, model: Path, sites: list[tuple[str, list]], end_tim
     return path
 
 
+#: crates/tsph-run/src/hazard.rs COLUMN_GAP_DX: the widest gap (in dx) within a standing column.
+COLUMN_GAP_DX = 4.0
+
+
 def snapshot_depths(vtu: Path, ground: np.ndarray, origin, cell: float, dx: float) -> np.ndarray:
-    """Per-cell depth of one snapshot, the solver's definition: a fluid particle covers the cells
-    whose centre lies in its dx x dx column; depth = max z + dx/2 - ground (>= 0)."""
+    """Per-cell depth of one snapshot, the solver's definition (crates/tsph-run/src/hazard.rs):
+    a fluid particle covers the cells whose centre lies in its dx x dx column; the standing
+    column of a cell is its particles sorted by z from the lowest (at most COLUMN_GAP_DX dx above
+    the ground) upwards while each is at most COLUMN_GAP_DX dx above the one below; depth = z of
+    the column's top + dx/2 - ground (>= 0)."""
     import pyvista as pv
 
     g = pv.read(vtu)
     pts = np.asarray(g.points)[np.asarray(g.point_data["kind"]) == 0]
     ny, nx = ground.shape
-    surf = np.full((ny, nx), -np.inf)
     e = 1e-9
 
     def rng(v, o, n):
@@ -131,8 +137,19 @@ def snapshot_depths(vtu: Path, ground: np.ndarray, origin, cell: float, dx: floa
 
     ax, bx = rng(pts[:, 0], origin[0], nx)
     ay, by = rng(pts[:, 1], origin[1], ny)
+    zs: dict[tuple[int, int], list[float]] = {}
     for p in range(len(pts)):
-        blk = surf[ay[p] : by[p], ax[p] : bx[p]]
-        np.maximum(blk, pts[p, 2], out=blk)
-    depth = np.where(np.isfinite(surf), np.maximum(surf + dx / 2 - ground, 0.0), 0.0)
+        for j in range(ay[p], by[p]):
+            for i in range(ax[p], bx[p]):
+                zs.setdefault((j, i), []).append(float(pts[p, 2]))
+    depth = np.zeros((ny, nx))
+    gap = COLUMN_GAP_DX * dx
+    for (j, i), z in zs.items():
+        top = None
+        for zk in sorted(z):
+            if zk > (ground[j, i] if top is None else top) + gap:
+                break
+            top = zk
+        if top is not None:
+            depth[j, i] = max(top + dx / 2 - ground[j, i], 0.0)
     return np.where(np.isnan(ground), np.nan, depth)

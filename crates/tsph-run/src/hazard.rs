@@ -11,17 +11,23 @@
 //! with s = dx every cell is sampled by exactly one lattice column, with s < dx a particle covers
 //! several cells. Then
 //!
-//! * surface eta = max z of those particles + dx/2 (the free surface is half a spacing above the
-//!   top particle, as for the hydrostatic start),
+//! * the standing water column: those particles sorted by z, from the lowest (which must lie
+//!   at most [`COLUMN_GAP_DX`] spacings above the ground) upwards as long as each is at most
+//!   that many spacings above the one below; water separated from the column by a wider gap
+//!   (spray, a jet, a splash over a dry cell) does not count (the rule of the level probes'
+//!   `column` reading, `tsph_core::probes::LevelReading`),
+//! * surface eta = z of the column's top particle + dx/2 (the free surface is half a spacing
+//!   above the top particle, as for the hydrostatic start),
 //! * depth h = max(eta - ground, 0),
-//! * speed U = max |u| of those particles (the largest speed in the column, not depth-averaged:
-//!   an upper bound of the depth-averaged speed, on the safe side for hazard maps),
+//! * speed U = max |u| of the column's particles (the largest speed in the column, not
+//!   depth-averaged: an upper bound of the depth-averaged speed, on the safe side for hazard
+//!   maps),
 //! * momentum flux M = h U^2 (m^3/s^2), from the same step's h and U.
 //!
 //! Kept over the run: `max_depth`, `max_speed`, `max_momentum_flux` (0 where never wet, NaN
 //! outside the data) and `arrival_time`, the first time with h > `arrival_threshold` (NaN: never).
-//! The pass is parallel over particles with atomic maxima on order-preserving integer images of
-//! the floats, so the result is exact and independent of the thread count.
+//! The (cell, z, |u|) entries of all particles are sorted (a total order on the values), so the
+//! result is exact and independent of the thread count.
 //!
 //! **Per building** (model bodies of kind "building"): the pressure force of the fluid on its wall
 //! particles (the pairwise form of [`tsph_core::probes::body_force`], all bodies in one pass,
@@ -38,7 +44,6 @@ use crate::validate::CaseError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
 use tsph_core::kernel::Kernel;
 use tsph_core::neighbours::NeighbourList;
 use tsph_core::particles::{Kind, Particles};
@@ -70,6 +75,12 @@ pub struct HazardGrid {
     pub max_momentum_flux: Vec<f64>,
     pub arrival_time: Vec<f64>,
 }
+
+/// The widest vertical gap (in particle spacings dx) within the standing water column of a cell,
+/// and between the ground and its lowest particle. Quasi-regular SPH particles are about one
+/// spacing apart in a column of plan dx x dx; 4 dx is 1.5 kernel supports at h/dx = 1.3, so
+/// water across such a gap has no SPH interaction with the column.
+pub const COLUMN_GAP_DX: f64 = 4.0;
 
 /// Order-preserving map f64 -> u64 (a < b <=> key(a) < key(b) for non-NaN values); 0 is below
 /// every key of a real value and serves as "empty".
@@ -118,35 +129,46 @@ impl HazardGrid {
         (a as usize).min(n)..b as usize
     }
 
-    /// This step's (surface z, speed) per cell: `None` where no fluid particle covers the cell.
+    /// This step's (z of the top particle of the standing column, largest speed in it) per cell:
+    /// `None` where no fluid particle covers the cell, the ground is NaN or no column stands on
+    /// the ground (module comment).
     pub fn bin(&self, parts: &Particles) -> Vec<Option<(f64, f64)>> {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
-        let surf: Vec<AtomicU64> = (0..nx * ny).map(|_| AtomicU64::new(0)).collect();
-        let speed: Vec<AtomicU64> = (0..nx * ny).map(|_| AtomicU64::new(0)).collect();
         let [ox, oy] = self.grid.origin;
-        (0..parts.len()).into_par_iter().for_each(|p| {
-            if parts.kind[p] != Kind::Fluid {
-                return;
-            }
-            let x = parts.pos[p];
-            let kz = key(x.z);
-            // |u| >= 0: its bit pattern orders like the value.
-            let ku = parts.vel[p].length().to_bits();
-            for j in self.range(x.y, oy, ny) {
-                for i in self.range(x.x, ox, nx) {
-                    let c = j * nx + i;
-                    surf[c].fetch_max(kz, Ordering::Relaxed);
-                    speed[c].fetch_max(ku, Ordering::Relaxed);
-                }
-            }
-        });
-        surf.into_par_iter()
-            .zip(speed)
-            .map(|(s, u)| {
-                let s = s.into_inner();
-                (s != 0).then(|| (unkey(s), f64::from_bits(u.into_inner())))
+        // (cell, key(z), |u| bits) for every fluid particle and cell it covers; |u| >= 0, so
+        // its bit pattern orders like the value and the sort is a total order.
+        let mut entries: Vec<(u32, u64, u64)> = (0..parts.len())
+            .into_par_iter()
+            .filter(|&p| parts.kind[p] == Kind::Fluid)
+            .flat_map_iter(|p| {
+                let x = parts.pos[p];
+                let (kz, ku) = (key(x.z), parts.vel[p].length().to_bits());
+                let cols = self.range(x.x, ox, nx);
+                self.range(x.y, oy, ny)
+                    .flat_map(move |j| cols.clone().map(move |i| ((j * nx + i) as u32, kz, ku)))
             })
-            .collect()
+            .collect();
+        entries.par_sort_unstable();
+        let gap = COLUMN_GAP_DX * self.dx;
+        let mut out = vec![None; nx * ny];
+        for run in entries.chunk_by(|a, b| a.0 == b.0) {
+            let c = run[0].0 as usize;
+            let g = self.ground[c];
+            if g.is_nan() {
+                continue;
+            }
+            let (mut top, mut speed) = (None, 0.0f64);
+            for &(_, kz, ku) in run {
+                let z = unkey(kz);
+                if z > top.unwrap_or(g) + gap {
+                    break;
+                }
+                top = Some(z);
+                speed = speed.max(f64::from_bits(ku));
+            }
+            out[c] = top.map(|t| (t, speed));
+        }
+        out
     }
 
     /// Update the maxima with the state at time `t`.
@@ -482,6 +504,30 @@ mod tests {
         h.update(&parts, 0.5);
         assert_eq!(h.max_depth[0], 2.0);
         assert_eq!(h.arrival_time[0], 0.25);
+    }
+
+    #[test]
+    fn water_above_a_gap_does_not_count() {
+        // 1 x 1 cells of 1 m, dx = 1 m, ground 0. Cell 0: a column at z = 0.5 .. 3.5 and a
+        // fast jet 5 dx above its top (z = 8.5); cell 1: a particle 3.5 dx above the column
+        // top (within the gap: counts); cell 2: dry ground with spray at z = 6.
+        let mut h = HazardGrid::new(grid(3, 1, 1.0), vec![0.0; 3], 1.0, 0.1);
+        let mut parts = Particles::default();
+        let fluid = |parts: &mut Particles, x: f64, z: f64, u: f64| {
+            parts.push_fluid(Vec3::new(x, 0.5, z), Vec3::new(u, 0.0, 0.0), 1000.0, 1.0);
+        };
+        for k in 0..4 {
+            fluid(&mut parts, 0.5, 0.5 + k as f64, 1.0);
+            fluid(&mut parts, 1.5, 0.5 + k as f64, 1.0);
+        }
+        fluid(&mut parts, 0.5, 8.5, 9.0);
+        fluid(&mut parts, 1.5, 7.0, 2.0);
+        fluid(&mut parts, 2.5, 6.0, 5.0);
+        h.update(&parts, 1.0);
+        assert_eq!((h.max_depth[0], h.max_speed[0]), (4.0, 1.0));
+        assert_eq!((h.max_depth[1], h.max_speed[1]), (7.5, 2.0));
+        assert_eq!((h.max_depth[2], h.max_speed[2]), (0.0, 0.0));
+        assert!(h.arrival_time[2].is_nan());
     }
 
     #[test]
