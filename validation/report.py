@@ -88,6 +88,16 @@ def spheric(m: dict) -> str:
                 f"{r['wall_clock_s']:.0f} | {r['force_fx_peak_abs']:.0f} N at "
                 f"{r['force_fx_peak_time']:.3f} s |"
             )
+    impacts = [
+        (r["dx"], name, c)
+        for r in m.values()
+        if isinstance(r, dict) and "probes" in r
+        for name, c in r["probes"].items()
+        if "impulse_sim" in c
+    ]
+    if impacts:
+        rows += ["", IMPACT_HEAD, "|---|---|---|---|---|"]
+        rows += [impact_row(dx, name, c) for dx, name, c in impacts]
     leaks = [(r["dx"], r["leak"]) for r in m.values() if isinstance(r, dict) and "leak" in r]
     if leaks:
         rows += [
@@ -107,6 +117,40 @@ def spheric(m: dict) -> str:
                 for n in ("below_floor", "behind_x", "beyond_y", "above", "in_box")
             )
             rows.append(f"| {dx} | {cells} |")
+    return "\n".join(rows)
+
+
+IMPACT_HEAD = (
+    "| dx (m) | probe | impact window (s) | impulse sim / exp (Pa s) | peak of 10 ms means "
+    "sim / exp (Pa) |"
+)
+
+
+def impact_row(dx, name: str, c: dict) -> str:
+    a, b = c["impulse_window"]
+    return (
+        f"| {dx} | {name} | {a:.3f}-{b:.3f} | {c['impulse_sim']:.0f} / {c['impulse_exp']:.0f} "
+        f"({100 * (c['impulse_sim'] / c['impulse_exp'] - 1):+.0f} %) | {c['peak10_sim']:.0f} / "
+        f"{c['peak10_exp']:.0f} |"
+    )
+
+
+def spheric_dt(m: dict) -> str:
+    rows = [
+        "| time step | median dt (s) | probe | peak sim / exp (Pa) | impulse sim / exp (Pa s) "
+        "| peak of 10 ms means sim / exp (Pa) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, r in m.items():
+        if not isinstance(r, dict) or "probes" not in r:
+            continue
+        for name, c in r["probes"].items():
+            rows.append(
+                f"| {label.replace('_', ' ')} | {r['dt_median']:.2e} | {name} | "
+                f"{c['peak_sim']:.0f} / {c['peak_exp']:.0f} | {c['impulse_sim']:.0f} / "
+                f"{c['impulse_exp']:.0f} ({100 * (c['impulse_sim'] / c['impulse_exp'] - 1):+.0f} %)"
+                f" | {c['peak10_sim']:.0f} / {c['peak10_exp']:.0f} |"
+            )
     return "\n".join(rows)
 
 
@@ -146,6 +190,7 @@ def main() -> None:
         ("dam_break_2d", dam_break),
         ("spheric_test2", spheric),
         ("spheric_test2_lid", spheric),
+        ("spheric_test2_dt", spheric_dt),
         ("alpha", alpha),
     ]:
         m = _load(check)

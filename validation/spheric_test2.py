@@ -22,7 +22,13 @@ onto the experiment's times):
 - peak value and its time (H1..H3, P1, P3; for H4 the minimum over the window);
 - RMS error sqrt(mean (s_sim - s_exp)^2), and RMS / max|s_exp| (relative);
 - the same RMS after a 51 ms running median of both signals (``rms_median``): the pressure
-  shows one-sample spikes; the median keeps the bulk signal.
+  shows one-sample spikes; the median keeps the bulk signal;
+- pressures also: the impact impulse, the integral of p over the impact window [arrival_exp -
+  0.05 s, arrival_exp + 0.2 s] (``impulse_sim`` / ``impulse_exp``, Pa s), and the peak of 10 ms
+  running means on the experiment's 1 kHz times (``peak10_sim`` / ``peak10_exp``): an
+  incompressible solver stops the front within one time step, so its instantaneous peak grows
+  as dt shrinks (``python -m validation.spheric_test2 --dt-study`` runs dx = 0.04 m with half
+  the time step), while the impulse is what the momentum of the front fixes.
 
 The level probes H1..H4 read ``column`` (the case default: the top of the water standing on the
 floor, DualSPHysics' gauge rule). For H1..H3 the run also records the two other readings of the
@@ -119,7 +125,7 @@ def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> 
     ke = pick(se)
     rms = float(np.sqrt(np.mean((si - se) ** 2)))
     rms_med = float(np.sqrt(np.mean((running_median(si) - running_median(se)) ** 2)))
-    return {
+    out = {
         "arrival_sim": event_time(t_sim, s_sim, thr, mode),
         "arrival_exp": event_time(te, se, thr, mode),
         "peak_sim": float(s_sim[ks]),
@@ -130,6 +136,25 @@ def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> 
         "rms_rel": rms / float(np.max(np.abs(se))),
         "rms_median": rms_med,
         "t_max": float(te[-1]),
+    }
+    if thr >= 100.0:  # a pressure (Pa): impact impulse and 10 ms peak
+        out.update(impact(t_sim, s_sim, te, se, out["arrival_exp"]))
+    return out
+
+
+def impact(t_sim, s_sim, te, se, arrival_exp: float) -> dict:
+    """Impulse over [arrival_exp - 0.05, arrival_exp + 0.2] s and the peak of 10 ms running
+    means (on the experiment's times) of a pressure, simulated and measured."""
+    a, b = arrival_exp - 0.05, arrival_exp + 0.2
+    ms, me = (t_sim >= a) & (t_sim <= b), (te >= a) & (te <= b)
+    box = np.ones(10) / 10
+    si = np.interp(te, t_sim, s_sim)
+    return {
+        "impulse_window": [a, b],
+        "impulse_sim": float(np.trapezoid(s_sim[ms], t_sim[ms])),
+        "impulse_exp": float(np.trapezoid(se[me], te[me])),
+        "peak10_sim": float(np.convolve(si, box, mode="same").max()),
+        "peak10_exp": float(np.convolve(se, box, mode="same").max()),
     }
 
 
@@ -219,6 +244,13 @@ def main(quick: bool = False, lid: bool = False) -> dict:
                 f"0..{c['t_max']:.2f} s",
                 flush=True,
             )
+            if "impulse_sim" in c:
+                print(
+                    f"SPHERIC 2 dx={dx} {name}: impact impulse {c['impulse_sim']:.0f} vs "
+                    f"{c['impulse_exp']:.0f} Pa s; peak of 10 ms means {c['peak10_sim']:.0f} vs "
+                    f"{c['peak10_exp']:.0f} Pa",
+                    flush=True,
+                )
         print(
             f"SPHERIC 2 dx={dx}: status {summary['status']}, reached t = {pr['time'][-1]:.3f} s; "
             f"{summary['n_fluid']} fluid, {summary['steps']} steps, "
@@ -260,11 +292,53 @@ def main(quick: bool = False, lid: bool = False) -> dict:
     return metrics
 
 
+#: Half the default time step: both limits that act near the impact halved (numerics defaults
+#: cfl = 0.2, force_number = 0.025; at dx = 0.04 m the force number sets dt ~ 1.8 ms there).
+HALF_DT = {"numerics": {"cfl": 0.1, "force_number": 0.0125}}
+DT_STUDY_END = 0.7
+
+
+def dt_study() -> dict:
+    """dx = 0.04 m to 0.7 s at the default and at half the time step: P1 and P3 peak, peak of
+    10 ms means and impact impulse (``python -m validation.spheric_test2 --dt-study``; results
+    in validation/results/spheric_test2_dt/)."""
+    exp = load_experiment()
+    metrics = {}
+    for label, edits in [("default_dt", None), ("half_dt", HALF_DT)]:
+        run_dir = RESULTS / "spheric_test2_dt" / label
+        run_case(
+            CASES / "spheric_test2.toml", run_dir, spacing=0.04, t_end=DT_STUDY_END, edits=edits
+        )
+        pr = read_csv(run_dir / "probes.csv")
+        st = read_csv(run_dir / "steps.csv")
+        m = {"dt_median": float(np.median(st["dt"])), "probes": {}}
+        for name in ("P1", "P3"):
+            col, thr, mode = PROBES[name]
+            c = compare(pr["time"], pr[name], exp["time"], exp[col], thr, mode, DT_STUDY_END)
+            m["probes"][name] = c
+            print(
+                f"SPHERIC 2 dt study {label} (median dt {m['dt_median']:.2e} s) {name}: peak "
+                f"{c['peak_sim']:.0f} Pa (exp {c['peak_exp']:.0f}), peak of 10 ms means "
+                f"{c['peak10_sim']:.0f} (exp {c['peak10_exp']:.0f}), impact impulse "
+                f"{c['impulse_sim']:.0f} Pa s (exp {c['impulse_exp']:.0f})",
+                flush=True,
+            )
+        metrics[label] = m
+    save_metrics("spheric_test2_dt", metrics)
+    return metrics
+
+
 if __name__ == "__main__":
     import argparse
 
     ap = argparse.ArgumentParser(prog="python -m validation.spheric_test2")
     ap.add_argument("--lid", action="store_true", help="close the roof (z_max a wall)")
     ap.add_argument("--quick", action="store_true", help="coarsest setting, smoke check")
+    ap.add_argument(
+        "--dt-study", action="store_true", help="dx = 0.04 m with the default and half dt"
+    )
     a = ap.parse_args()
-    main(quick=a.quick, lid=a.lid)
+    if a.dt_study:
+        dt_study()
+    else:
+        main(quick=a.quick, lid=a.lid)
