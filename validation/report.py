@@ -126,13 +126,18 @@ IMPACT_HEAD = (
 )
 
 
+def _impact_cells(c: dict) -> str:
+    """'impulse sim / exp (error) | peak of 10 ms means sim / exp' of one pressure probe."""
+    err = 100 * (c["impulse_sim"] / c["impulse_exp"] - 1)
+    return (
+        f"{c['impulse_sim']:.0f} / {c['impulse_exp']:.0f} ({err:+.0f} %) | "
+        f"{c['peak10_sim']:.0f} / {c['peak10_exp']:.0f}"
+    )
+
+
 def impact_row(dx, name: str, c: dict) -> str:
     a, b = c["impulse_window"]
-    return (
-        f"| {dx} | {name} | {a:.3f}-{b:.3f} | {c['impulse_sim']:.0f} / {c['impulse_exp']:.0f} "
-        f"({100 * (c['impulse_sim'] / c['impulse_exp'] - 1):+.0f} %) | {c['peak10_sim']:.0f} / "
-        f"{c['peak10_exp']:.0f} |"
-    )
+    return f"| {dx} | {name} | {a:.3f}-{b:.3f} | {_impact_cells(c)} |"
 
 
 def spheric_dt(m: dict) -> str:
@@ -147,9 +152,7 @@ def spheric_dt(m: dict) -> str:
         for name, c in r["probes"].items():
             rows.append(
                 f"| {label.replace('_', ' ')} | {r['dt_median']:.2e} | {name} | "
-                f"{c['peak_sim']:.0f} / {c['peak_exp']:.0f} | {c['impulse_sim']:.0f} / "
-                f"{c['impulse_exp']:.0f} ({100 * (c['impulse_sim'] / c['impulse_exp'] - 1):+.0f} %)"
-                f" | {c['peak10_sim']:.0f} / {c['peak10_exp']:.0f} |"
+                f"{c['peak_sim']:.0f} / {c['peak_exp']:.0f} | {_impact_cells(c)} |"
             )
     return "\n".join(rows)
 
