@@ -30,6 +30,9 @@ impl CaseError {
     }
 }
 
+/// Samples (of dx/4) a level probe's line may have: 10^5 is 25,000 spacings of height.
+const MAX_LEVEL_SAMPLES: f64 = 1e5;
+
 /// Parse and check a case file.
 pub fn load_case(path: &Path) -> Result<Case, CaseError> {
     let file = path.display().to_string();
@@ -49,10 +52,8 @@ pub fn load_case(path: &Path) -> Result<Case, CaseError> {
 /// `key = value` line. toml's serde errors carry the span of the offending value but not the key.
 ///
 /// An error inside a `[[probe]]` table (an internally tagged enum: serde reads the whole table
-/// before it knows the type, and the span is that of the table, starting at its header) points
-/// at the header line. Then the field is the table, with its `name` if it has one, and, when
-/// the message quotes the offending value (`unknown variant `x``, `invalid type: string "x"`),
-/// the key of the table's line that holds that value.
+/// before it knows the type, and the span is that of the table array, starting at its first
+/// header) points at a header line; [`table_field`] then finds the table and the key.
 fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
     let at = at.min(text.len());
     let line_no = text[..at].matches('\n').count() + 1;
@@ -60,9 +61,8 @@ fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
     let Some(line) = lines.get(line_no - 1) else {
         return (line_no, None);
     };
-    let header = |l: &str| l.trim().trim_matches(|c| c == '[' || c == ']').to_string();
-    if line.trim().starts_with('[') {
-        let (at, field) = table_field(&lines, line_no, msg);
+    if let Some((name, _)) = header(line) {
+        let (at, field) = table_field(text, &lines, line_no, name, msg);
         return (at, Some(field));
     }
     let key = line
@@ -72,9 +72,8 @@ fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
     let section = lines[..line_no - 1]
         .iter()
         .rev()
-        .map(|l| l.trim())
-        .find(|l| l.starts_with('['))
-        .map(header);
+        .find_map(|l| header(l))
+        .map(|(name, _)| name.to_string());
     let dotted = match (section, key) {
         (Some(s), Some(k)) => Some(format!("{s}.{k}")),
         (None, Some(k)) => Some(k),
@@ -84,59 +83,88 @@ fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
     (line_no, dotted)
 }
 
-/// The line and field of an error whose span starts at the table header on line `line_no`
-/// ([`key_at`]). For an array of tables the span may cover all of them, so every table with the
-/// same header from there on is searched for the key the message names or the value it quotes;
-/// the field is `probe "name".key` of the first match (and the line that of its key), else
-/// the table (with its `name` if it is the only one).
-fn table_field(lines: &[&str], line_no: usize, msg: &str) -> (usize, String) {
-    let head = lines[line_no - 1].trim();
-    let table = head.trim_matches(|c| c == '[' || c == ']');
-    // (1-based line of the key, key, raw value) of the table whose header has index h.
-    let body = |h: usize| -> Vec<(usize, &str, &str)> {
-        lines[h + 1..]
-            .iter()
-            .enumerate()
-            .take_while(|(_, l)| !l.trim().starts_with('['))
-            .filter_map(|(k, l)| {
-                l.split_once('=')
-                    .map(|(a, v)| (h + 2 + k, a.trim(), v.trim()))
-            })
-            .collect()
+/// The table name of a header line `[name]` or `[[name]]` (a trailing `# comment` allowed) and
+/// whether it is an array-of-tables header; None for any other line (e.g. a row `[1.0, 2.0],`
+/// of a multi-line array).
+fn header(line: &str) -> Option<(&str, bool)> {
+    let l = line.split('#').next().unwrap_or("").trim();
+    let (inner, array) = match l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
+        Some(inner) => (inner, true),
+        None => (l.strip_prefix('[')?.strip_suffix(']')?, false),
     };
+    let name = inner.trim();
+    let ok = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    ok.then_some((name, array))
+}
+
+/// The line and field of an error whose span starts at the header of table `table` on line
+/// `line_no` ([`key_at`]). The `[[probe]]` tables are an internally tagged enum: serde reads a
+/// whole table before it knows its type and the span covers the whole array, so each probe is
+/// deserialised on its own to find the one that fails. In that table the key the message names
+/// (an unknown key) or the one whose value it quotes (an enum variant, a string of the wrong
+/// type; never `name`) is the field: `probe "name".key`, with the line of that key; else the
+/// table (with its `name`).
+fn table_field(
+    text: &str,
+    lines: &[&str],
+    line_no: usize,
+    table: &str,
+    msg: &str,
+) -> (usize, String) {
+    // Header line indices of the tables with this name, from the error's line on.
     let tables: Vec<usize> = (line_no - 1..lines.len())
-        .filter(|&h| lines[h].trim() == head)
+        .filter(|&h| header(lines[h]).is_some_and(|(n, _)| n == table))
         .collect();
-    let name_of = |h: usize| {
-        body(h)
-            .iter()
-            .find(|(_, k, _)| *k == "name")
-            .map_or(String::new(), |(_, _, v)| format!(" {v}"))
-    };
-    // The value the message quotes: `x` (an enum variant) or "x" (a string of the wrong type);
-    // an unknown key is named by the message itself.
+    let failing = (table == "probe")
+        .then(|| failing_probe(text))
+        .flatten()
+        .and_then(|k| tables.get(k).copied());
+    let h = failing.unwrap_or(line_no - 1);
+    // (1-based line, key, raw value) of the table whose header has index h.
+    let body: Vec<(usize, &str, &str)> = lines[h + 1..]
+        .iter()
+        .enumerate()
+        .take_while(|(_, l)| header(l).is_none())
+        .filter_map(|(k, l)| {
+            l.split_once('=')
+                .map(|(a, v)| (h + 2 + k, a.trim(), v.trim()))
+        })
+        .collect();
+    let name = body
+        .iter()
+        .find(|(_, k, _)| *k == "name")
+        .map_or(String::new(), |(_, _, v)| format!(" {v}"));
     let quoted = |open: &str, close: char| {
         msg.split_once(open)
             .and_then(|(_, rest)| rest.split_once(close))
             .map(|(v, _)| v.to_string())
     };
     let unknown = quoted("unknown field `", '`');
-    let value = quoted("variant `", '`')
-        .or_else(|| quoted("string \"", '"'))
-        .map(|v| format!("\"{v}\""));
-    let matches = |k: &str, raw: &str| match &unknown {
-        Some(u) => u == k,
-        None => value.as_deref() == raw.split('#').next().map(str::trim),
-    };
-    for &h in &tables {
-        if let Some((at, k, _)) = body(h).into_iter().find(|(_, k, v)| matches(k, v)) {
-            return (at, format!("{table}{}.{k}", name_of(h)));
+    let value = quoted("variant `", '`').or_else(|| quoted("string \"", '"'));
+    let matches = |k: &str, raw: &str| match (&unknown, &value) {
+        (Some(u), _) => u == k,
+        (None, Some(v)) => {
+            let raw = raw.split('#').next().unwrap_or("").trim();
+            k != "name" && (raw == format!("\"{v}\"") || raw == format!("'{v}'"))
         }
+        (None, None) => false,
+    };
+    match body.iter().find(|(_, k, v)| matches(k, v)) {
+        Some((at, k, _)) => (*at, format!("{table}{name}.{k}")),
+        None => (h + 1, format!("{table}{name}")),
     }
-    match tables.as_slice() {
-        [h] => (line_no, format!("{table}{}", name_of(*h))),
-        _ => (line_no, table.to_string()),
-    }
+}
+
+/// Index of the first `[[probe]]` table that does not deserialise as a [`Probe`] on its own.
+fn failing_probe(text: &str) -> Option<usize> {
+    let doc = text.parse::<toml::Table>().ok()?;
+    let probes = doc.get("probe")?.as_array()?;
+    probes
+        .iter()
+        .position(|v| v.clone().try_into::<crate::case::Probe>().is_err())
 }
 
 /// Parse and check case text (`file` names it in messages).
@@ -486,6 +514,22 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
                         None,
                     ));
                 }
+                // The line is sampled every dx/4 at every step, so an infinite or huge top
+                // (a long run of samples for nothing) is refused.
+                let samples = (lp.top - top) / (0.25 * c.spacing);
+                let few = samples <= MAX_LEVEL_SAMPLES;
+                if !few {
+                    return Err(CaseError::new(
+                        file,
+                        format!("{field}.top"),
+                        format!(
+                            "is {} m: the line from z = {top} m would take {samples:.3e} samples \
+                             of dx/4 per step (at most {MAX_LEVEL_SAMPLES:.0e})",
+                            lp.top
+                        ),
+                        Some("give a finite top a little above the highest water expected"),
+                    ));
+                }
             }
             Probe::Velocity(vp) => {
                 vector(file, &format!("{field}.position"), &vp.position, d)?;
@@ -582,6 +626,40 @@ mod tests {
         let e = err(&case("top = 0.8\nspeed = 2.0\n"));
         assert_eq!(e.field, "probe \"gauge\".speed", "{e}");
         assert!(e.message.contains("speed"), "{e}");
+    }
+
+    #[test]
+    fn the_failing_probe_is_found_among_several() {
+        let probe = |name: &str, extra: &str| {
+            format!("[[probe]]\ntype = \"level\"\nname = \"{name}\"\nposition = [0.2, 0.0]\ntop = 0.8\n{extra}\n")
+        };
+        let case = |probes: &str| format!("{HEAD}spacing = 0.05\n{BODY}\n{probes}");
+        // A stray key in the second probe, which the first one has too (a valid `top`).
+        let e = err(&case(&format!(
+            "{}[[probe]] # a comment\ntype = \"pressure\"\nname = \"p1\"\nposition = [0.2, 0.1]\ntop = 0.5\n",
+            probe("gauge", "")
+        )));
+        assert_eq!(e.field, "probe \"p1\".top", "{e}");
+        // A bad value that equals an earlier probe's name.
+        let e = err(&case(&format!(
+            "{}{}",
+            probe("top", ""),
+            probe("g2", "reading = 'top'")
+        )));
+        assert_eq!(e.field, "probe \"g2\".reading", "{e}");
+        // A probe's infinite top.
+        let e = err(&case(
+            "[[probe]]\ntype = \"level\"\nname = \"g\"\nposition = [0.2, 0.0]\ntop = inf\n",
+        ));
+        assert_eq!(e.field, "probe[0] (g).top", "{e}");
+    }
+
+    #[test]
+    fn header_lines_are_told_from_array_rows() {
+        assert_eq!(header("[[probe]]  # gauge"), Some(("probe", true)));
+        assert_eq!(header("[numerics]"), Some(("numerics", false)));
+        assert_eq!(header("  [1.0, \"x\"],"), None);
+        assert_eq!(header("[[a]] [[b]]"), None);
     }
 
     #[test]
