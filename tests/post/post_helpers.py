@@ -120,9 +120,9 @@ COLUMN_GAP_DX = 4.0
 def snapshot_depths(vtu: Path, ground: np.ndarray, origin, cell: float, dx: float) -> np.ndarray:
     """Per-cell depth of one snapshot, the solver's definition (crates/tsph-run/src/hazard.rs):
     a fluid particle covers the cells whose centre lies in its dx x dx column; the standing
-    column of a cell is its particles sorted by z from the lowest (at most COLUMN_GAP_DX dx above
-    the ground) upwards while each is at most COLUMN_GAP_DX dx above the one below; depth = z of
-    the column's top + dx/2 - ground (>= 0)."""
+    column of a cell is its particles sorted by z from the lowest upwards while each is at most
+    COLUMN_GAP_DX dx above the one below or above the ground if that is higher; depth = z of the
+    column's top + dx/2 - ground where that is positive, else 0."""
     import pyvista as pv
 
     g = pv.read(vtu)
@@ -145,11 +145,11 @@ def snapshot_depths(vtu: Path, ground: np.ndarray, origin, cell: float, dx: floa
     depth = np.zeros((ny, nx))
     gap = COLUMN_GAP_DX * dx
     for (j, i), z in zs.items():
-        top = None
+        g, top = ground[j, i], None
         for zk in sorted(z):
-            if zk > (ground[j, i] if top is None else top) + gap:
+            if zk > (g if top is None else max(top, g)) + gap:
                 break
             top = zk
-        if top is not None:
-            depth[j, i] = max(top + dx / 2 - ground[j, i], 0.0)
+        if top is not None and top + dx / 2 > g:
+            depth[j, i] = top + dx / 2 - g
     return np.where(np.isnan(ground), np.nan, depth)

@@ -11,11 +11,13 @@
 //! with s = dx every cell is sampled by exactly one lattice column, with s < dx a particle covers
 //! several cells. Then
 //!
-//! * the standing water column: those particles sorted by z, from the lowest (which must lie
-//!   at most [`COLUMN_GAP_DX`] spacings above the ground) upwards as long as each is at most
-//!   that many spacings above the one below; water separated from the column by a wider gap
-//!   (spray, a jet, a splash over a dry cell) does not count (the rule of the level probes'
-//!   `column` reading, `tsph_core::probes::LevelReading`),
+//! * the standing water column: those particles sorted by z, from the lowest upwards as long
+//!   as each is at most [`COLUMN_GAP_DX`] spacings above the one below, or above the ground if
+//!   that is higher (so particles below the ground do not start a chain the column then breaks
+//!   from); water separated from it by a wider gap (spray, a jet, a splash over a dry cell)
+//!   does not count. (Unlike the level probes' `column` reading, which takes the first water
+//!   met at any height, water more than the gap above a dry ground is not a column here.) A
+//!   column whose top particle is not above the ground (eta <= ground) is no column either,
 //! * surface eta = z of the column's top particle + dx/2 (the free surface is half a spacing
 //!   above the top particle, as for the hydrostatic start),
 //! * depth h = max(eta - ground, 0),
@@ -105,6 +107,11 @@ impl HazardGrid {
     pub fn new(grid: LandGrid, ground: Vec<f64>, dx: f64, threshold: f64) -> HazardGrid {
         let n = grid.nx * grid.ny;
         assert_eq!(ground.len(), n);
+        // Cells are indexed by u32 in the per-step sort (`bin`).
+        assert!(
+            n <= u32::MAX as usize,
+            "land grid of {n} cells: at most 2^32"
+        );
         let zero_or_nan = |g: &f64| if g.is_nan() { f64::NAN } else { 0.0 };
         HazardGrid {
             max_depth: ground.iter().map(zero_or_nan).collect(),
@@ -160,13 +167,13 @@ impl HazardGrid {
             let (mut top, mut speed) = (None, 0.0f64);
             for &(_, kz, ku) in run {
                 let z = unkey(kz);
-                if z > top.unwrap_or(g) + gap {
+                if z > top.map_or(g, |t: f64| t.max(g)) + gap {
                     break;
                 }
                 top = Some(z);
                 speed = speed.max(f64::from_bits(ku));
             }
-            out[c] = top.map(|t| (t, speed));
+            out[c] = top.filter(|t| t + 0.5 * self.dx > g).map(|t| (t, speed));
         }
         out
     }
@@ -528,6 +535,32 @@ mod tests {
         assert_eq!((h.max_depth[1], h.max_speed[1]), (7.5, 2.0));
         assert_eq!((h.max_depth[2], h.max_speed[2]), (0.0, 0.0));
         assert!(h.arrival_time[2].is_nan());
+    }
+
+    #[test]
+    fn particles_below_the_ground_neither_break_nor_make_a_column() {
+        // Cell 0: ground 0, a leaked particle 5 dx below it and a column at z = 0.5 .. 3.5
+        // (the column counts); cell 1: ground 10, a column at z = 0.5 .. 3.5 under it (dry:
+        // no depth, no speed).
+        let mut ground = vec![0.0; 2];
+        ground[1] = 10.0;
+        let mut h = HazardGrid::new(grid(2, 1, 1.0), ground, 1.0, 0.1);
+        let mut parts = Particles::default();
+        parts.push_fluid(
+            Vec3::new(0.5, 0.5, -5.0),
+            Vec3::new(0.1, 0.0, 0.0),
+            1000.0,
+            1.0,
+        );
+        for k in 0..4 {
+            for x in [0.5, 1.5] {
+                let z = 0.5 + k as f64;
+                parts.push_fluid(Vec3::new(x, 0.5, z), Vec3::new(1.0, 0.0, 0.0), 1000.0, 1.0);
+            }
+        }
+        h.update(&parts, 1.0);
+        assert_eq!((h.max_depth[0], h.max_speed[0]), (4.0, 1.0));
+        assert_eq!((h.max_depth[1], h.max_speed[1]), (0.0, 0.0));
     }
 
     #[test]
