@@ -128,10 +128,10 @@ IMPACT_HEAD = (
 
 def _impact_cells(c: dict) -> str:
     """'impulse sim / exp (error) | peak of 10 ms means sim / exp' of one pressure probe."""
-    err = 100 * (c["impulse_sim"] / c["impulse_exp"] - 1)
+    e = c["impulse_exp"]
+    err = f"{100 * (c['impulse_sim'] / e - 1):+.0f} %" if e > 0 else "n/a"
     return (
-        f"{c['impulse_sim']:.0f} / {c['impulse_exp']:.0f} ({err:+.0f} %) | "
-        f"{c['peak10_sim']:.0f} / {c['peak10_exp']:.0f}"
+        f"{c['impulse_sim']:.0f} / {e:.0f} ({err}) | {c['peak10_sim']:.0f} / {c['peak10_exp']:.0f}"
     )
 
 

@@ -137,9 +137,16 @@ def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> 
         "rms_median": rms_med,
         "t_max": float(te[-1]),
     }
-    if thr >= 100.0:  # a pressure (Pa): impact impulse and 10 ms peak
+    # A pressure (Pa): impact impulse and 10 ms peak, once the measured impact is in the window.
+    if thr >= 100.0 and np.isfinite(out["arrival_exp"]):
         out.update(impact(t_sim, s_sim, te, se, out["arrival_exp"]))
     return out
+
+
+def _integral(y: np.ndarray, x: np.ndarray) -> float:
+    """Trapezoidal integral (numpy >= 2 calls it trapezoid, 1.26 trapz)."""
+    f = getattr(np, "trapezoid", None) or np.trapz
+    return float(f(y, x))
 
 
 def impact(t_sim, s_sim, te, se, arrival_exp: float) -> dict:
@@ -151,8 +158,8 @@ def impact(t_sim, s_sim, te, se, arrival_exp: float) -> dict:
     si = np.interp(te, t_sim, s_sim)
     return {
         "impulse_window": [a, b],
-        "impulse_sim": float(np.trapezoid(s_sim[ms], t_sim[ms])),
-        "impulse_exp": float(np.trapezoid(se[me], te[me])),
+        "impulse_sim": _integral(s_sim[ms], t_sim[ms]),
+        "impulse_exp": _integral(se[me], te[me]),
         "peak10_sim": float(np.convolve(si, box, mode="same").max()),
         "peak10_exp": float(np.convolve(se, box, mode="same").max()),
     }
