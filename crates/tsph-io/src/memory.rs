@@ -1,4 +1,5 @@
-//! Resident memory of this process, from `/proc/self/status` (Linux; `None` elsewhere).
+//! Resident memory of this process, from `/proc/self/status`, and the memory available to a
+//! new allocation, from `/proc/meminfo` (Linux; `None` elsewhere).
 
 /// Peak resident set size (`VmHWM`) in bytes.
 pub fn peak_memory_bytes() -> Option<u64> {
@@ -8,6 +9,15 @@ pub fn peak_memory_bytes() -> Option<u64> {
 /// Current resident set size (`VmRSS`) in bytes.
 pub fn current_memory_bytes() -> Option<u64> {
     status_field("VmRSS")
+}
+
+/// Memory available for new allocations without swapping (`MemAvailable`), in bytes.
+pub fn available_memory_bytes() -> Option<u64> {
+    if !cfg!(target_os = "linux") {
+        return None;
+    }
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    parse_kb(&text, "MemAvailable")
 }
 
 fn status_field(key: &str) -> Option<u64> {
@@ -51,5 +61,7 @@ mod tests {
         let now = current_memory_bytes().unwrap();
         let peak = peak_memory_bytes().unwrap();
         assert!(now > 0 && peak >= now, "peak {peak} now {now}");
+        let avail = available_memory_bytes().unwrap();
+        assert!(avail > now / 100, "available {avail}");
     }
 }

@@ -19,7 +19,9 @@ pub struct Case {
     pub name: String,
     /// Spatial dimension: 2 (x-z plane) or 3.
     pub dimension: usize,
-    /// Particle spacing dx (m).
+    /// Particle spacing dx (m). For a tank case, a spacing whose particles (estimated from the
+    /// fluid boxes and the wall layers, ~1.2 KiB each) would not fit in the memory available is
+    /// refused before the run, with the spacing that would.
     pub spacing: f64,
     /// Simulated end time (s).
     pub end_time: f64,

@@ -30,6 +30,53 @@ impl CaseError {
     }
 }
 
+/// Bytes per particle of a run for the check before it (the 100k bench peaks at ~1.2 KiB per
+/// particle with the interpreter, 1M at ~0.96 KiB; docs/performance.md).
+const RUN_BYTES_PER_PARTICLE: f64 = 1200.0;
+
+/// An estimate of a tank case's particles (the fluid boxes and, as an upper bound of the wall
+/// layers, the shell of ceil(2 h/dx) spacings around the tank) against the memory `available`
+/// (bytes; None: unknown, no check), so that a spacing far too small is refused with a number
+/// instead of the run being killed while it builds its particles.
+fn fits_in_memory(
+    c: &Case,
+    t: &crate::case::Tank,
+    file: &str,
+    available: Option<f64>,
+) -> Result<(), CaseError> {
+    let Some(available) = available else {
+        return Ok(());
+    };
+    let dx = c.spacing;
+    let cells = |lo: &[f64], hi: &[f64], grow: f64| -> f64 {
+        lo.iter()
+            .zip(hi)
+            .map(|(a, b)| ((b - a) / dx).max(0.0) + 2.0 * grow)
+            .product()
+    };
+    let layers = (2.0 * c.numerics.h_over_dx).ceil();
+    let fluid: f64 = c.fluid.iter().map(|f| cells(&f.min, &f.max, 0.0)).sum();
+    let walls = cells(&t.min, &t.max, layers) - cells(&t.min, &t.max, 0.0);
+    let n = fluid + walls;
+    let need = n * RUN_BYTES_PER_PARTICLE;
+    if need <= available {
+        return Ok(());
+    }
+    // The spacing at which the estimate fits (particles scale as dx^-d).
+    let fits = dx * (need / available).powf(1.0 / c.dimension as f64);
+    Err(CaseError::new(
+        file,
+        "spacing",
+        format!(
+            "{dx} m gives about {n:.2e} particles, ~{:.1} GB at {RUN_BYTES_PER_PARTICLE:.0} B \
+             each, more than the {:.1} GB of memory available",
+            need / 1e9,
+            available / 1e9
+        ),
+        Some(&format!("use a spacing of at least {fits:.3e} m")),
+    ))
+}
+
 /// Samples (of dx/4) a level probe's line may have: 10^5 is 25,000 spacings of height.
 const MAX_LEVEL_SAMPLES: f64 = 1e5;
 
@@ -447,6 +494,10 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
             }
         }
     }
+    if let Some(t) = &c.tank {
+        let available = tsph_io::memory::available_memory_bytes().map(|b| b as f64);
+        fits_in_memory(c, t, file, available)?;
+    }
     for (k, ob) in c.obstacle.iter().enumerate() {
         let field = format!("obstacle[{k}] ({})", ob.name);
         boxed(file, &field, &ob.min, &ob.max, d)?;
@@ -660,6 +711,21 @@ mod tests {
         assert_eq!(header("[numerics]"), Some(("numerics", false)));
         assert_eq!(header("  [1.0, \"x\"],"), None);
         assert_eq!(header("[[a]] [[b]]"), None);
+    }
+
+    #[test]
+    fn a_spacing_too_small_for_the_memory_is_refused_before_the_run() {
+        let case = parse_case(&format!("{HEAD}spacing = 0.05\n{BODY}"), "c").unwrap();
+        let tank = case.tank.clone().unwrap();
+        // The tank case: 100 fluid and about 240 wall particles at 0.05 m.
+        assert!(fits_in_memory(&case, &tank, "c", Some(1e6)).is_ok());
+        assert!(fits_in_memory(&case, &tank, "c", None).is_ok());
+        let e = fits_in_memory(&case, &tank, "c", Some(1e5)).unwrap_err();
+        assert_eq!(e.field, "spacing", "{e}");
+        assert!(e.message.contains("particles"), "{e}");
+        // A spacing of 1e-6 m would need ~1e15 B on any machine.
+        let e = err(&format!("{HEAD}spacing = 1e-6\n{BODY}"));
+        assert_eq!(e.field, "spacing", "{e}");
     }
 
     #[test]
