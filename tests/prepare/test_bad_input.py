@@ -185,3 +185,23 @@ def test_cli_prints_one_line_and_exits_2(tmp_path):
     assert "Traceback" not in proc.stderr
     assert lines[0].startswith("error:") and "missing.tif" in proc.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_a_spacing_too_small_for_the_memory_is_refused_first(tmp_path):
+    # 40 m x 30 m at 0.1 mm: ~3.6e11 ground particles, more than any machine holds.
+    cfg = flat_config(spacing=1e-4)
+    err = _fails(cfg, tmp_path, "memory available")
+    assert err.field == "spacing"
+    assert "at least" in (err.fix or "")
+
+
+def test_the_size_check_scales_with_the_memory():
+    from tsunamisph.prepare.budget import check_size
+
+    # 1,200 m^2 at 1 m with 3 layers: 3,600 particles (~4.3 MB) and 1,271 nodes.
+    check_size(1200.0, 1271, 1.0, 1.0, 3, available=1e7)
+    with pytest.raises(InputError) as exc:
+        check_size(1200.0, 1271, 1.0, 1.0, 3, available=1e6)
+    # The spacing it proposes fits the same memory.
+    fits = float(exc.value.fix.split("at least ")[1].split(" m")[0])
+    check_size(1200.0, int(1271 / fits**2), fits, fits, 3, available=1e6)

@@ -21,6 +21,7 @@ from tsunamisph.gis.crs import choose_model_crs, lonlat_of, parse_crs
 from tsunamisph.gis.dem import Terrain, read_terrain
 from tsunamisph.gis.footprints import Building, make_buildings
 from tsunamisph.gis.region import Grid, make_grid, shape_polygon, to_model
+from tsunamisph.prepare.budget import check_size
 from tsunamisph.prepare.config import PrepareConfig, WaterBodyConfig
 
 
@@ -80,6 +81,14 @@ def load_inputs(cfg: PrepareConfig, source: str | Path | None = None) -> Inputs:
     crs = choose_model_crs(cfg.crs, lon, lat, file=source)
     region_abs = to_model(region_src, region_crs, crs, what="region", file=source)
     grid = make_grid(region_abs, crs, cfg.resolution, file=source)
+    check_size(
+        region_abs.area,
+        (grid.nx + 1) * (grid.ny + 1),
+        cfg.spacing,
+        cfg.resolution,
+        cfg.boundary.layers,
+        file=source,
+    )
     origin = (grid.x0, grid.y0, 0.0)
     region = _shift(region_abs, origin)
     local = Grid(crs=crs, x0=0.0, y0=0.0, res=grid.res, nx=grid.nx, ny=grid.ny)
