@@ -31,7 +31,8 @@ impl CaseError {
 }
 
 /// Bytes per particle of a run for the check before it (the 100k bench peaks at ~1.2 KiB per
-/// particle with the interpreter, 1M at ~0.96 KiB; docs/performance.md).
+/// particle with the interpreter, 1M at ~0.96 KiB; docs/performance.md). `prepare` checks its
+/// models with the same figure (python/tsunamisph/prepare/budget.py).
 const RUN_BYTES_PER_PARTICLE: f64 = 1200.0;
 
 /// An estimate of a tank case's particles (the fluid boxes and, as an upper bound of the wall

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from tsunamisph.errors import InputError
 
-#: Bytes per particle of a run (the model is only useful if it can be run).
+#: Bytes per particle of a run (the model is only useful if it can be run); the run's own check
+#: of tank cases uses the same figure (RUN_BYTES_PER_PARTICLE, crates/tsph-run/src/validate.rs).
 RUN_BYTES_PER_PARTICLE = 1200.0
 #: Float64 arrays of the terrain grid's size alive while it is resampled and filled.
 GRID_ARRAYS = 6
