@@ -109,7 +109,7 @@ fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
     let Some(line) = lines.get(line_no - 1) else {
         return (line_no, None);
     };
-    if let Some((name, _)) = header(line) {
+    if let Some(name) = header(line) {
         let (at, field) = table_field(text, &lines, line_no, name, msg);
         return (at, Some(field));
     }
@@ -121,7 +121,7 @@ fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
         .iter()
         .rev()
         .find_map(|l| header(l))
-        .map(|(name, _)| name.to_string());
+        .map(str::to_string);
     let dotted = match (section, key) {
         (Some(s), Some(k)) => Some(format!("{s}.{k}")),
         (None, Some(k)) => Some(k),
@@ -131,21 +131,20 @@ fn key_at(text: &str, msg: &str, at: usize) -> (usize, Option<String>) {
     (line_no, dotted)
 }
 
-/// The table name of a header line `[name]` or `[[name]]` (a trailing `# comment` allowed) and
-/// whether it is an array-of-tables header; None for any other line (e.g. a row `[1.0, 2.0],`
-/// of a multi-line array).
-fn header(line: &str) -> Option<(&str, bool)> {
+/// The table name of a header line `[name]` or `[[name]]` (a trailing `# comment` allowed);
+/// None for any other line (e.g. a row `[1.0, 2.0],` of a multi-line array).
+fn header(line: &str) -> Option<&str> {
     let l = line.split('#').next().unwrap_or("").trim();
-    let (inner, array) = match l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
-        Some(inner) => (inner, true),
-        None => (l.strip_prefix('[')?.strip_suffix(']')?, false),
+    let inner = match l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
+        Some(inner) => inner,
+        None => l.strip_prefix('[')?.strip_suffix(']')?,
     };
     let name = inner.trim();
     let ok = !name.is_empty()
         && name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
-    ok.then_some((name, array))
+    ok.then_some(name)
 }
 
 /// The line and field of an error whose span starts at the header of table `table` on line
@@ -164,7 +163,7 @@ fn table_field(
 ) -> (usize, String) {
     // Header line indices of the tables with this name, from the error's line on.
     let tables: Vec<usize> = (line_no - 1..lines.len())
-        .filter(|&h| header(lines[h]).is_some_and(|(n, _)| n == table))
+        .filter(|&h| header(lines[h]) == Some(table))
         .collect();
     let failing = (table == "probe")
         .then(|| failing_probe(text))
@@ -708,8 +707,8 @@ mod tests {
 
     #[test]
     fn header_lines_are_told_from_array_rows() {
-        assert_eq!(header("[[probe]]  # gauge"), Some(("probe", true)));
-        assert_eq!(header("[numerics]"), Some(("numerics", false)));
+        assert_eq!(header("[[probe]]  # gauge"), Some("probe"));
+        assert_eq!(header("[numerics]"), Some("numerics"));
         assert_eq!(header("  [1.0, \"x\"],"), None);
         assert_eq!(header("[[a]] [[b]]"), None);
     }
