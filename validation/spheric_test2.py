@@ -115,7 +115,9 @@ def running_median(s: np.ndarray, n: int = 51) -> np.ndarray:
     return np.median(np.lib.stride_tricks.sliding_window_view(pad, n), axis=1)
 
 
-def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> dict:
+def compare(
+    t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float, *, pressure: bool = False
+) -> dict:
     """Arrival, peak (minimum for "fall") and RMS error of one probe over [0, t_max]."""
     m = t_exp <= min(t_max, t_sim[-1])
     te, se = t_exp[m], s_exp[m]
@@ -138,7 +140,7 @@ def compare(t_sim, s_sim, t_exp, s_exp, thr: float, mode: str, t_max: float) -> 
         "t_max": float(te[-1]),
     }
     # A pressure (Pa): impact impulse and 10 ms peak, once the measured impact is in the window.
-    if thr >= 100.0 and np.isfinite(out["arrival_exp"]):
+    if pressure and np.isfinite(out["arrival_exp"]):
         out.update(impact(t_sim, s_sim, te, se, out["arrival_exp"]))
     return out
 
@@ -238,7 +240,16 @@ def main(quick: bool = False, lid: bool = False) -> dict:
         print(f"SPHERIC 2 dx={dx} fluid outside the walls (max over snapshots): {m['leak']}")
         variants = {f"{n}_{r}": PROBES[n] for n in VARIANT_PROBES for r in VARIANT_READINGS}
         for name, (col, thr, mode) in (PROBES | variants).items():
-            c = compare(pr["time"], pr[name], exp["time"], exp[col], thr, mode, t_end)
+            c = compare(
+                pr["time"],
+                pr[name],
+                exp["time"],
+                exp[col],
+                thr,
+                mode,
+                t_end,
+                pressure=name[0] == "P",
+            )
             c["data_column"] = col
             m["probes"][name] = c
             unit = "m" if name[0] == "H" else "Pa"
@@ -321,7 +332,9 @@ def dt_study() -> dict:
         m = {"dt_median": float(np.median(st["dt"])), "probes": {}}
         for name in ("P1", "P3"):
             col, thr, mode = PROBES[name]
-            c = compare(pr["time"], pr[name], exp["time"], exp[col], thr, mode, DT_STUDY_END)
+            c = compare(
+                pr["time"], pr[name], exp["time"], exp[col], thr, mode, DT_STUDY_END, pressure=True
+            )
             m["probes"][name] = c
             print(
                 f"SPHERIC 2 dt study {label} (median dt {m['dt_median']:.2e} s) {name}: peak "
