@@ -59,6 +59,21 @@ pub fn density_row(
 /// Pairs per block of the vectorised kernel evaluations.
 const PAIR_BLOCK: usize = 8;
 
+/// m_j (dW/dr)/r of a pair, recovered from its Laplacian coefficient l = L_ij, r2 = |r_ij|^2
+/// and the two densities: L_ij = m_j (rho_i + rho_j)/(rho_i rho_j) r dW/dr/(r^2 + eta^2) gives
+///   m_j (dW/dr)/r = L_ij (r^2 + eta^2) rho_i rho_j / ((rho_i + rho_j) r^2),
+/// so that m_j grad W_ij = r_ij * this. One division per pair instead of the square root, the
+/// kernel derivative and the division of evaluating the kernel gradient again (gradient B on
+/// the 1M bench 129 -> 85 ms, docs/performance.md); the same value to the f32 rounding of
+/// L_ij (relative 6e-8). Zero for coincident particles (r <= 1e-12 h), as [`Kernel::grad_w`].
+#[inline]
+pub fn mass_grad_factor(l: f32, r2: f64, eta2: f64, rho_i: f64, rho_j: f64) -> f64 {
+    if r2 <= 1e-20 * eta2 {
+        return 0.0;
+    }
+    l as f64 * (r2 + eta2) * (rho_i * rho_j) / ((rho_i + rho_j) * r2)
+}
+
 /// Read-only view of what every pair sum needs.
 #[derive(Clone, Copy)]
 pub struct PairContext<'a> {
@@ -110,48 +125,23 @@ impl<'a> PairContext<'a> {
         })
     }
 
-    /// Gradient A applied as a divergence: (1/rho_i) sum_j m_j (u_j - u_i) . grad W_ij.
-    pub fn divergence(&self, u: &[Vec3]) -> Vec<f64> {
+    /// Gradient A applied as a divergence: (1/rho_i) sum_j m_j (u_j - u_i) . grad W_ij, with
+    /// the kernel gradients recovered from the step's Laplacian coefficients `coeffs`
+    /// ([`Self::laplacian_coefficients`], aligned with the lists; see [`mass_grad_factor`]).
+    pub fn divergence(&self, coeffs: &[f32], u: &[Vec3]) -> Vec<f64> {
+        debug_assert_eq!(coeffs.len(), self.nl.idx.len());
         self.rows(|i, nb| {
             let ui = u[i];
             let mut s = 0.0;
-            self.for_grad_blocks(i, nb, |blk, d, f| {
-                for (k, &j) in blk.iter().enumerate() {
-                    let j = j as usize;
-                    s += self.mass[j] * (u[j] - ui).dot(d[k] * f[k]);
-                }
-            });
+            self.for_mass_grad(i, nb, coeffs, |j, d, mf| s += (u[j] - ui).dot(d) * mf);
             s / self.rho[i]
         })
     }
 
-    /// Call `f(block, r_vec, factor)` for the pairs of row i in blocks of PAIR_BLOCK, in order:
-    /// r_vec[k] = x_i - x_j and grad W_ij = r_vec[k] factor[k] for j = block[k]
-    /// ([`Kernel::grad_factor_block`]: the square roots, kernel derivatives and divisions of a
-    /// block are vectorised). The callers' sums run in pair order, so they are bit for bit the
-    /// pair-by-pair sums with [`Kernel::grad_w`].
-    #[inline]
-    fn for_grad_blocks(
-        &self,
-        i: usize,
-        nb: &[u32],
-        mut f: impl FnMut(&[u32], &[Vec3; PAIR_BLOCK], &[f64; PAIR_BLOCK]),
-    ) {
-        let xi = self.pos[i];
-        for blk in nb.chunks(PAIR_BLOCK) {
-            let mut d = [Vec3::ZERO; PAIR_BLOCK];
-            let mut r2 = [0.0; PAIR_BLOCK];
-            for (k, &j) in blk.iter().enumerate() {
-                d[k] = xi - self.pos[j as usize];
-                r2[k] = d[k].length_squared();
-            }
-            let (g, _) = self.kernel.grad_factor_block(&r2);
-            f(blk, &d, &g);
-        }
-    }
-
-    /// Gradient B: rho_i sum_j m_j (phi_j/rho_j^2 + phi_i/rho_i^2) grad W_ij.
-    pub fn gradient_b(&self, phi: &[f64]) -> Vec<Vec3> {
+    /// Gradient B: rho_i sum_j m_j (phi_j/rho_j^2 + phi_i/rho_i^2) grad W_ij, the kernel
+    /// gradients recovered from `coeffs` as in [`Self::divergence`].
+    pub fn gradient_b(&self, coeffs: &[f32], phi: &[f64]) -> Vec<Vec3> {
+        debug_assert_eq!(coeffs.len(), self.nl.idx.len());
         // phi_j / rho_j^2 once per particle, not once per pair.
         let a: Vec<f64> = phi
             .par_iter()
@@ -161,14 +151,39 @@ impl<'a> PairContext<'a> {
         self.rows(|i, nb| {
             let ai = a[i];
             let mut s = Vec3::ZERO;
-            self.for_grad_blocks(i, nb, |blk, d, f| {
-                for (k, &j) in blk.iter().enumerate() {
-                    let j = j as usize;
-                    s += (d[k] * f[k]) * (self.mass[j] * (a[j] + ai));
-                }
-            });
+            self.for_mass_grad(i, nb, coeffs, |j, d, mf| s += d * (mf * (a[j] + ai)));
             s * self.rho[i]
         })
+    }
+
+    /// Call `f(j, r_ij, m_j (dW/dr)/r)` for the pairs of row i, in order, so that
+    /// m_j grad W_ij = r_ij * factor ([`mass_grad_factor`]).
+    #[inline]
+    fn for_mass_grad(
+        &self,
+        i: usize,
+        nb: &[u32],
+        coeffs: &[f32],
+        mut f: impl FnMut(usize, Vec3, f64),
+    ) {
+        let (xi, ri) = (self.pos[i], self.rho[i]);
+        let eta2 = self.eta2();
+        let row = &coeffs[self.nl.off[i]..self.nl.off[i + 1]];
+        for (&j, &l) in nb.iter().zip(row) {
+            let j = j as usize;
+            let d = xi - self.pos[j];
+            f(
+                j,
+                d,
+                mass_grad_factor(l, d.length_squared(), eta2, ri, self.rho[j]),
+            );
+        }
+    }
+
+    /// eta^2 = 1e-4 h^2 of the Laplacian (method.md).
+    #[inline]
+    fn eta2(&self) -> f64 {
+        1e-4 * self.kernel.h() * self.kernel.h()
     }
 
     /// Kernel-gradient-corrected gradient of phi at row i (the identity on y in 2D, where the
@@ -207,7 +222,7 @@ impl<'a> PairContext<'a> {
     #[inline]
     pub fn laplacian_coefficient(&self, i: usize, j: usize) -> f64 {
         let r = self.pos[i] - self.pos[j];
-        let eta2 = 1e-4 * self.kernel.h() * self.kernel.h();
+        let eta2 = self.eta2();
         let (ri, rj) = (self.rho[i], self.rho[j]);
         self.mass[j] * (ri + rj) * self.kernel.r_dot_grad_w(r)
             / (ri * rj * (r.length_squared() + eta2))
@@ -256,7 +271,7 @@ impl<'a> PairContext<'a> {
     fn laplacian_row(&self, i: usize, nb: &[u32], out: &mut [f32]) {
         let xi = self.pos[i];
         let ri = self.rho[i];
-        let eta2 = 1e-4 * self.kernel.h() * self.kernel.h();
+        let eta2 = self.eta2();
         for (blk, o) in nb.chunks(PAIR_BLOCK).zip(out.chunks_mut(PAIR_BLOCK)) {
             // Unused lanes: r = 0, rho = m = 1 (finite, never stored).
             let (mut r2, mut rj, mut mj) =
@@ -394,12 +409,13 @@ mod tests {
                 .iter()
                 .map(|x| Vec3::new(x.x + 2.0 * x.z, 3.0 * x.y, -x.z))
                 .collect();
-            let divu = c.divergence(&u);
+            let coeffs = c.laplacian_coefficients();
+            let divu = c.divergence(&coeffs, &u);
             let exact_div = if dim == Dim::Three { 3.0 } else { 0.0 };
             // Gradient of p = 2x - z + 1 (gradient B is first-order consistent only with the
             // symmetric correction; on a lattice it is exact up to the kernel-sum error).
             let p: Vec<f64> = l.pos.iter().map(|x| 2.0 * x.x - x.z + 1.0).collect();
-            let gp = c.gradient_b(&p);
+            let gp = c.gradient_b(&coeffs, &p);
             // Laplacian of phi = x^2 + y^2 + z^2: 2d.
             let phi: Vec<f64> = l.pos.iter().map(|x| x.length_squared()).collect();
             let lap = c.laplacian(&phi);
@@ -446,6 +462,55 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Divergence and gradient B from the Laplacian coefficients equal the pair sums with the
+    /// kernel gradient evaluated directly, to the f32 rounding of L_ij, also with jittered
+    /// positions, unequal densities and masses and a coincident pair.
+    #[test]
+    fn gradients_from_the_laplacian_coefficients_match_the_kernel_gradient() {
+        let mut l = lattice(Dim::Three, 10, 0.1);
+        let n = l.pos.len();
+        for i in 0..n {
+            let s = i as f64;
+            l.pos[i] += Vec3::new((s * 0.7).sin(), (s * 1.3).cos(), (s * 2.1).sin()) * 0.02;
+            l.rho[i] = 1.0 + 0.05 * (s * 0.37).sin();
+            l.mass[i] *= 1.0 + 0.1 * (s * 0.11).cos();
+        }
+        l.pos[1] = l.pos[0];
+        let grid = CellGrid::build(&l.pos, l.kernel.support(), Dim::Three);
+        l.nl = NeighbourList::build(&grid, &l.pos, l.kernel.support(), |_| true);
+        let c = l.ctx();
+        let u: Vec<Vec3> = l
+            .pos
+            .iter()
+            .map(|x| Vec3::new(x.y.sin(), x.x * x.z, x.x - 2.0 * x.y))
+            .collect();
+        let p: Vec<f64> = l.pos.iter().map(|x| 1e4 * (1.0 + x.z * x.x)).collect();
+        let coeffs = c.laplacian_coefficients();
+        let (div, gp) = (c.divergence(&coeffs, &u), c.gradient_b(&coeffs, &p));
+        let mut checked = 0;
+        for i in 0..n {
+            let (mut d_ref, mut g_ref, mut d_abs, mut g_abs) = (0.0, Vec3::ZERO, 0.0, 0.0);
+            for &j in l.nl.of(i) {
+                let j = j as usize;
+                let gw = l.kernel.grad_w(l.pos[i] - l.pos[j]) * l.mass[j];
+                let t = (u[j] - u[i]).dot(gw);
+                d_ref += t;
+                d_abs += t.abs();
+                let g = gw * (p[j] / (l.rho[j] * l.rho[j]) + p[i] / (l.rho[i] * l.rho[i]));
+                g_ref += g;
+                g_abs += g.length();
+            }
+            let (d_ref, g_ref) = (d_ref / l.rho[i], g_ref * l.rho[i]);
+            let (d_abs, g_abs) = (d_abs / l.rho[i], g_abs * l.rho[i]);
+            assert!(div[i].is_finite() && gp[i].is_finite());
+            // Each pair term carries the f32 rounding of L_ij (2^-24) and a few f64 roundings.
+            assert!((div[i] - d_ref).abs() <= 1e-7 * d_abs + 1e-300, "{i}");
+            assert!((gp[i] - g_ref).length() <= 1e-7 * g_abs + 1e-300, "{i}");
+            checked += l.nl.of(i).len();
+        }
+        assert!(checked > 20 * n, "{checked}");
     }
 
     #[test]

@@ -229,7 +229,7 @@ mod tests {
         let (p, nl, kernel) = block();
         let markers = Markers::default();
         let ctx = PairContext::of(&p, &nl, &kernel);
-        let div = ctx.divergence(&p.vel);
+        let div = ctx.divergence(&ctx.laplacian_coefficients(), &p.vel);
         let (dt, rho0) = (1e-3, 1000.0);
         let rhs = |alpha: f64| {
             PpeSystem::assemble(PpeInputs {
@@ -274,7 +274,7 @@ mod tests {
         let (p, nl, kernel) = block();
         let markers = Markers::default();
         let ctx = PairContext::of(&p, &nl, &kernel);
-        let div = ctx.divergence(&p.vel);
+        let div = ctx.divergence(&ctx.laplacian_coefficients(), &p.vel);
         let sys = PpeSystem::assemble(PpeInputs {
             parts: &p,
             ctx,

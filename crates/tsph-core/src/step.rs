@@ -498,7 +498,7 @@ impl Solver {
         let t_pred = t0.elapsed().as_secs_f64();
         // 5. Wall velocities from u*, divergence of u*.
         markers.mirror_velocity(parts, prm.wall_velocity, &mut u_star);
-        let div_u = ctx.divergence(&u_star);
+        let div_u = ctx.divergence(&lap_coeffs, &u_star);
         let t_ops = t0.elapsed().as_secs_f64();
 
         // 6. PPE.
@@ -527,14 +527,15 @@ impl Solver {
         let t_asm = t0.elapsed().as_secs_f64();
         let stats = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
         let t_ppe = t0.elapsed().as_secs_f64();
-        self.lap_buffer = sys.into_buffer();
+        let lap_coeffs = sys.into_buffer();
 
         // 7. Corrector (gradient B with the wall pressures of the solve).
         // Interior: gradient B (momentum-conserving). Free-surface rows: the corrected gradient,
         // because there half of the support is missing and gradient B would hold up only about
         // half of the hydrostatic gradient (the surface layer then sinks at ~g/2).
         // u* becomes u^{n+1} in place.
-        let grad_p = ctx.gradient_b(&p);
+        let grad_p = ctx.gradient_b(&lap_coeffs, &p);
+        self.lap_buffer = lap_coeffs;
         let two_d = prm.dim == crate::dim::Dim::Two;
         let mut new_vel = u_star;
         new_vel

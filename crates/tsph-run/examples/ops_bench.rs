@@ -114,11 +114,11 @@ fn main() {
     let nb = &solver.nb;
     let ctx = PairContext::of(&parts, &nb.fluid, &k);
     let t_den = best(reps, || ctx.density());
-    let t_div = best(reps, || ctx.divergence(&parts.vel));
     let t_lc = best(reps, || ctx.laplacian_coefficients());
     let lap = ctx.laplacian_coefficients();
+    let t_div = best(reps, || ctx.divergence(&lap, &parts.vel));
     let t_lap = best(reps, || ctx.laplacian_vec_with(&lap, &parts.vel));
-    let t_gb = best(reps, || ctx.gradient_b(&parts.p));
+    let t_gb = best(reps, || ctx.gradient_b(&lap, &parts.p));
     // As the step builds them: only the rows near walls look for wall neighbours.
     let near = nb
         .grid
@@ -131,7 +131,7 @@ fn main() {
     // build, one fine-row mapping (a kept-hierarchy step), one vector pass.
     let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &k);
     let dt = tsph_core::step::choose_dt(&parts, &prm);
-    let div = ctx.divergence(&parts.vel);
+    let div = ctx.divergence(&lap, &parts.vel);
     let sys = PpeSystem::assemble(PpeInputs {
         parts: &parts,
         ctx,

@@ -65,7 +65,8 @@ fn tank_moved(shift: f64, lift: f64) -> Tank {
     update_density_and_surface(&mut parts, &nb, &params);
     let kernel = params.kernel();
     let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &kernel);
-    let div = PairContext::of(&parts, &nb.fluid, &kernel).divergence(&parts.vel);
+    let ctx = PairContext::of(&parts, &nb.fluid, &kernel);
+    let div = ctx.divergence(&ctx.laplacian_coefficients(), &parts.vel);
     Tank {
         parts,
         nb,
