@@ -187,6 +187,29 @@ def alpha(m: dict) -> str:
     return "\n".join(rows)
 
 
+def ppe_tolerance(m: dict) -> str:
+    rows = [
+        "| tolerance | still water 2D: PPE it / floor p error / std (Pa) / mean displacement (dx) "
+        "| still water 3D: PPE it / mean displacement (dx) | SPHERIC dx = 0.055 m: PPE it / "
+        "H2 RMS / H4 RMS (m) / P1 impact impulse (Pa s) |",
+        "|---|---|---|---|",
+    ]
+    for tol, r in m.items():
+        if not isinstance(r, dict) or "still_water" not in r:
+            continue
+        s2, s3 = r["still_water"]["still_water_2d"], r["still_water"]["still_water_3d"]
+        sp = r["spheric_test2"]
+        pr = sp["probes"]
+        rows.append(
+            f"| {tol} | {s2['ppe_iterations_mean']:.2f} / {s2['p_floor_error_pct']:+.2f} % / "
+            f"{s2['p_floor_std']:.1f} / {s2['disp_mean_dx']:.3f} | "
+            f"{s3['ppe_iterations_mean']:.2f} / {s3['disp_mean_dx']:.3f} | "
+            f"{sp['ppe_iterations_mean']:.2f} / {pr['H2']['rms']:.4f} / {pr['H4']['rms']:.4f} / "
+            f"{pr['P1']['impulse_sim']:.0f} |"
+        )
+    return "\n".join(rows)
+
+
 def main() -> None:
     for check, fn in [
         ("still_water", still_water),
@@ -195,6 +218,7 @@ def main() -> None:
         ("spheric_test2_lid", spheric),
         ("spheric_test2_dt", spheric_dt),
         ("alpha", alpha),
+        ("ppe_tolerance", ppe_tolerance),
     ]:
         m = _load(check)
         print(f"### {check}\n")

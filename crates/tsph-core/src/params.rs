@@ -81,6 +81,16 @@ impl SolverParams {
     /// rho/rho0 = 0.82, while the second row has rho/rho0 = 0.99 (docs/validation.md).
     pub const DEFAULT_FREE_SURFACE_DENSITY: f64 = 0.95;
 
+    /// Default relative residual of the PPE solve. `python -m validation.ppe_tolerance`
+    /// (docs/validation.md) ran still water 2D / 3D and SPHERIC test 2 at 1e-7 ... 3e-5: the 3D
+    /// tank and the P1 impact give the same numbers at every tolerance, and the 2D tank's mean
+    /// displacement (0.69-0.80 dx for tolerances 5e-7 ... 2e-6), floor pressure and SPHERIC's
+    /// H2 / H4 move at 1e-5 no more than between runs a rounding-level change apart, while
+    /// 1e-5 takes about one BiCGSTAB iteration less per step than 1e-6 (SPHERIC 6.3 -> 5.3,
+    /// still water 2D 4.2 -> 3.3). The density-invariant form (alpha = 1, not the default) is
+    /// noisier at 1e-5 (floor-pressure std 35 -> 62 Pa): tighten it with that form.
+    pub const DEFAULT_PPE_TOLERANCE: f64 = 1.0e-5;
+
     /// Defaults of the validated configuration for a given dimension and spacing.
     pub fn defaults(dim: Dim, dx: f64) -> SolverParams {
         let gravity = Vec3::new(0.0, 0.0, -9.81);
@@ -98,7 +108,7 @@ impl SolverParams {
             force_number: 0.025,
             dt_max: 1.0e-2,
             dt_fixed: None,
-            ppe_tolerance: 1.0e-6,
+            ppe_tolerance: Self::DEFAULT_PPE_TOLERANCE,
             ppe_max_iterations: 1000,
             ppe_preconditioner: PpePreconditioner::Multigrid,
             free_surface_density: Self::DEFAULT_FREE_SURFACE_DENSITY,

@@ -166,7 +166,9 @@ pub struct Numerics {
     /// free-surface speeds reach 0.7 m/s within a second; with 0.025 they are near 0.1 m/s in
     /// the first second and still grow slowly, to about 0.25 m/s after 5 s (docs/validation.md).
     pub force_number: f64,
-    /// PPE relative residual tolerance (-).
+    /// PPE relative residual tolerance (-): BiCGSTAB stops at |b - A p| <= tol |b|. The default
+    /// 1e-5 is validated against tighter solves (docs/validation.md, "PPE tolerance"); use 1e-6
+    /// or less with alpha = 1.
     pub ppe_tolerance: f64,
     /// PPE iteration limit.
     pub ppe_max_iterations: usize,
@@ -191,7 +193,7 @@ impl Default for Numerics {
             cfl: 0.2,
             visc_number: 0.125,
             force_number: 0.025,
-            ppe_tolerance: 1.0e-6,
+            ppe_tolerance: tsph_core::params::SolverParams::DEFAULT_PPE_TOLERANCE,
             ppe_max_iterations: 1000,
             ppe_preconditioner: PpePreconditioner::Multigrid,
             free_surface_density: tsph_core::params::SolverParams::DEFAULT_FREE_SURFACE_DENSITY,
