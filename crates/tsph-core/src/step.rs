@@ -51,6 +51,9 @@ pub struct StepStats {
     pub volume_error: f64,
     /// Wall seconds spent in each phase.
     pub timing: PhaseTiming,
+    /// Whether this step built a multigrid hierarchy (false: it reused the kept one).
+    #[serde(default)]
+    pub ppe_hierarchy_built: bool,
     /// The same wall time, finer (for benchmarks; not written to the run's outputs).
     #[serde(skip)]
     pub detail: StepDetail,
@@ -232,58 +235,72 @@ fn set_density_and_surface(
     }
 }
 
-/// Steps a multigrid [`Hierarchy`] is kept at most before it is rebuilt (the travel limit below
-/// usually comes first). 8 and 4 give the same BiCGSTAB iterations on the 1M bench (16 steps:
-/// one step of 16 differs by one, 5 vs 6), on cases/still_water_3d.toml and on
-/// cases/spheric_test2.toml (300 steps each: 3.7 and 6.6 mean); 8 saves a build (~0.3 s at 1M)
-/// every 8 steps of a very slow phase.
-pub const HIERARCHY_STEPS: u32 = 8;
-/// A kept hierarchy is rebuilt once the fastest fluid particle may have moved this many
-/// spacings since its build (the sum of u_max dt). On the multigrid test tank a hierarchy
-/// built before a displacement of 0.05 dx costs one BiCGSTAB iteration more than a fresh one
-/// (10 vs 9), at 0.1 dx two, at 0.2 dx five; a rebuild costs about 1.5-2 iterations at 1M
-/// (docs/performance.md). So slow flows (still water, the first steps of a dam break, slow
-/// inundation) keep it for [`HIERARCHY_STEPS`] steps, and a fast flow (0.2 dx per step at
-/// CFL 0.2) rebuilds it every step.
-pub const HIERARCHY_TRAVEL: f64 = 0.05;
+/// Steps a multigrid [`Hierarchy`] is kept at most before it is rebuilt (the iteration
+/// penalty below usually comes first in a moving flow).
+pub const HIERARCHY_STEPS: u32 = 16;
+/// A kept hierarchy is rebuilt once the solves on it have taken this many BiCGSTAB iterations
+/// more, summed over them, than the fewest any of them took: a rebuild costs about 1-2
+/// iterations (1M particles: ~0.27 s against ~0.16 s per iteration; 36k: about one), so it is
+/// paid once the staleness has cost as much (the rent-or-buy rule). Against the earlier rule
+/// (rebuild after 8 steps or once the fastest particle may have moved 0.05 dx, which in a
+/// developed flow meant every step), measured with `step_bench` (docs/performance.md): the 1M
+/// dam break over 20 steps 8 -> 2 builds, 3.9 -> 4.0 iterations, 1.781 -> 1.684 s/step;
+/// the 100k one over 40 steps 26 -> 6 builds, 4.1 -> 4.2 iterations, -3.5 %;
+/// cases/still_water_3d.toml 400 steps 71 -> 38 builds, the same iterations, -6 %;
+/// cases/spheric_test2.toml (36k particles, 1100 steps) 1083 -> 271 builds, 5.4 -> 5.9
+/// iterations, the same PPE time (a build there costs about one iteration).
+pub const HIERARCHY_PENALTY: usize = 2;
 
-/// A multigrid hierarchy kept between steps, with the steps and the travel since its build.
+/// A multigrid hierarchy kept between steps, with what decides its rebuild. Part of a run's
+/// checkpoint, so a resumed run continues with the hierarchy (and the rebuild schedule) of the
+/// uninterrupted one.
+#[derive(Serialize, Deserialize)]
 pub struct KeptHierarchy {
     pub hierarchy: Hierarchy,
+    /// Steps since the build.
     pub steps: u32,
-    /// Sum of u_max dt since the build (m).
-    pub travel: f64,
+    /// Fewest BiCGSTAB iterations of a solve on this hierarchy.
+    pub best_iterations: usize,
+    /// Sum over the solves on this hierarchy of their iterations above `best_iterations`
+    /// (each counted against the best up to and including itself).
+    pub penalty: usize,
 }
 
 impl KeptHierarchy {
-    fn is_fresh_enough(&self, dx: f64) -> bool {
-        self.steps < HIERARCHY_STEPS && self.travel < HIERARCHY_TRAVEL * dx
+    fn is_fresh_enough(&self) -> bool {
+        self.steps < HIERARCHY_STEPS && self.penalty < HIERARCHY_PENALTY
+    }
+
+    /// Record a converged solve on this hierarchy.
+    fn record(&mut self, iterations: usize) {
+        self.best_iterations = self.best_iterations.min(iterations);
+        self.penalty += iterations - self.best_iterations;
     }
 }
 
 /// BiCGSTAB on the PPE with the case's preconditioner, warm-started from `p`.
 ///
 /// The multigrid hierarchy in `kept` is reused while it is fresh enough
-/// ([`HIERARCHY_STEPS`], [`HIERARCHY_TRAVEL`]) and built when `kept` is empty: the first step,
-/// after a checkpoint, after a resume, so a resumed run rebuilds where the uninterrupted one
-/// did. A multigrid solve that does not converge is continued with Jacobi from where it
+/// ([`HIERARCHY_STEPS`], [`HIERARCHY_PENALTY`]) and built when `kept` is empty (the first
+/// step; a resumed run gets the kept hierarchy from its checkpoint). A multigrid solve that does not converge is continued with Jacobi from where it
 /// stopped (from zero if it produced non-finite values), so a configuration the aggregation
 /// handles badly costs iterations instead of a failed step; the reported iterations are the
-/// sum, and the hierarchy is dropped, so the next step builds a fresh one.
+/// sum, and the hierarchy is dropped, so the next step builds a fresh one. Also returns whether
+/// a hierarchy was built.
 fn solve_ppe(
     sys: &PpeSystem,
     p: &mut [f64],
     parts: &Particles,
     prm: &SolverParams,
     kept: &mut Option<KeptHierarchy>,
-) -> SolveStats {
+) -> (SolveStats, bool) {
     let (tol, max) = (prm.ppe_tolerance, prm.ppe_max_iterations);
     match prm.ppe_preconditioner {
-        PpePreconditioner::Jacobi => linalg::bicgstab(sys, &sys.rhs, p, tol, max),
+        PpePreconditioner::Jacobi => (linalg::bicgstab(sys, &sys.rhs, p, tol, max), false),
         PpePreconditioner::Multigrid => {
             // A fresh build maps this step's rows itself; a kept hierarchy maps them anew.
             let mut map = None;
-            if !kept.as_ref().is_some_and(|k| k.is_fresh_enough(prm.dx)) {
+            if !kept.as_ref().is_some_and(|k| k.is_fresh_enough()) {
                 let opts = MultigridOptions::default();
                 let (hierarchy, m) =
                     Hierarchy::build_mapped(sys, &parts.pos, prm.dx, prm.dim, opts);
@@ -291,26 +308,30 @@ fn solve_ppe(
                 *kept = Some(KeptHierarchy {
                     hierarchy,
                     steps: 0,
-                    travel: 0.0,
+                    best_iterations: usize::MAX,
+                    penalty: 0,
                 });
             }
             let hier = &kept.as_ref().expect("built above").hierarchy;
+            let built = map.is_some();
             let map = map.unwrap_or_else(|| FineMap::of(sys, hier, &parts.pos));
             let mg = Multigrid::with_map(sys, hier, map);
             let first = linalg::bicgstab_with(sys, &mg, &sys.rhs, p, tol, max);
             drop(mg);
             if first.converged {
-                return first;
+                kept.as_mut().expect("built above").record(first.iterations);
+                return (first, built);
             }
             *kept = None;
             if p.iter().any(|v| !v.is_finite()) {
                 p.iter_mut().for_each(|v| *v = 0.0);
             }
             let then = linalg::bicgstab(sys, &sys.rhs, p, tol, max);
-            SolveStats {
+            let stats = SolveStats {
                 iterations: first.iterations + then.iterations,
                 ..then
-            }
+            };
+            (stats, built)
         }
     }
 }
@@ -452,11 +473,15 @@ impl Solver {
         self.fresh = false;
     }
 
-    /// Drop the kept multigrid hierarchy, so the next step builds one: called after a
-    /// checkpoint is written, because a run resumed from it starts without one, and both must
-    /// take the same steps.
-    pub fn restart_preconditioner(&mut self) {
-        self.hierarchy = None;
+    /// The multigrid hierarchy kept for the next step (None: the next step builds one), for
+    /// the checkpoint.
+    pub fn kept_hierarchy(&self) -> Option<&KeptHierarchy> {
+        self.hierarchy.as_ref()
+    }
+
+    /// Continue with `kept` (from a checkpoint) as the kept hierarchy.
+    pub fn set_kept_hierarchy(&mut self, kept: Option<KeptHierarchy>) {
+        self.hierarchy = kept;
     }
 
     /// Advance one step. On a blow-up the particles are left unchanged.
@@ -525,7 +550,7 @@ impl Solver {
             })
             .collect();
         let t_asm = t0.elapsed().as_secs_f64();
-        let stats = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
+        let (stats, hierarchy_built) = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
         let t_ppe = t0.elapsed().as_secs_f64();
         let lap_coeffs = sys.into_buffer();
 
@@ -592,7 +617,6 @@ impl Solver {
         let u_max = fluid_speed_max(parts);
         if let Some(k) = &mut self.hierarchy {
             k.steps += 1;
-            k.travel += u_max * dt;
         }
         Ok(StepStats {
             dt,
@@ -601,6 +625,7 @@ impl Solver {
             n_surface: parts.surface.iter().filter(|&&s| s).count(),
             u_max,
             volume_error: fluid_volume_error(parts, rho0),
+            ppe_hierarchy_built: hierarchy_built,
             timing: PhaseTiming {
                 neighbours: t_nb + t_nb2,
                 operators: (t_ops - t_nb) + (t_end - t_ppe),

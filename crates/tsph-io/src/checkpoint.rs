@@ -24,8 +24,9 @@ use std::path::{Path, PathBuf};
 /// First bytes of every checkpoint.
 pub const MAGIC: &[u8; 8] = b"TSPHCKPT";
 /// The format version this build writes and reads. 2: the particles carry the pressure rate
-/// (`Particles::p_rate`, 2026-12-14); version 1 files cannot be resumed by this build.
-pub const VERSION: u32 = 2;
+/// (`Particles::p_rate`, 2026-12-14); 3: the run's checkpoint also holds the kept multigrid
+/// hierarchy (2026-12-14). Older files cannot be resumed by this build.
+pub const VERSION: u32 = 3;
 /// Bytes before the payload: magic, version, length.
 const HEADER: u64 = 8 + 4 + 8;
 /// Bytes after the payload: the CRC.

@@ -3,6 +3,8 @@
 //! [WARMUP]`. Prints one line per timed step and a summary with the phase split, the PPE
 //! iterations, the peak RSS per particle and a digest of the final state. The cases of `tsunamisph bench` are written by
 //! `python -c "from tsunamisph.bench import write_case; ..."` (docs/performance.md).
+//! `TSPH_POOL=1` runs the steps inside `install` of a 2-thread pool instead of from the main
+//! thread (the slower way, see `tsph_run::runner::run_with_threads`).
 use std::path::Path;
 use std::time::Instant;
 use tsph_core::boundary::Markers;
@@ -11,6 +13,18 @@ use tsph_core::step::{PhaseTiming, Solver, StepDetail};
 use tsph_run::{build, validate};
 
 fn main() {
+    if std::env::var("TSPH_POOL").is_ok() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(bench);
+    } else {
+        bench();
+    }
+}
+
+fn bench() {
     let args: Vec<String> = std::env::args().collect();
     let case = validate::load_case(Path::new(&args[1])).unwrap_or_else(|e| panic!("{e}"));
     let steps: usize = args.get(2).map_or(5, |s| s.parse().expect("STEPS"));
@@ -32,10 +46,11 @@ fn main() {
         let st = solver.step(&mut parts).unwrap_or_else(|e| panic!("{e:?}"));
         let sec = t0.elapsed().as_secs_f64();
         println!(
-            "step {k}: {sec:.3} s, dt {:.3e}, PPE {} it (res {:.1e}), nb {:.3} ops {:.3} asm {:.3} ppe {:.3}",
+            "step {k}: {sec:.3} s, dt {:.3e}, PPE {} it (res {:.1e}{}), nb {:.3} ops {:.3} asm {:.3} ppe {:.3}",
             st.dt,
             st.ppe.iterations,
             st.ppe.residual,
+            if st.ppe_hierarchy_built { ", built" } else { "" },
             st.timing.neighbours,
             st.timing.operators,
             st.timing.assembly,

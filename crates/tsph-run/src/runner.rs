@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tsph_core::diagnostics::BlowUp;
 use tsph_core::particles::{Kind, Particles};
-use tsph_core::step::{PhaseTiming, Solver};
+use tsph_core::step::{KeptHierarchy, PhaseTiming, Solver};
 use tsph_core::Vec3;
 use tsph_io::{checkpoint, json, memory, vtu, Pvd, Table};
 
@@ -173,9 +173,10 @@ pub fn run(
     let probes = ProbeSet::new(case, &model);
     let mut solver = Solver::new(model.params.clone());
     let mut st = if resume {
-        let st: RunState = checkpoint::load(&dir.checkpoint())?;
+        let (st, kept): (RunState, Option<KeptHierarchy>) = checkpoint::load(&dir.checkpoint())?;
         solver.time = st.time;
         solver.step = st.step;
+        solver.set_kept_hierarchy(kept);
         st
     } else {
         let toml_text =
@@ -328,9 +329,7 @@ pub fn run(
             wall_seconds: wall,
         });
         if by_steps || by_time || finished || !keep_going {
-            save_checkpoint(&dir, &mut st, t_start)?;
-            // A run resumed from this checkpoint starts without a multigrid hierarchy.
-            solver.restart_preconditioner();
+            save_checkpoint(&dir, &mut st, &solver, t_start)?;
             last_ckpt = Instant::now();
         }
         if !keep_going {
@@ -396,15 +395,30 @@ fn update_hazard(st: &mut RunState, solver: &Solver) {
     }
 }
 
-fn save_checkpoint(dir: &RunDir, st: &mut RunState, t_start: Instant) -> Result<(), RunError> {
+/// The checkpoint: the run state and the solver's kept multigrid hierarchy (so a resumed run
+/// preconditions, and rebuilds, exactly as the uninterrupted one; ~60 B per particle).
+fn save_checkpoint(
+    dir: &RunDir,
+    st: &mut RunState,
+    solver: &Solver,
+    t_start: Instant,
+) -> Result<(), RunError> {
     let before = st.wall_clock_before;
     st.wall_clock_before = before + t_start.elapsed().as_secs_f64();
-    let r = checkpoint::save(&dir.checkpoint(), st);
+    let r = checkpoint::save(&dir.checkpoint(), &(&*st, solver.kept_hierarchy()));
     st.wall_clock_before = before;
     Ok(r?)
 }
 
-/// Run inside a rayon pool of `threads` threads (None: all cores).
+/// Run with a rayon pool of `threads` threads (None: rayon's default, all cores).
+///
+/// The step loop runs on the calling thread with rayon's global pool when that pool has (or can
+/// be given) the requested size, and inside a pool of its own only otherwise (a process that
+/// already ran with another thread count): with the loop on one of the pool's own threads,
+/// every parallel section waits for the other thread to wake up and steal, and the 1M bench
+/// step took 7 % longer (`step_bench` with and without `install`: 1.868 against 1.741 s/step,
+/// CPU utilisation 1.70 against 1.84 of 2; docs/performance.md). The results are the same
+/// either way (the loops' chunking does not depend on the pool).
 pub fn run_with_threads(
     case: &Case,
     dir: &Path,
@@ -412,6 +426,15 @@ pub fn run_with_threads(
     threads: Option<usize>,
     progress: &mut (dyn Progress + Send),
 ) -> Result<Summary, RunError> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n);
+    }
+    // build_global fails once the global pool exists (an earlier run, or any rayon call).
+    let fresh_global = b.build_global().is_ok();
+    if fresh_global || threads.is_none_or(|n| n == rayon::current_num_threads()) {
+        return run(case, dir, resume, progress);
+    }
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         b = b.num_threads(n);

@@ -4,6 +4,7 @@
 use super::{chunk_len, Transfer};
 use crate::ppe::gather_dot;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// Rows of a chunk of a coarse matrix: off-diagonal counts, columns, values, diagonals.
 type CsrChunk = (Vec<usize>, Vec<u32>, Vec<f32>, Vec<f64>);
@@ -39,6 +40,7 @@ impl Accumulator {
 
 /// A coarse matrix: off-diagonal entries in CSR (single precision, as on the fine level: the
 /// preconditioner only has to be close) and the diagonal in f64.
+#[derive(Serialize, Deserialize)]
 pub(super) struct Csr {
     pub(super) off: Vec<usize>,
     pub(super) idx: Vec<u32>,
@@ -129,6 +131,7 @@ impl Csr {
 }
 
 /// Dense LU with partial pivoting of the coarsest matrix (row-major).
+#[derive(Serialize, Deserialize)]
 pub(super) struct DenseLu {
     n: usize,
     lu: Vec<f64>,

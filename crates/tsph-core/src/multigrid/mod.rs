@@ -46,6 +46,7 @@ use crate::ppe::{gather_dot, PpeSystem, Row};
 use crate::Vec3;
 use coarse::{Csr, DenseLu};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
 
 mod coarse;
@@ -70,7 +71,7 @@ fn chunk_len(n: usize) -> usize {
 }
 
 /// Tunable constants of the cycle.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MultigridOptions {
     /// Jacobi damping omega (-).
     pub omega: f64,
@@ -93,6 +94,7 @@ impl Default for MultigridOptions {
 }
 
 /// Row -> aggregate map and its transpose (members of each aggregate, in row order).
+#[derive(Serialize, Deserialize)]
 struct Transfer {
     agg: Vec<u32>,
     off: Vec<u32>,
@@ -185,12 +187,14 @@ impl Transfer {
 /// cells as there are aggregates (a sparse, city-scale domain), a binary search of the sorted
 /// Morton keys. Both give the same aggregate (tested); the table replaces ~17 dependent loads
 /// per fluid row with one.
+#[derive(Serialize, Deserialize)]
 struct CellIndex {
     /// Morton keys of the cells, ascending: aggregate I is the cell keys[I].
     keys: Vec<u64>,
     dense: Option<DenseIndex>,
 }
 
+#[derive(Serialize, Deserialize)]
 struct DenseIndex {
     lo: [u32; 3],
     dims: [usize; 3],
@@ -325,11 +329,13 @@ impl WallProlongation {
 }
 
 /// One coarse level: its matrix and, unless it is the last, the aggregation to the next.
+#[derive(Serialize, Deserialize)]
 struct Level {
     a: Csr,
     down: Option<Transfer>,
 }
 
+#[derive(Serialize, Deserialize)]
 enum LastSolve {
     Lu(DenseLu),
     Jacobi,
@@ -349,6 +355,7 @@ struct Work {
 /// stay those of the step of the build. A preconditioner only has to stay close to the
 /// operator: particles move a fraction of a cell per step (docs/performance.md has the
 /// iteration counts against the rebuild interval).
+#[derive(Serialize, Deserialize)]
 pub struct Hierarchy {
     origin: Vec3,
     cell: f64,

@@ -194,8 +194,8 @@ fn the_preconditioner_does_not_depend_on_the_thread_count() {
 
 #[test]
 fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
-    // Moved by the travel at which the step rebuilds a kept hierarchy.
-    let (t0, t1) = (tank(), tank_moved(crate::step::HIERARCHY_TRAVEL, 0.0));
+    // Moved by 0.05 dx (a few steps of a slow flow).
+    let (t0, t1) = (tank(), tank_moved(0.05, 0.0));
     let kernel = t0.params.kernel();
     let (sys0, sys1) = (system(&t0, &kernel), system(&t1, &kernel));
     let (kept, fresh) = (hierarchy(&sys0, &t0), hierarchy(&sys1, &t1));
@@ -249,7 +249,7 @@ fn a_kept_hierarchy_still_preconditions_after_the_particles_moved() {
     );
     let pmax = pf.iter().fold(0.0f64, |m, p| m.max(p.abs()));
     assert!(pk.iter().zip(&pf).all(|(a, b)| (a - b).abs() < 1e-6 * pmax));
-    // Far beyond the rebuild travel (the water lifted by 4 dx) some fluid rows sit in
+    // Far beyond a few steps' travel (the water lifted by 4 dx) some fluid rows sit in
     // cells the hierarchy does not have (no coarse correction for them): still a valid
     // preconditioner.
     let t2 = tank_moved(0.0, 4.0);
