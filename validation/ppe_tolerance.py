@@ -10,7 +10,9 @@ copies in validation/results/ppe_tolerance/):
 - SPHERIC test 2 at dx = 0.055 m to 2 s: RMS of H2 and H4 and the P1 impact impulse and peak of
   10 ms means against the experiment (validation/spheric_test2.py's ``compare``);
 
-and the mean BiCGSTAB iterations per step of each run (steps.csv). Metrics go to
+and the mean BiCGSTAB iterations per step of each run (steps.csv); then the 2D tank alone at
+SPREAD_TOLERANCES, tolerances near 1e-6 and above it, which show how far the 2D metrics scatter
+between runs that differ only a little (the chaos of a long noisy run). Metrics go to
 validation/results/ppe_tolerance/metrics.json; docs/validation.md quotes them. The question it
 answers: is the solver error of a tolerance small against the discretisation error, i.e. do the
 metrics move less between tolerances than between the two spacings of the main checks, and do
@@ -26,6 +28,7 @@ from validation.spheric_test2 import PROBES, compare, load_experiment
 from validation.still_water import CASES_RUN, analyse
 
 TOLERANCES = [1e-7, 1e-6, 3e-6, 1e-5, 3e-5]
+SPREAD_TOLERANCES = [5e-7, 8e-7, 1.2e-6, 2e-6, 6e-6, 1.5e-5]
 SPHERIC_DX = 0.055
 SPHERIC_END = 2.0
 
@@ -35,9 +38,10 @@ def iterations(run_dir) -> float:
     return float(np.mean(read_csv(run_dir / "steps.csv")["ppe_iterations"]))
 
 
-def still_water(tol: float) -> dict:
+def still_water(tol: float, names: tuple[str, ...] = tuple(CASES_RUN)) -> dict:
     out = {}
-    for name, (case, depth, dx, t_end, _, _) in CASES_RUN.items():
+    for name in names:
+        case, depth, dx, t_end, _, _ = CASES_RUN[name]
         run_dir = RESULTS / "ppe_tolerance" / f"{name}_tol{tol:g}"
         edits = {"numerics": {"ppe_tolerance": tol}}
         run_case(CASES / case, run_dir, spacing=dx, t_end=t_end, edits=edits)
@@ -89,6 +93,8 @@ def main() -> dict:
     metrics = {}
     for tol in TOLERANCES:
         metrics[f"{tol:g}"] = {"still_water": still_water(tol), "spheric_test2": spheric(tol, exp)}
+    only_2d = ("still_water_2d",)
+    metrics["spread_2d"] = {f"{t:g}": still_water(t, only_2d) for t in SPREAD_TOLERANCES}
     save_metrics("ppe_tolerance", metrics)
     return metrics
 

@@ -207,6 +207,20 @@ def ppe_tolerance(m: dict) -> str:
             f"{sp['ppe_iterations_mean']:.2f} / {pr['H2']['rms']:.4f} / {pr['H4']['rms']:.4f} / "
             f"{pr['P1']['impulse_sim']:.0f} |"
         )
+    spread = m.get("spread_2d")
+    if spread:
+        rows += [
+            "",
+            "| tolerance (2D tank only) | PPE it | floor p error / std (Pa) "
+            "| mean displacement (dx) |",
+            "|---|---|---|---|",
+        ]
+        for tol, r in spread.items():
+            s2 = r["still_water_2d"]
+            rows.append(
+                f"| {tol} | {s2['ppe_iterations_mean']:.2f} | {s2['p_floor_error_pct']:+.2f} % / "
+                f"{s2['p_floor_std']:.1f} | {s2['disp_mean_dx']:.3f} |"
+            )
     return "\n".join(rows)
 
 

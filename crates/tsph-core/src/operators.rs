@@ -64,7 +64,7 @@ const PAIR_BLOCK: usize = 8;
 ///   m_j (dW/dr)/r = L_ij (r^2 + eta^2) rho_i rho_j / ((rho_i + rho_j) r^2),
 /// so that m_j grad W_ij = r_ij * this. One division per pair instead of the square root, the
 /// kernel derivative and the division of evaluating the kernel gradient again (gradient B on
-/// the 1M bench 129 -> 85 ms, docs/performance.md); the same value to the f32 rounding of
+/// the 1M bench 129 -> 92 ms, docs/performance.md); the same value to the f32 rounding of
 /// L_ij (relative 6e-8). Zero for coincident particles (r <= 1e-12 h), as [`Kernel::grad_w`].
 #[inline]
 pub fn mass_grad_factor(l: f32, r2: f64, eta2: f64, rho_i: f64, rho_j: f64) -> f64 {
@@ -129,7 +129,7 @@ impl<'a> PairContext<'a> {
     /// the kernel gradients recovered from the step's Laplacian coefficients `coeffs`
     /// ([`Self::laplacian_coefficients`], aligned with the lists; see [`mass_grad_factor`]).
     pub fn divergence(&self, coeffs: &[f32], u: &[Vec3]) -> Vec<f64> {
-        debug_assert_eq!(coeffs.len(), self.nl.idx.len());
+        assert_eq!(coeffs.len(), self.nl.idx.len());
         self.rows(|i, nb| {
             let ui = u[i];
             let mut s = 0.0;
@@ -141,7 +141,7 @@ impl<'a> PairContext<'a> {
     /// Gradient B: rho_i sum_j m_j (phi_j/rho_j^2 + phi_i/rho_i^2) grad W_ij, the kernel
     /// gradients recovered from `coeffs` as in [`Self::divergence`].
     pub fn gradient_b(&self, coeffs: &[f32], phi: &[f64]) -> Vec<Vec3> {
-        debug_assert_eq!(coeffs.len(), self.nl.idx.len());
+        assert_eq!(coeffs.len(), self.nl.idx.len());
         // phi_j / rho_j^2 once per particle, not once per pair.
         let a: Vec<f64> = phi
             .par_iter()
@@ -308,7 +308,7 @@ impl<'a> PairContext<'a> {
 
     /// Laplacian of a vector field (viscous term) from precomputed coefficients.
     pub fn laplacian_vec_with(&self, coeffs: &[f32], u: &[Vec3]) -> Vec<Vec3> {
-        debug_assert_eq!(coeffs.len(), self.nl.idx.len());
+        assert_eq!(coeffs.len(), self.nl.idx.len());
         self.rows(|i, _| self.laplacian_vec_at(i, coeffs, u))
     }
 
@@ -478,6 +478,11 @@ mod tests {
             l.mass[i] *= 1.0 + 0.1 * (s * 0.11).cos();
         }
         l.pos[1] = l.pos[0];
+        // The cell grid wants the particles sorted by cell.
+        let order = CellGrid::sort_order(&l.pos, l.kernel.support(), Dim::Three);
+        l.pos = order.iter().map(|&i| l.pos[i]).collect();
+        l.rho = order.iter().map(|&i| l.rho[i]).collect();
+        l.mass = order.iter().map(|&i| l.mass[i]).collect();
         let grid = CellGrid::build(&l.pos, l.kernel.support(), Dim::Three);
         l.nl = NeighbourList::build(&grid, &l.pos, l.kernel.support(), |_| true);
         let c = l.ctx();

@@ -85,7 +85,8 @@ impl SolverParams {
     /// (docs/validation.md) ran still water 2D / 3D and SPHERIC test 2 at 1e-7 ... 3e-5: the 3D
     /// tank and the P1 impact give the same numbers at every tolerance, and the 2D tank's mean
     /// displacement (0.69-0.80 dx for tolerances 5e-7 ... 2e-6), floor pressure and SPHERIC's
-    /// H2 / H4 move at 1e-5 no more than between runs a rounding-level change apart, while
+    /// H2 / H4 move at 1e-5 no more than between runs whose tolerances differ by less than a
+    /// factor 2 near 1e-6, while
     /// 1e-5 takes about one BiCGSTAB iteration less per step than 1e-6 (SPHERIC 6.3 -> 5.3,
     /// still water 2D 4.2 -> 3.3). The density-invariant form (alpha = 1, not the default) is
     /// noisier at 1e-5 (floor-pressure std 35 -> 62 Pa): tighten it with that form.

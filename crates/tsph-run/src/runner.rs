@@ -167,6 +167,25 @@ pub fn run(
     resume: bool,
     progress: &mut dyn Progress,
 ) -> Result<Summary, RunError> {
+    run_on(case, dir, resume, progress, None)
+}
+
+/// Models below this many particles step inside `install` of a pool (when [`run_with_threads`]
+/// passes one), larger ones from the calling thread. `step_bench` with and without `install`
+/// (`TSPH_POOL=1`), two alternated pairs each: 36k particles (cases/spheric_test2.toml, 400
+/// steps) 0.046 against 0.054-0.055 s/step, 100k 0.122-0.124 against 0.128-0.130, 300k
+/// 0.514-0.521 against 0.477-0.501, 1M 1.905-1.919 against 1.735-1.743 s/step. Why the two
+/// ways cross over was not looked into (docs/performance.md).
+const INSTALL_BELOW: usize = 200_000;
+
+/// [`run`], stepping models smaller than [`INSTALL_BELOW`] inside `small`'s `install`.
+fn run_on(
+    case: &Case,
+    dir: &Path,
+    resume: bool,
+    progress: &mut dyn Progress,
+    small: Option<&rayon::ThreadPool>,
+) -> Result<Summary, RunError> {
     let dir = RunDir::new(dir);
     std::fs::create_dir_all(&dir.root)?;
     let model: Model = build::build(case);
@@ -245,7 +264,11 @@ pub fn run(
         solver.refresh(&mut st.particles);
         // Land on the end time exactly.
         solver.dt_limit = end - st.time;
-        let stats = match solver.step(&mut st.particles) {
+        let stepped = match small.filter(|_| st.particles.len() < INSTALL_BELOW) {
+            Some(pool) => pool.install(|| solver.step(&mut st.particles)),
+            None => solver.step(&mut st.particles),
+        };
+        let stats = match stepped {
             Ok(s) => s,
             Err(b) => {
                 status = "blown_up".into();
@@ -410,15 +433,18 @@ fn save_checkpoint(
     Ok(r?)
 }
 
-/// Run with a rayon pool of `threads` threads (None: rayon's default, all cores).
+/// Run with a rayon pool of `threads` threads (None: rayon's default, `RAYON_NUM_THREADS` or
+/// all cores).
 ///
 /// The step loop runs on the calling thread with rayon's global pool when that pool has (or can
 /// be given) the requested size, and inside a pool of its own only otherwise (a process that
-/// already ran with another thread count): with the loop on one of the pool's own threads,
-/// every parallel section waits for the other thread to wake up and steal, and the 1M bench
-/// step took 7 % longer (`step_bench` with and without `install`: 1.868 against 1.741 s/step,
-/// CPU utilisation 1.70 against 1.84 of 2; docs/performance.md). The results are the same
-/// either way (the loops' chunking does not depend on the pool).
+/// already ran with another thread count). From the calling thread, a model of 1M particles
+/// steps 9 % faster than with the loop on one of the pool's threads (`step_bench` with and
+/// without `install`: 1.735-1.743 against 1.905-1.919 s/step; CPU utilisation 1.84 against
+/// 1.70 of 2), while models below [`INSTALL_BELOW`] particles step faster inside `install`, so
+/// their steps go to a second pool of the same size. The results are the same either way (the
+/// loops' chunking does not depend on the pool). In the fallback the progress callback runs on
+/// a pool thread (a Python caller's Ctrl-C then waits for the run).
 pub fn run_with_threads(
     case: &Case,
     dir: &Path,
@@ -426,19 +452,32 @@ pub fn run_with_threads(
     threads: Option<usize>,
     progress: &mut (dyn Progress + Send),
 ) -> Result<Summary, RunError> {
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        b = b.num_threads(n);
-    }
+    let n = threads.unwrap_or_else(default_threads);
     // build_global fails once the global pool exists (an earlier run, or any rayon call).
-    let fresh_global = b.build_global().is_ok();
-    if fresh_global || threads.is_none_or(|n| n == rayon::current_num_threads()) {
-        return run(case, dir, resume, progress);
+    let fresh_global = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global()
+        .is_ok();
+    if fresh_global || rayon::current_num_threads() == n {
+        let small = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| RunError::Thread(e.to_string()))?;
+        return run_on(case, dir, resume, progress, Some(&small));
     }
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        b = b.num_threads(n);
-    }
-    let pool = b.build().map_err(|e| RunError::Thread(e.to_string()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| RunError::Thread(e.to_string()))?;
     pool.install(|| run(case, dir, resume, progress))
+}
+
+/// Rayon's default thread count: `RAYON_NUM_THREADS` if set to a positive number, else the
+/// available parallelism.
+fn default_threads() -> usize {
+    std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
