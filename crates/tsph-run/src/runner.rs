@@ -167,7 +167,7 @@ pub fn run(
     resume: bool,
     progress: &mut dyn Progress,
 ) -> Result<Summary, RunError> {
-    run_on(case, dir, resume, progress, None)
+    run_on(case, dir, resume, progress, None, 0)
 }
 
 /// Models below this many particles step inside `install` of a pool (when [`run_with_threads`]
@@ -178,13 +178,15 @@ pub fn run(
 /// ways cross over was not looked into (docs/performance.md).
 const INSTALL_BELOW: usize = 200_000;
 
-/// [`run`], stepping models smaller than [`INSTALL_BELOW`] inside `small`'s `install`.
+/// [`run`], stepping models of fewer than `install_below` particles inside `pool`'s `install`
+/// (the rest of the loop, and larger models, on the calling thread's current pool).
 fn run_on(
     case: &Case,
     dir: &Path,
     resume: bool,
     progress: &mut dyn Progress,
-    small: Option<&rayon::ThreadPool>,
+    pool: Option<&rayon::ThreadPool>,
+    install_below: usize,
 ) -> Result<Summary, RunError> {
     let dir = RunDir::new(dir);
     std::fs::create_dir_all(&dir.root)?;
@@ -264,7 +266,7 @@ fn run_on(
         solver.refresh(&mut st.particles);
         // Land on the end time exactly.
         solver.dt_limit = end - st.time;
-        let stepped = match small.filter(|_| st.particles.len() < INSTALL_BELOW) {
+        let stepped = match pool.filter(|_| st.particles.len() < install_below) {
             Some(pool) => pool.install(|| solver.step(&mut st.particles)),
             None => solver.step(&mut st.particles),
         };
@@ -437,14 +439,14 @@ fn save_checkpoint(
 /// all cores).
 ///
 /// The step loop runs on the calling thread with rayon's global pool when that pool has (or can
-/// be given) the requested size, and inside a pool of its own only otherwise (a process that
-/// already ran with another thread count). From the calling thread, a model of 1M particles
+/// be given) the requested size. From the calling thread, a model of 1M particles
 /// steps 9 % faster than with the loop on one of the pool's threads (`step_bench` with and
 /// without `install`: 1.735-1.743 against 1.905-1.919 s/step; CPU utilisation 1.84 against
 /// 1.70 of 2), while models below [`INSTALL_BELOW`] particles step faster inside `install`, so
-/// their steps go to a second pool of the same size. The results are the same either way (the
-/// loops' chunking does not depend on the pool). In the fallback the progress callback runs on
-/// a pool thread (a Python caller's Ctrl-C then waits for the run).
+/// their steps go to a second pool of the same size; so do all steps when the global pool has
+/// another size (a process that already ran with another thread count). The loop itself, and
+/// with it the progress callback (a Python caller's Ctrl-C), always runs on the calling thread.
+/// The results are the same either way (the loops' chunking does not depend on the pool).
 pub fn run_with_threads(
     case: &Case,
     dir: &Path,
@@ -458,18 +460,18 @@ pub fn run_with_threads(
         .num_threads(n)
         .build_global()
         .is_ok();
-    if fresh_global || rayon::current_num_threads() == n {
-        let small = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| RunError::Thread(e.to_string()))?;
-        return run_on(case, dir, resume, progress, Some(&small));
-    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(n)
         .build()
         .map_err(|e| RunError::Thread(e.to_string()))?;
-    pool.install(|| run(case, dir, resume, progress))
+    // The global pool has another size: every step goes into the pool of the requested size
+    // (the loop's other parallel work, e.g. probes and outputs, then runs on the global pool).
+    let install_below = if fresh_global || rayon::current_num_threads() == n {
+        INSTALL_BELOW
+    } else {
+        usize::MAX
+    };
+    run_on(case, dir, resume, progress, Some(&pool), install_below)
 }
 
 /// Rayon's default thread count: `RAYON_NUM_THREADS` if set to a positive number, else the
