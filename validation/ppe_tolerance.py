@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from validation.common import CASES, RESULTS, read_csv, run_case, save_metrics
-from validation.spheric_test2 import PROBES, compare, load_experiment
+from validation.spheric_test2 import compare_probe, load_experiment
 from validation.still_water import CASES_RUN, analyse
 
 TOLERANCES = [1e-7, 1e-6, 3e-6, 1e-5, 3e-5]
@@ -67,17 +67,7 @@ def spheric(tol: float, exp: dict) -> dict:
     pr = read_csv(run_dir / "probes.csv")
     m = {"ppe_iterations_mean": iterations(run_dir), "probes": {}}
     for name in ("H2", "H4", "P1"):
-        col, thr, mode = PROBES[name]
-        m["probes"][name] = compare(
-            pr["time"],
-            pr[name],
-            exp["time"],
-            exp[col],
-            thr,
-            mode,
-            SPHERIC_END,
-            pressure=name.startswith("P"),
-        )
+        m["probes"][name] = compare_probe(pr, exp, name, SPHERIC_END)
     h2, h4, p1 = (m["probes"][k] for k in ("H2", "H4", "P1"))
     print(
         f"tol {tol:g} SPHERIC 2 dx={SPHERIC_DX}: PPE {m['ppe_iterations_mean']:.2f} it; H2 RMS "

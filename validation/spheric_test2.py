@@ -145,6 +145,15 @@ def compare(
     return out
 
 
+def compare_probe(pr: dict, exp: dict, name: str, t_max: float, spec=None) -> dict:
+    """``compare`` of the simulated probe column ``name`` of probes.csv (``pr``) with its data
+    column, threshold and mode (``spec``, default ``PROBES[name]``); P* probes are pressures."""
+    col, thr, mode = spec or PROBES[name]
+    return compare(
+        pr["time"], pr[name], exp["time"], exp[col], thr, mode, t_max, pressure=name[0] == "P"
+    )
+
+
 def _integral(y: np.ndarray, x: np.ndarray) -> float:
     """Trapezoidal integral (numpy >= 2 calls it trapezoid, 1.26 trapz)."""
     f = getattr(np, "trapezoid", None) or np.trapz
@@ -239,17 +248,9 @@ def main(quick: bool = False, lid: bool = False) -> dict:
         }
         print(f"SPHERIC 2 dx={dx} fluid outside the walls (max over snapshots): {m['leak']}")
         variants = {f"{n}_{r}": PROBES[n] for n in VARIANT_PROBES for r in VARIANT_READINGS}
-        for name, (col, thr, mode) in (PROBES | variants).items():
-            c = compare(
-                pr["time"],
-                pr[name],
-                exp["time"],
-                exp[col],
-                thr,
-                mode,
-                t_end,
-                pressure=name[0] == "P",
-            )
+        for name, spec in (PROBES | variants).items():
+            col, _, mode = spec
+            c = compare_probe(pr, exp, name, t_end, spec)
             c["data_column"] = col
             m["probes"][name] = c
             unit = "m" if name[0] == "H" else "Pa"
@@ -331,10 +332,7 @@ def dt_study() -> dict:
         st = read_csv(run_dir / "steps.csv")
         m = {"dt_median": float(np.median(st["dt"])), "probes": {}}
         for name in ("P1", "P3"):
-            col, thr, mode = PROBES[name]
-            c = compare(
-                pr["time"], pr[name], exp["time"], exp[col], thr, mode, DT_STUDY_END, pressure=True
-            )
+            c = compare_probe(pr, exp, name, DT_STUDY_END)
             m["probes"][name] = c
             print(
                 f"SPHERIC 2 dt study {label} (median dt {m['dt_median']:.2e} s) {name}: peak "
