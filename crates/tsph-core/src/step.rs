@@ -248,7 +248,7 @@ pub const HIERARCHY_STEPS: u32 = 16;
 /// the 100k one over 40 steps 26 -> 6 builds, 4.1 -> 4.2 iterations, -3.5 %;
 /// cases/still_water_3d.toml 400 steps 71 -> 38 builds, the same iterations, -6 %;
 /// cases/spheric_test2.toml (36k particles, 1100 steps) 1083 -> 271 builds, 5.4 -> 5.9
-/// iterations, the same PPE time (a build there costs about one iteration).
+/// iterations, PPE 31.5 -> 31.8 s (a build there costs about one iteration).
 pub const HIERARCHY_PENALTY: usize = 2;
 
 /// A multigrid hierarchy kept between steps, with what decides its rebuild. Part of a run's
@@ -282,7 +282,8 @@ impl KeptHierarchy {
 ///
 /// The multigrid hierarchy in `kept` is reused while it is fresh enough
 /// ([`HIERARCHY_STEPS`], [`HIERARCHY_PENALTY`]) and built when `kept` is empty (the first
-/// step; a resumed run gets the kept hierarchy from its checkpoint). A multigrid solve that does not converge is continued with Jacobi from where it
+/// step; a resumed run gets the kept hierarchy from its checkpoint). A multigrid solve that
+/// does not converge is continued with Jacobi from where it
 /// stopped (from zero if it produced non-finite values), so a configuration the aggregation
 /// handles badly costs iterations instead of a failed step; the reported iterations are the
 /// sum, and the hierarchy is dropped, so the next step builds a fresh one. Also returns whether
