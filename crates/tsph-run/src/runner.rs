@@ -167,7 +167,7 @@ pub fn run(
     resume: bool,
     progress: &mut dyn Progress,
 ) -> Result<Summary, RunError> {
-    run_on(case, dir, resume, progress, None, 0)
+    run_on(case, dir, resume, progress, None)
 }
 
 /// Models below this many particles step inside `install` of a pool (when [`run_with_threads`]
@@ -178,15 +178,15 @@ pub fn run(
 /// ways cross over was not looked into (docs/performance.md).
 const INSTALL_BELOW: usize = 200_000;
 
-/// [`run`], stepping models of fewer than `install_below` particles inside `pool`'s `install`
-/// (the rest of the loop, and larger models, on the calling thread's current pool).
+/// [`run`]; with `step_pool = Some((pool, below))` the steps of a model of fewer than `below`
+/// particles run inside `pool`'s `install` (the rest of the loop, and larger models, on the
+/// calling thread's current pool).
 fn run_on(
     case: &Case,
     dir: &Path,
     resume: bool,
     progress: &mut dyn Progress,
-    pool: Option<&rayon::ThreadPool>,
-    install_below: usize,
+    step_pool: Option<(&rayon::ThreadPool, usize)>,
 ) -> Result<Summary, RunError> {
     let dir = RunDir::new(dir);
     std::fs::create_dir_all(&dir.root)?;
@@ -266,8 +266,8 @@ fn run_on(
         solver.refresh(&mut st.particles);
         // Land on the end time exactly.
         solver.dt_limit = end - st.time;
-        let stepped = match pool.filter(|_| st.particles.len() < install_below) {
-            Some(pool) => pool.install(|| solver.step(&mut st.particles)),
+        let stepped = match step_pool.filter(|&(_, below)| st.particles.len() < below) {
+            Some((pool, _)) => pool.install(|| solver.step(&mut st.particles)),
             None => solver.step(&mut st.particles),
         };
         let stats = match stepped {
@@ -471,7 +471,7 @@ pub fn run_with_threads(
     } else {
         usize::MAX
     };
-    run_on(case, dir, resume, progress, Some(&pool), install_below)
+    run_on(case, dir, resume, progress, Some((&pool, install_below)))
 }
 
 /// Rayon's default thread count: `RAYON_NUM_THREADS` if set to a positive number, else the
