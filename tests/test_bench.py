@@ -1,4 +1,5 @@
-"""``tsunamisph bench`` on a tiny 3D dam break: one JSON line with positive, consistent figures."""
+"""``tsunamisph bench`` on a tiny 3D dam break: one JSON line with positive, consistent figures,
+the same record in the ``--json`` file."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import sys
 
 import pytest
 
-from tsunamisph.bench import estimate_particles, parse_size, spacing_for
+from tsunamisph.bench import estimate_particles, parse_size, spacing_for, write_records
 
 KEYS = {
     "particles",
@@ -36,13 +37,28 @@ def test_spacing_matches_count() -> None:
         assert abs(got - n) < 0.05 * n
 
 
-def test_bench_tiny_case() -> None:
+def test_write_records_is_one_json_line_per_record(tmp_path) -> None:
+    path = tmp_path / "new" / "b.jsonl"
+    write_records([{"a": 1}, {"a": 2.5, "b": [1, 2]}], path)
+    assert [json.loads(x) for x in path.read_text().splitlines()] == [
+        {"a": 1},
+        {"a": 2.5, "b": [1, 2]},
+    ]
+    write_records([{"c": 3}], path)
+    assert path.read_text() == '{"c": 3}\n'
+
+
+def test_bench_tiny_case(tmp_path) -> None:
+    out = tmp_path / "bench" / "2k.jsonl"
     cmd = [sys.executable, "-m", "tsunamisph", "bench", "--sizes", "2k", "--steps", "3"]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    done = subprocess.run([*cmd, "--json", str(out)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     lines = [line for line in done.stdout.splitlines() if line.strip()]
     assert len(lines) == 1
     rec = json.loads(lines[0])
+    assert [json.loads(x) for x in out.read_text().splitlines()] == [rec]
+    assert (rec["size"], rec["steps"], rec["warmup"]) == ("2k", 3, 3)
+    assert len(rec["solver_build"]["sha256"]) == 16
     assert rec.keys() >= KEYS
     assert rec["particles"] > rec["n_fluid"] > 0
     assert rec["particles"] == rec["n_fluid"] + rec["n_wall"]

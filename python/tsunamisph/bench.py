@@ -3,13 +3,17 @@
 Each size is a water column (0.4 x 0.5 x 0.4 m) in a 1.0 x 0.5 x 0.5 m open-top box tank; only
 the spacing changes with the size. A case runs ``warmup`` steps, the ``steps`` timed steps and
 one last step (which also writes the final snapshot and checkpoint, so it is not timed), in a
-fresh process so that its peak RSS is its own. One JSON object per case goes to stdout.
+fresh process so that its peak RSS is its own. One JSON object per case goes to stdout, and with
+``--json FILE`` also into FILE (JSON lines; the records of docs/performance/solver.md are kept in
+validation/results/bench/ and turned into its tables by ``python -m validation.report
+performance --write``). A record carries the options that made it and the solver build.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import json
 import math
 import os
@@ -205,16 +209,43 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=int, default=20, help="timed steps per case (default: 20)")
     p.add_argument("--warmup", type=int, default=3, help="untimed steps first (default: 3)")
     p.add_argument("--threads", type=int, default=2, help="worker threads (default: 2)")
+    p.add_argument(
+        "--json",
+        type=Path,
+        metavar="FILE",
+        help="also write the records to FILE, one JSON line per case (FILE is replaced)",
+    )
     p.set_defaults(func=main)
+
+
+def solver_build() -> dict[str, str]:
+    """The Rust extension that runs the cases: file name and the first 16 hex digits of its
+    sha256 (the same figure as validation/common.py ``solver_build``)."""
+    import tsunamisph._core as core
+
+    so = Path(core.__file__)
+    return {"file": so.name, "sha256": hashlib.sha256(so.read_bytes()).hexdigest()[:16]}
+
+
+def write_records(records: list[dict], path: Path) -> None:
+    """Write ``records`` to ``path`` as JSON lines (the parent folder is created)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
 
 
 def main(args: argparse.Namespace) -> int:
     sizes = [(s.strip(), parse_size(s)) for s in args.sizes.split(",") if s.strip()]
     if args.steps < 1 or args.warmup < 1 or args.threads < 1:
         raise InputError("--steps, --warmup and --threads must be at least 1")
+    options = {"steps": args.steps, "warmup": args.warmup}
+    build = solver_build()
+    records = []
     for label, n in sizes:
         with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
             job = pool.submit(run_one, label, n, args.warmup, args.steps, args.threads)
-            record = job.result()
+            record = {"size": label, **options, **job.result(), "solver_build": build}
+        records.append(record)
         print(json.dumps(record), flush=True)
+        if args.json:
+            write_records(records, args.json)
     return 0
