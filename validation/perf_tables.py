@@ -1,0 +1,110 @@
+"""Markdown tables of docs/performance/*.md: the bench records and the SPHERIC time to solution.
+
+The bench records are the JSON lines of ``tsunamisph bench --json FILE`` (one record per case,
+python/tsunamisph/bench.py ``make_record``), kept in validation/results/bench/*.jsonl; the time to
+solution comes from the SPHERIC check's validation/results/spheric_test2/metrics.json. The
+sections that use these renderers are listed in validation/report.py (``SECTIONS``).
+"""
+
+from __future__ import annotations
+
+#: Published throughput of other SPH codes (the figures quoted by the project's performance
+#: target): code, method, particles, M particle-steps/s, time step (s), particle x simulated s
+#: per wall s. The reference machines are not known.
+REFERENCE_CODES = [
+    ("DualSPHysics (CPU)", "WCSPH", "459 k", "0.39", "~6e-5", "23"),
+    ("SPlisHSPlasH", "DFSPH", "118 k", "0.55", "~1.9e-3", "1,045"),
+    ("SPlisHSPlasH", "IISPH", "", "0.26", "", ""),
+]
+
+
+def bench_command(r: dict) -> str:
+    """The ``tsunamisph bench`` options that made record ``r``."""
+    size = r.get("size") or f"{r['particles']}"
+    steps = r["steps"] if "steps" in r else r["steps_timed"]
+    cmd = f"--sizes {size} --steps {steps}"
+    if "warmup" in r and r["warmup"] != 3:
+        cmd += f" --warmup {r['warmup']}"
+    if r.get("threads", 2) != 2:
+        cmd += f" --threads {r['threads']}"
+    return cmd
+
+
+def _build(r: dict) -> str:
+    b = r.get("solver_build")
+    return b["sha256"] if b else "not recorded"
+
+
+def _order(records: list[dict]) -> list[dict]:
+    """Largest case first; records of one size in the order of their files."""
+    return sorted(records, key=lambda r: -r["particles"])
+
+
+def bench(records: list[dict]) -> str:
+    rows = [
+        "| `tsunamisph bench` | particles | s / step | particle-steps / s | per CPU second | "
+        "CPU use / threads | PPE it | dt (s) | peak RSS / particle | load average before / "
+        "after | solver build |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in _order(records):
+        la = r.get("load_average", [float("nan")] * 2)
+        rows.append(
+            f"| `{bench_command(r)}` | {r['particles']:,} | {r['seconds_per_step']:.3f} | "
+            f"{r['particle_steps_per_second'] / 1e6:.3f} M | "
+            f"{r['particle_steps_per_cpu_second'] / 1e6:.3f} M | "
+            f"{r['cpu_utilisation']:.2f} / {r['threads']} | {r['ppe_iterations_mean']:.1f} | "
+            f"{r['dt_seconds']:.2e} | {r['bytes_per_particle']:,.0f} B | {la[0]:.1f} / "
+            f"{la[1]:.1f} | {_build(r)} |"
+        )
+    return "\n".join(rows)
+
+
+PHASES = ("neighbours", "operators", "assembly", "ppe")
+
+
+def bench_split(records: list[dict]) -> str:
+    rows = [
+        "| `tsunamisph bench` | neighbours | operators | assembly | PPE |",
+        "|---|---|---|---|---|",
+    ]
+    for r in _order(records):
+        sec, share = r["phase_seconds_per_step"], r["time_split"]
+        cells = " | ".join(f"{sec[k]:.3f} s ({100 * share[k]:.0f} %)" for k in PHASES)
+        rows.append(f"| `{bench_command(r)}` | {cells} |")
+    return "\n".join(rows)
+
+
+def reference_comparison(records: list[dict]) -> str:
+    rows = [
+        "| code | method | particles | M particle-steps / s | dt (s) | particle x simulated s "
+        "/ wall s |",
+        "|---|---|---|---|---|---|",
+    ]
+    rows += [f"| {' | '.join(c)} |" for c in REFERENCE_CODES]
+    for r in _order(records):
+        psps, dt = r["particle_steps_per_second"], r["dt_seconds"]
+        rows.append(
+            f"| tsunamisph (`{bench_command(r)}`) | stabilized ISPH, multigrid PPE | "
+            f"{r['particles'] / 1e3:.0f} k | {psps / 1e6:.3f} | {dt:.1e} | {psps * dt:,.0f} |"
+        )
+    return "\n".join(rows)
+
+
+def spheric_time(m: dict) -> str:
+    rows = [
+        "| dx (m) | particles (fluid + wall) | simulated (s) | steps | wall clock (s) | wall s "
+        "per simulated s | particle-steps / s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in m.values():
+        if not (isinstance(r, dict) and "probes" in r):
+            continue
+        n = r.get("n_fluid_start", r["n_fluid"]) + r["n_wall"]
+        wall, t = r["wall_clock_s"], r["t_reached"]
+        rows.append(
+            f"| {r['dx']} | {n:,} ({r.get('n_fluid_start', r['n_fluid']):,} + {r['n_wall']:,}) | "
+            f"{t:.2f} | {r['steps']} | {wall:.1f} | {wall / t:.1f} | "
+            f"{n * r['steps'] / wall / 1e6:.2f} M |"
+        )
+    return "\n".join(rows)
