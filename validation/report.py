@@ -496,7 +496,9 @@ def end_marker(name: str) -> str:
     return f"<!-- end generated: {name} -->"
 
 
-MARKER = re.compile(r"<!-- (begin|end) generated: (?:python -m validation\.report )?(\w+)")
+MARKER = re.compile(
+    r"<!-- (begin|end) generated: (?:python -m validation\.report )?(\w+)(?: --write)? -->"
+)
 
 
 def _provenance(section: Section, data: Any) -> str:

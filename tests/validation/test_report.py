@@ -1,0 +1,156 @@
+"""The generated tables of the docs (validation/report.py): every block of the committed pages is
+what the generator makes from the committed result files, or says that it is not generated yet;
+and the generator rewrites only the text between a block's markers."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+from validation import perf_tables, report  # noqa: E402
+
+PAGES = sorted((REPO / "docs").rglob("*.md"))
+
+
+@pytest.mark.parametrize("name", sorted(report.SECTIONS))
+def test_committed_block_matches_its_result_files(name):
+    assert report.check(name) is None
+
+
+def test_every_block_in_the_docs_is_a_known_section_opened_and_closed_once():
+    seen = []
+    for page in PAGES:
+        text = page.read_text()
+        for m in report.MARKER.finditer(text):
+            kind, name = m.groups()
+            assert name in report.SECTIONS, f"{page}: unknown block {name!r}"
+            assert report.SECTIONS[name].page == str(page.relative_to(REPO)), (page, name)
+            if kind == "begin":
+                seen.append(name)
+                assert report.read_block(text, name) is not None, (page, name)
+    assert sorted(seen) == sorted(report.SECTIONS)
+
+
+STILL = {
+    "dx": 0.02,
+    "steps": 3885,
+    "p_floor_error_pct": -0.1234,
+    "p_floor_std": 0.52,
+    "level_error": -0.0003,
+    "disp_mean_dx": 0.002,
+    "disp_max_dx": 0.031,
+    "volume_drift_final": -3e-5,
+    "volume_drift_maxabs": 3.7e-4,
+    "u_max_settled_mean": 0.0011,
+    "u_max_settled_max": 0.0014,
+    "speed_surface_max_last": 0.0012,
+    "speed_interior_max_last": 0.0004,
+}
+
+
+@pytest.fixture
+def fake_repo(tmp_path, monkeypatch):
+    """A repository with one page holding the still_water block between other text."""
+    monkeypatch.setattr(report, "REPO", tmp_path)
+    page = tmp_path / report.SECTIONS["still_water"].page
+    page.parent.mkdir(parents=True)
+    page.write_text(
+        "# Title\n\nbefore\n\n"
+        f"{report.begin_marker('still_water')}\n\n{report.NOT_GENERATED}: old table\n\n"
+        f"{report.end_marker('still_water')}\n\nafter\n"
+    )
+    return tmp_path, page
+
+
+def _write_metrics(root: Path, metrics: dict) -> Path:
+    path = root / "validation/results/still_water/metrics.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(metrics))
+    return path
+
+
+def test_write_rewrites_only_the_block_and_check_sees_stale_tables(fake_repo):
+    root, page = fake_repo
+    assert report.check("still_water") is None  # no metrics, and the block says so
+    assert report.write("still_water").startswith("kept")
+    assert "old table" in page.read_text()
+
+    metrics = {"still_water_2d": STILL, "solver_build": {"file": "x.so", "sha256": "ab" * 8}}
+    path = _write_metrics(root, metrics)
+    assert "differs" in report.check("still_water")
+    assert report.write("still_water").startswith("wrote")
+    text = page.read_text()
+    assert text.startswith("# Title\n\nbefore\n\n") and text.endswith("\n\nafter\n")
+    body = report.read_block(text, "still_water")
+    assert body.startswith("Generated from validation/results/still_water/metrics.json")
+    assert "sha256 abababababababab" in body
+    assert "| still_water_2d | 0.02 | 3885 | -0.12 % | 0.5 |" in body
+    assert "old table" not in text
+    assert report.check("still_water") is None
+    assert report.write("still_water").startswith("same")
+
+    still2 = dict(STILL, p_floor_error_pct=1.5)
+    path.write_text(json.dumps({"still_water_2d": still2}))
+    assert "differs" in report.check("still_water")
+    assert report.main(["still_water", "--check"]) == 1
+    assert report.main(["still_water", "--write"]) == 0
+    assert "| +1.50 % |" in page.read_text()
+    assert report.main(["still_water", "--check"]) == 0
+
+
+def test_a_block_without_metrics_must_say_it_is_not_generated(fake_repo):
+    _, page = fake_repo
+    page.write_text(page.read_text().replace(report.NOT_GENERATED, "A table"))
+    assert "does not say" in report.check("still_water")
+
+
+def test_replace_block_refuses_a_page_without_the_markers():
+    with pytest.raises(ValueError):
+        report.replace_block("no markers here", "still_water", "x")
+
+
+def test_group_names_expand_to_sections():
+    assert report._names(["violent"]) == ["violent_2d", "spheric_test2_acceptance", "demo_long"]
+    assert set(report._names(["validation", "performance"])) == set(report.SECTIONS)
+    with pytest.raises(SystemExit):
+        report._names(["no_such_section"])
+
+
+def _record(particles: int, size: str, psps: float, dt: float) -> dict:
+    split = {"neighbours": 0.1, "operators": 0.3, "assembly": 0.05, "ppe": 0.55}
+    return {
+        "size": size,
+        "steps": 5,
+        "warmup": 2,
+        "threads": 2,
+        "particles": particles,
+        "seconds_per_step": particles / psps,
+        "particle_steps_per_second": psps,
+        "particle_steps_per_cpu_second": psps / 1.8,
+        "cpu_utilisation": 1.8,
+        "ppe_iterations_mean": 4.6,
+        "dt_seconds": dt,
+        "bytes_per_particle": 917.4,
+        "load_average": [1.0, 1.5],
+        "time_split": split,
+        "phase_seconds_per_step": {k: v * particles / psps for k, v in split.items()},
+        "solver_build": {"file": "x.so", "sha256": "cd" * 8},
+    }
+
+
+def test_bench_tables_from_records():
+    recs = [_record(101_029, "100k", 7.2e5, 9.6e-4), _record(986_462, "1M", 4.74e5, 6.0e-4)]
+    table = perf_tables.bench(recs).splitlines()
+    assert table[2].startswith("| `--sizes 1M --steps 5 --warmup 2` | 986,462 | 2.081 | 0.474 M")
+    assert table[3].startswith("| `--sizes 100k --steps 5 --warmup 2` | 101,029 |")
+    comparison = perf_tables.reference_comparison(recs)
+    assert f"| 0.474 | 6.0e-04 | {4.74e5 * 6.0e-4:,.0f} |" in comparison
+    split = perf_tables.bench_split(recs)
+    assert f"| {0.55 * 986_462 / 4.74e5:.3f} s (55 %) |" in split
