@@ -3,7 +3,7 @@
     PYTHONPATH=python python scripts/bench_prepare.py [--size 600] [--spacing 1.0]
 
 A synthetic town (a wavy 1 m DEM written as a GeoTIFF, a grid of 144 box buildings, a 4 m water
-block) of ``size`` x ``size`` metres; the figures go to docs/performance.md ("## prepare").
+block) of ``size`` x ``size`` metres; the figures go to docs/performance/prepare.md.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ copies in validation/results/ppe_tolerance/):
 and the mean BiCGSTAB iterations per step of each run (steps.csv); then the 2D tank alone at
 SPREAD_TOLERANCES, tolerances near 1e-6 and above it, which show how far the 2D metrics scatter
 between runs that differ only a little (the chaos of a long noisy run). Metrics go to
-validation/results/ppe_tolerance/metrics.json; docs/validation.md quotes them. The question it
+validation/results/ppe_tolerance/metrics.json (docs/validation/ppe-tolerance.md). The question it
 answers: is the solver error of a tolerance small against the discretisation error, i.e. do the
 metrics move less between tolerances than between the two spacings of the main checks, and do
 they move systematically or only as much as a rounding-level perturbation moves a chaotic run.

@@ -44,8 +44,8 @@ arrival_exp + 0.2 s] of each sensor:
   same centred running time mean p_T(x) = (1/T) int_{x-T/2}^{x+T/2} p dt is applied to both
   (validation/signals.py); the peak is the largest p_T(x) for x in W (on a grid of T/20). For
   the experiment the 1 ms mean is almost its raw sample peak (P1 11.08 against 11.24 kPa), the
-  10 ms mean 10.10 kPa; the older ``peak10_*`` (10-sample box of the simulation sampled at the
-  experiment's times) is kept for the earlier tables;
+  10 ms mean 10.10 kPa; ``peak10_*`` (a 10-sample box of the simulation sampled at the
+  experiment's times) is the figure of the 0-2 s comparison table;
 - the impact impulse int_W p dt (``impulse_*``);
 - acceptance: each simulated peak within +-30 % of the experiment's same filtered peak, the
   impulse within +-20 % (``ACCEPT``), printed PASS / FAIL per item and stored under
@@ -61,8 +61,8 @@ simulated and, as the floor of what a sensor sees, the experiment's own figure.
 The level probes H1..H4 read ``column`` (the case default: the top of the water standing on the
 floor, DualSPHysics' gauge rule). For H1..H3 the run also records the two other readings of the
 same lines as extra probes ``<name>_wetted`` (floor + wetted length, as a wire gauge) and
-``<name>_highest`` (the highest water, spray and the jet from the box included: the reading of
-every level probe before 2026-12-14), compared with the same data column.
+``<name>_highest`` (the highest water, spray and the jet from the box included), compared with
+the same data column (why ``column``: docs/validation/spheric-test2.md, "Decisions").
 """
 
 from __future__ import annotations
@@ -87,8 +87,8 @@ from validation.common import (
 
 SPACINGS = [0.04, 0.055]
 #: Closed roof (z_max a wall at z = 1 m): ``python -m validation.spheric_test2 --lid`` (results in
-#: validation/results/spheric_test2_lid/, plot spheric_test2_lid.png). Before 55da4dc the walls
-#: leaked 16-18 % of the water in 2 s with it (docs/validation.md).
+#: validation/results/spheric_test2_lid/, plot spheric_test2_lid.png): with nothing leaving
+#: through the roof, whether the walls hold (docs/validation/spheric-test2.md).
 LID = {"tank": {"walls": ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"]}}
 #: The tank and the box obstacle of the case (m), for the leak diagnosis of the snapshots.
 TANK = (np.array([0.0, 0.0, 0.0]), np.array([3.22, 1.0, 1.0]))

@@ -10,9 +10,9 @@ and falls back. Asserted, with the definitions of validation/violent_2d.py (``an
 - u_max after the first impact < 4 sqrt(g H) (6.8 m/s; the front runs at about 2 sqrt(g H)).
 
 Expected to fail on the solver of issue 14 (at this spacing u_max passes 4 sqrt(g H) from
-t sqrt(g/H) = 6.3 and the run stops at 8.9 as "time step collapsed"; docs/validation.md), so it
-is marked xfail (not strict): the default suite passes, and the test reports XPASS once the solver
-holds; then the mark goes. About 25 s on 2 cores.
+t sqrt(g/H) = 6.3 and the run stops at 8.9 as "time step collapsed";
+docs/validation/violent-flows.md), so it is marked xfail (not strict): the default suite passes,
+and the test reports XPASS once the solver holds; then the mark goes. About 25 s on 2 cores.
 """
 
 from __future__ import annotations

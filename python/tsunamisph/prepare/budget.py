@@ -4,9 +4,9 @@ refused with the spacing that would fit, instead of a MemoryError deep in the te
 
 Estimate: the terrain grid (its nodes, float64, a few arrays of that size while it is resampled)
 and the wall particles of the ground alone (region area / spacing^2 x boundary layers), at the
-run's ~1.2 KiB per particle (docs/performance.md: 0.96 KiB at 1M, 1.2 KiB at 100k with the
-interpreter). Water, building walls and roofs come on top, so the estimate is a lower bound:
-what it refuses cannot fit.
+run's ~1.2 KiB per particle (the bench's peak memory per particle with the interpreter,
+docs/performance/solver.md). Water, building walls and roofs come on top, so the estimate is a
+lower bound: what it refuses cannot fit.
 """
 
 from __future__ import annotations
