@@ -17,6 +17,7 @@ pub mod particles;
 pub mod penetration;
 pub mod ppe;
 pub mod probes;
+pub mod projection;
 pub mod reduce;
 pub mod shifting;
 pub mod step;

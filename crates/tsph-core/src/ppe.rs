@@ -65,6 +65,29 @@ pub struct PpeInputs<'a> {
     pub surface_pressure: Vec<f64>,
 }
 
+/// No tension: p_i = max(p_i, 0) after the solve, for every row (docs/architecture.md,
+/// "Violent flows"). Water at atmospheric pressure holds no gauge tension to speak of; where the
+/// PPE asks for one (a jet leaving the bulk, a splash separating, a row whose support is half
+/// empty without being flagged free surface), the fluid separates, as at the free surface
+/// (p = 0 there too), instead of being pulled back. Negative pressures are what made gradient B
+/// pair particles (the tensile instability) and, with the corrected gradient, gave single rows
+/// of -30 ... -90 kPa in a 0.3 m tank after the run-up fell back; without them the closed-tank
+/// dam breaks run to t sqrt(g/H) = 25. The same rule is common in MPS and ISPH codes
+/// (Koshizuka & Oka 1996; Gotoh & Khayyer 2016). Fluid rows only: a wall particle's value is
+/// the ghost of the Neumann condition, p_v + rho0 g . (x_d - x_v), which is below zero where
+/// the wall particle lies above its marker near the water line; clamping those moved still
+/// water (mean displacement 0.30 dx in 2 s, the test limit is 0.05 dx).
+pub fn without_tension(p: &mut [f64], parts: &Particles) {
+    p.par_iter_mut()
+        .zip(parts.kind.par_iter())
+        .with_min_len(4096)
+        .for_each(|(v, k)| {
+            if k.moves() {
+                *v = v.max(0.0);
+            }
+        });
+}
+
 /// Dirichlet values p_s of the free-surface rows: the pressure half a spacing below the water
 /// surface, carried along the previous step's pressure gradient at the particle,
 ///

@@ -7,16 +7,18 @@
 //! 5. wall velocities mirrored from u* - dt g, plus dt g; <div u*>_i by gradient A;
 //! 6. stabilized PPE  <lap p>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i)/dt^2, with
 //!    p = (dx/2) |<grad p^n>| on the free surface (`ppe::surface_pressures`) and the
-//!    virtual-marker rows for walls, BiCGSTAB warm-started from p^n;
+//!    virtual-marker rows for walls, BiCGSTAB warm-started from p^n; then no tension on the
+//!    fluid rows, p = max(p, 0) (`ppe::without_tension`);
 //! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i with the corrected gradient
-//!    (Bonet & Lok 1999) on every fluid row, dry wall particles left out of it;
+//!    (Bonet & Lok 1999) on every fluid row, dry wall particles left out of it, blended with
+//!    gradient B where the corrected one alone would add kinetic energy (projection.rs);
 //! 8. no-penetration safeguard next to walls (penetration.rs);
 //!    x^{n+1}_i = x^n_i + dt u^{n+1}_i + dr_i (dr: particle shifting, shifting.rs); a particle
 //!    that still ended up inside a wall cell is put back (penetration.rs).
 //!
-//! Violent flows (docs/architecture.md, "Violent flows"): the shifting of step 8 keeps the
-//! particles ordered (none in the free-surface zone, [`surface_zone`]); a step whose time step
-//! has collapsed is refused (`diagnostics::check_time_step`).
+//! Violent flows (docs/architecture.md, "Violent flows"): no tension, the energy-stable
+//! corrector and the shifting of step 8 (none in the free-surface zone, [`surface_zone`]); a
+//! step whose time step has collapsed is refused (`diagnostics::check_time_step`).
 //!
 //! Inflow buffer particles ([`Kind::Inflow`]) are the one prescribed-velocity hook: they take
 //! part as fluid in the neighbour lists, the divergence and the PPE (fluid rows, rho = rho0), but
@@ -26,37 +28,13 @@
 //! [`update_density_and_surface`]), because the density test would also flag the upstream end
 //! of the buffer, where the support is cut by the end of the buffer and not by air.
 //!
-//! Still water (docs/validation.md, "Still water: the causes and the fix"): three choices here
-//! and one in `boundary.rs` (the hydrostatic marker pressure) make a tank at rest a discrete
-//! equilibrium that stays at rest; the free-surface value of step 6 puts its pressure on
-//! rho0 g (H - z) instead of rho0 g (H - dx/2 - z).
-//!
-//! - Step 5: with u^n = 0 the predictor gives u* = dt g everywhere. Mirroring that at a floor
-//!   (no-slip: u_d = -u_v) makes the wall particles move up against falling fluid, a
-//!   divergence source along the floor, while the Neumann condition of the wall rows,
-//!   p_d = p_v + rho0 g . (x_d - x_v), already holds the water up: the floor was counted twice
-//!   (first step of the 2D tank: +1800 ... +2400 Pa, about 40 % of rho0 g H, above hydrostatic;
-//!   the water accelerated upwards at 5.5 m/s^2 and settled lifted off the floor). Mirroring
-//!   only u* - dt g (the velocity the wall has to reflect) and giving the walls dt g leaves the
-//!   gravity part to the pressure condition.
-//! - Step 7: gradient B, rho_i sum_j m_j (p_j/rho_j^2 + p_i/rho_i^2) grad W_ij, turns the
-//!   hydrostatic pressure itself (not only its gradient) into pair forces; on the square
-//!   lattice with the cubic spline at h = 1.3 dx that pre-stress is unstable to shear along
-//!   the lattice diagonals: slip bands start at the floor corners after 0.2-0.3 s and fill
-//!   the tank within a second (mean speed 25-30 mm/s, pairs of particles after 3 s), whatever
-//!   alpha (0 ... 1), nu (up to 1e-3 m^2/s), the PPE tolerance or the time step. The corrected
-//!   gradient depends only on pressure differences and is exact for a linear field on any
-//!   particle arrangement, so a hydrostatic field gives no lattice force. It is not
-//!   momentum-conserving pair by pair, and without gradient B's repulsion the particles keep
-//!   no order by themselves: violent flows compressed more (SPHERIC test 2 volume -3.2 %
-//!   instead of -0.9 % at alpha = 0.01), which the default alpha = 0.05 corrects
-//!   (`SolverParams::DEFAULT_ALPHA`). Rows whose B_i is near-singular keep gradient B. This
-//!   departs from the reference method's gradient B (method.md); docs/architecture.md says
-//!   why.
-//! - Step 7: wall particles with a dry marker have p = 0 (Dirichlet), not a pressure of the
-//!   fluid's field; in a least-squares-type fit next to the free surface (wall particles
-//!   above the water line beside the top rows) they pulled the surface-wall corner apart
-//!   (corner speeds 0.07 -> 0.67 m/s within 3 s). They are left out of the fit.
+//! Still water (docs/validation/still-water.md, "Decisions"): the walls mirror u* - dt g and
+//! take dt g (step 5), so that the floor holds the water through the Neumann condition of its
+//! rows only and is not counted twice; the corrector uses the corrected gradient, which is exact
+//! for a linear pressure on any arrangement, because gradient B turns the hydrostatic pressure
+//! into a pre-stress under which the square lattice slips along its diagonals (it stays only as
+//! the energy-stable fallback of step 7); wall particles with a dry marker are left out of the
+//! fit (they pulled the surface-wall corner apart).
 //!
 //! The time step for step n is chosen from the state at t^n (CFL, viscous and force limits) or
 //! fixed. Anything that varies (more boundary types, inflow, multi-rank halos) plugs in around
@@ -89,12 +67,20 @@ pub struct StepStats {
     pub volume_error: f64,
     /// Wall seconds spent in each phase.
     pub timing: PhaseTiming,
+    /// Share theta of the corrected gradient in the corrector (1: all of it; the rest is
+    /// gradient B so that the corrector adds no kinetic energy, projection.rs).
+    #[serde(default = "one")]
+    pub corrected_share: f64,
     /// Whether this step built a multigrid hierarchy (false: it reused the kept one).
     #[serde(default)]
     pub ppe_hierarchy_built: bool,
     /// The same wall time, finer (for benchmarks; not written to the run's outputs).
     #[serde(skip)]
     pub detail: StepDetail,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Wall seconds of the sub-phases of one step ([`Solver::step`]); `refresh` is the neighbour
@@ -618,12 +604,20 @@ impl Solver {
         let t_asm = t0.elapsed().as_secs_f64();
         let (stats, hierarchy_built) = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
         let t_ppe = t0.elapsed().as_secs_f64();
+        crate::ppe::without_tension(&mut p, parts);
         let lap_coeffs = sys.into_buffer();
 
         // 7. Corrector with the corrected gradient on every fluid row (the wall pressures of the
         // solve as neighbour values, dry wall particles left out; see the module doc).
         // u* becomes u^{n+1} in place.
-        let grad_p = ctx.corrected_gradients(&lap_coeffs, &p, two_d, |j| !dry[j]);
+        let (grad_p, theta) = crate::projection::corrector_gradient(
+            parts,
+            &u_star,
+            ctx.corrected_gradients(&lap_coeffs, &p, two_d, |j| !dry[j]),
+            || ctx.gradient_b(&lap_coeffs, &p),
+            dt,
+            prm.rho0,
+        );
         drop(dry);
         self.lap_buffer = lap_coeffs;
         let mut new_vel = u_star;
@@ -691,6 +685,7 @@ impl Solver {
             n_surface: parts.surface.iter().filter(|&&s| s).count(),
             u_max,
             volume_error: fluid_volume_error(parts, rho0),
+            corrected_share: theta,
             ppe_hierarchy_built: hierarchy_built,
             timing: PhaseTiming {
                 neighbours: t_nb + t_nb2,

@@ -156,6 +156,7 @@ pub fn steps_columns() -> Vec<String> {
         "n_surface",
         "u_max",
         "volume_drift",
+        "corrected_share",
     ]
     .iter()
     .chain(budget::COLUMNS.iter())
@@ -356,6 +357,7 @@ fn run_on(
             stats.n_surface as f64,
             stats.u_max,
             stats.volume_error,
+            stats.corrected_share,
         ];
         row.extend(budget.row());
         st.steps.push_row(row);
