@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One-shot set-up on a fresh Debian machine with Python 3.11 and Rust:
-# system libraries (apt), a virtual environment in .venv, the Python package with its
-# Rust extension (maturin, release build) and all optional extras.
+# system libraries (apt), a virtual environment in .venv, the Python package with its Rust
+# extension (maturin, release build), its dependencies and the test tools (the dev extra).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,6 +20,7 @@ fi
 
 command -v cargo >/dev/null || { echo "setup: cargo not found: install Rust (rustup) first" >&2; exit 1; }
 
+
 PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"
@@ -29,8 +30,8 @@ fi
 # Reinstall only when the sources changed since the last install.
 stamp=.venv/.tsunamisph-installed
 if [ ! -f "$stamp" ] || [ -n "$(find pyproject.toml Cargo.toml crates -newer "$stamp" -type f 2>/dev/null | head -1)" ]; then
-  echo "setup: installing tsunamisph (Rust extension in release mode) and its extras"
-  .venv/bin/pip install -q -e ".[gis,render,dev]"
+  echo "setup: installing tsunamisph (Rust extension in release mode), its dependencies and the test tools"
+  .venv/bin/pip install -q -e ".[dev]"
   touch "$stamp"
 fi
 echo "setup: ready (.venv/bin/tsunamisph)"

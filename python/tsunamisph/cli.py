@@ -11,9 +11,9 @@ import importlib
 import sys
 
 from rich.console import Console
-from rich.markup import escape
 
 from tsunamisph.errors import InputError
+from tsunamisph.messages import missing_module_message, say
 
 # (sub-command, module that provides ``add_parser(subparsers)`` and ``main(args) -> int``)
 COMMANDS: list[tuple[str, str]] = [
@@ -27,11 +27,28 @@ COMMANDS: list[tuple[str, str]] = [
 ]
 
 
+def version_text() -> str:
+    """``tsunamisph X.Y.Z`` from the installed package's metadata, with the Rust core's."""
+    from importlib import metadata
+
+    try:
+        version = metadata.version("tsunamisph")
+    except metadata.PackageNotFoundError:
+        from tsunamisph import __version__ as version
+    try:
+        from tsunamisph import _core
+    except ImportError:
+        return f"tsunamisph {version} (Rust core tsunamisph._core: not built)"
+    core = getattr(_core, "__version__", None)
+    return f"tsunamisph {version}" + (f" (Rust core {core})" if core else "")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tsunamisph",
         description="3D tsunami run-up simulation of real towns (stabilized ISPH).",
     )
+    parser.add_argument("--version", action="version", version=version_text())
     sub = parser.add_subparsers(dest="command", required=True)
     for name, module_name in COMMANDS:
         try:
@@ -52,23 +69,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "_missing", None):
-        console.print(
-            f"[red]error:[/red] `tsunamisph {args.command}` needs the Python package "
-            f"'{args._missing}'; install it with: pip install -e '.[gis,render]'"
-        )
+        say(console, missing_module_message(args.command, args._missing), "error")
         return 2
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
-        console.print(f"[red]error:[/red] {escape(exc.format())}", highlight=False)
+        say(console, exc.format(), "error")
         return 2
     except ModuleNotFoundError as exc:
         if exc.name and exc.name.split(".")[0] == "tsunamisph":
             raise
-        console.print(
-            f"[red]error:[/red] `tsunamisph {args.command}` needs the Python package "
-            f"'{exc.name}'; install it with: pip install -e '.[gis,render]'"
-        )
+        say(console, missing_module_message(args.command, exc.name or "?"), "error")
         return 2
     except KeyboardInterrupt:
         console.print("[yellow]interrupted[/yellow]")

@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 from rich.console import Console
-from rich.markup import escape
 
 from tsunamisph.errors import InputError
+from tsunamisph.messages import missing_module_message, say
 
 DATA = Path(__file__).resolve().parent / "data" / "demo_merewether"
 CONFIG = DATA / "prepare.toml"
@@ -73,7 +73,7 @@ def main(args: argparse.Namespace) -> int:
         ("buildings", "building loads"),
     ]:
         if result.get(key):
-            out.print(f"  {label}: {result[key]}")
+            say(out, f"  {label}: {result[key]}")
     if result.get("hazard"):
         from tsunamisph.post.api import print_report
 
@@ -208,7 +208,7 @@ def _photoreal_frame(run_dir: Path, prep: Path, console: Console) -> Path | None
     try:
         render_demo(run_dir, prep, console=console, what="photoreal")
     except InputError as exc:
-        console.print(f"[yellow]no photorealistic frame[/yellow]: {escape(exc.format())}")
+        say(console, exc.format(), "no photorealistic frame", "yellow")
         return None
     frames = sorted((run_dir / "render" / "photoreal").rglob("*.png"))
     return frames[-1] if frames else None
@@ -232,7 +232,7 @@ def run_demo(
     cfg = _config(tiny)
     _clear(prep, "model/model.json")
     _clear(run_dir, "case.toml")
-    console.print(f"[bold]demo[/bold] 1/3 prepare {CONFIG.name} (dx = {cfg.spacing} m) -> {prep}")
+    say(console, f"1/3 prepare {CONFIG.name} (dx = {cfg.spacing} m) -> {prep}", "demo", "bold")
     report = prepare(cfg, prep, overwrite=True)
     t_prep = time.perf_counter() - t0
 
@@ -245,7 +245,7 @@ def run_demo(
     write_case(
         src_case, prep, spacing=cfg.spacing, end_time=end_time, interval=interval, probes=probes
     )
-    console.print(f"[bold]demo[/bold] 2/3 run {end_time} s -> {run_dir}")
+    say(console, f"2/3 run {end_time} s -> {run_dir}", "demo", "bold")
     last = [time.perf_counter()]
 
     def progress(info: dict[str, Any]) -> None:
@@ -264,10 +264,10 @@ def run_demo(
     if summary["status"] == "completed":
         from tsunamisph.post.api import post_run
 
-        console.print(f"[bold]demo[/bold] hazard maps and building loads -> {run_dir / 'post'}")
+        say(console, f"hazard maps and building loads -> {run_dir / 'post'}", "demo", "bold")
         hazard = post_run(run_dir)
 
-    console.print(f"[bold]demo[/bold] 3/3 render pressure contours -> {run_dir / 'render'}")
+    say(console, f"3/3 render pressure contours -> {run_dir / 'render'}", "demo", "bold")
     t2 = time.perf_counter()
     picture = frame = None
     try:
@@ -288,10 +288,11 @@ def run_demo(
         if not tiny:
             frame = _photoreal_frame(run_dir, prep, console)
     except InputError as exc:
-        console.print(f"[yellow]no picture[/yellow]: {exc.format()}")
+        say(console, exc.format(), "no picture", "yellow")
     except ModuleNotFoundError as exc:
-        hint = "pip install -e '.[render]'"
-        console.print(f"[yellow]no picture[/yellow]: rendering needs {exc.name} ({hint})")
+        if exc.name and exc.name.split(".")[0] == "tsunamisph":
+            raise
+        say(console, missing_module_message("demo", exc.name or "?"), "no picture", "yellow")
     t_render = time.perf_counter() - t2
     result = {
         "status": summary["status"],

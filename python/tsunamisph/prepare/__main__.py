@@ -12,6 +12,7 @@ import sys
 from rich.console import Console
 
 from tsunamisph.errors import InputError
+from tsunamisph.messages import say
 from tsunamisph.prepare.cli import add_parser
 
 
@@ -24,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
-        Console(stderr=True).print(f"[red]error:[/red] {exc.format()}", highlight=False)
+        say(Console(stderr=True), exc.format(), "error")
         return 2
     except KeyboardInterrupt:
         return 130

@@ -6,6 +6,8 @@ import argparse
 
 from rich.console import Console
 
+from tsunamisph.messages import say
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
@@ -38,5 +40,5 @@ def main(args: argparse.Namespace) -> int:
         highlight=False,
     )
     for w in report["warnings"]:
-        console.print(f"[yellow]warning:[/yellow] {w}", highlight=False)
+        say(console, w, "warning", "yellow")
     return 0

@@ -2,7 +2,8 @@
 
 bpy pins its own numpy (< 2) and one Python minor version, so it never shares the main
 environment: it gets its own virtual environment (default ``.venv-blender`` at the repository
-root) and render scripts run in a subprocess of that interpreter.
+root of a source checkout, else beside the virtual environment tsunamisph is installed in) and
+render scripts run in a subprocess of that interpreter.
 """
 
 from __future__ import annotations
@@ -23,12 +24,19 @@ INSTALL_COMMAND = "tsunamisph render --install-blender"
 
 
 def repository_root() -> Path:
-    """The folder holding ``python/tsunamisph`` (the package runs from a source checkout)."""
+    """The folder holding ``python/tsunamisph`` when the package runs from a source checkout."""
     return Path(__file__).resolve().parents[3]
 
 
 def default_env_dir() -> Path:
-    return repository_root() / ".venv-blender"
+    root = repository_root()
+    if (root / "pyproject.toml").is_file() and (root / "python" / "tsunamisph").is_dir():
+        return root / ".venv-blender"
+    # An installed package (pip install): next to its virtual environment, else the folder the
+    # command runs in.
+    if sys.prefix != sys.base_prefix:
+        return Path(sys.prefix).parent / ".venv-blender"
+    return Path.cwd() / ".venv-blender"
 
 
 def candidate_pythons(explicit: Path | None) -> list[Path]:

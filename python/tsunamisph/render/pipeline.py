@@ -26,6 +26,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from tsunamisph.messages import say
 from tsunamisph.render.atomic import write_json
 from tsunamisph.render.cameras import CameraPose, camera_pose
 from tsunamisph.render.contour import ContourRenderer, ContourStyle, pressure_range
@@ -89,7 +90,7 @@ def execute(plan: RenderPlan, console: Console) -> dict[str, Any]:
     )
     aspect = quality.width / quality.height
     for note in plan.notes:
-        console.print(f"render: {note}", highlight=False)
+        say(console, note, "render", "default")
     with progress_bars(console) as progress, ExitStack() as stack:
         n = len(plan.snapshots)
         tasks: dict[str, TaskID] = {}

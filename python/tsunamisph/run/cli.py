@@ -86,7 +86,7 @@ def main(args: argparse.Namespace) -> int:
     )
     if summary.get("message"):
         console.print(summary["message"], highlight=False, markup=False)
-    console.print(f"results in {out}/ (summary.json, probes.csv, particles.pvd)")
+    console.print(f"results in {out}/ (summary.json, probes.csv, particles.pvd)", markup=False)
     if status != "blown_up" and (Path(out) / "hazard" / "max_depth.npy").is_file():
         # A [model] case: the hazard products (docs/post.md) and the site/building tables.
         from tsunamisph.post.api import post_run, print_report
