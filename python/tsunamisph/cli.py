@@ -22,6 +22,7 @@ COMMANDS: list[tuple[str, str]] = [
     ("post", "tsunamisph.post.cli"),
     ("render", "tsunamisph.render.cli"),
     ("demo", "tsunamisph.demo"),
+    ("report", "tsunamisph.report.cli"),
     ("bench", "tsunamisph.bench"),
     ("schema", "tsunamisph.run.schema_cli"),
 ]
