@@ -1,8 +1,10 @@
 """``tsunamisph demo``: the whole chain on the bundled Merewether clip.
 
 prepare (``data/demo_merewether/prepare.toml``) -> ``DIR/prepare``; a run case referencing it
-(``[model]``) -> ``DIR/run/case.toml``, run into ``DIR/run``; one pressure-contour picture of the
-last snapshot -> ``DIR/run/render``.
+(``[model]``, probes at the seaward buildings, two illustrative evacuation sites) ->
+``DIR/run/case.toml``, run into ``DIR/run``; the hazard products -> ``DIR/run/post``; a
+pressure-contour picture, the 3D scene and the draped depth map of the last snapshot ->
+``DIR/run/render``; the report (docs/report.md) -> ``DIR/run/report.html``.
 
 Sizes (measured on 2 cores, see the module constants): the full demo keeps the configuration's
 1 m spacing (92 260 particles + 31 824 tank walls) and simulates ``FULL_END_TIME`` seconds (1 min);
@@ -16,6 +18,7 @@ import argparse
 import json
 import shutil
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +44,9 @@ TINY_REGION = (382489.0, 6354471.0, 382569.0, 6354531.0)
 TINY_WATER = (382549.0, 6354471.0, 382569.0, 6354531.0)
 #: Pressure/level/force probes at the seaward fronts of this many buildings.
 N_PROBED = 3
+#: Width (m) of the two illustrative evacuation sites: one on the shore just landward of the
+#: water, one at the landward edge of the region.
+SITE_WIDTH = 10.0
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -71,6 +77,7 @@ def main(args: argparse.Namespace) -> int:
         ("frame", "photorealistic frame"),
         ("hazard_maps", "hazard maps (GeoTIFF + PNG)"),
         ("buildings", "building loads"),
+        ("report", "report (one HTML file, opens offline)"),
     ]:
         if result.get(key):
             say(out, f"  {label}: {result[key]}")
@@ -128,6 +135,24 @@ def _front_probes(prep: Path, dx: float) -> list[dict[str, Any]]:
     return probes
 
 
+def _demo_sites(prep: Path, water_bbox: tuple[float, ...]) -> list[tuple[str, list]]:
+    """Two square-ish evacuation sites (model coordinates) over the middle third of the region
+    in y: "shore", just landward (west) of the water block, and "inland", at the west edge."""
+    info = json.loads((prep / "model" / "model.json").read_text())
+    grid = json.loads((prep / "model" / "land_grid.json").read_text())
+    x0, y0 = grid["origin"]
+    x1, y1 = x0 + grid["nx"] * grid["cell_size"], y0 + grid["ny"] * grid["cell_size"]
+    margin = grid["cell_size"]
+    ya, yb = y0 + (y1 - y0) / 3, y0 + 2 * (y1 - y0) / 3
+    shore = water_bbox[0] - info["origin"][0]
+    sites = []
+    for name, xa in (("shore", shore - SITE_WIDTH), ("inland", x0 + margin)):
+        xa = max(xa, x0 + margin)
+        xb = min(xa + SITE_WIDTH, x1 - margin)
+        sites.append((name, [[xa, ya], [xb, ya], [xb, yb], [xa, yb]]))
+    return sites
+
+
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -146,6 +171,7 @@ def write_case(
     end_time: float,
     interval: float,
     probes: list[dict[str, Any]],
+    sites: Sequence[tuple[str, list]] = (),
 ) -> None:
     """The run case: the prepared model's walls and water inside a tank whose four side faces
     are walls (docs/case-reference-model.md): the clip's edges are closed, so no water runs off
@@ -183,6 +209,11 @@ def write_case(
     ]
     for p in probes:
         lines += ["", "[[probe]]"] + [f"{k} = {_toml_value(v)}" for k, v in p.items()]
+    if sites:
+        lines += ["", "# Illustrative evacuation sites (not designated ones), model coordinates."]
+    for name, polygon in sites:
+        lines += ["", "[[evacuation_site]]", f"name = {_toml_value(name)}"]
+        lines += [f"polygon = {_toml_value(polygon)}"]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
@@ -214,6 +245,18 @@ def _photoreal_frame(run_dir: Path, prep: Path, console: Console) -> Path | None
     return frames[-1] if frames else None
 
 
+def _report(run_dir: Path, console: Console) -> Path | None:
+    """The run's HTML report (docs/report.md), or None with the reason printed."""
+    from tsunamisph.report import write_report
+
+    say(console, f"report -> {run_dir / 'report.html'}", "demo", "bold")
+    try:
+        return write_report(run_dir)
+    except InputError as exc:
+        say(console, exc.format(), "no report", "yellow")
+        return None
+
+
 def run_demo(
     out: str | Path,
     *,
@@ -243,7 +286,13 @@ def run_demo(
     # The run writes its own case.toml into the run folder: keep the written one next to it.
     src_case = out / "case.toml"
     write_case(
-        src_case, prep, spacing=cfg.spacing, end_time=end_time, interval=interval, probes=probes
+        src_case,
+        prep,
+        spacing=cfg.spacing,
+        end_time=end_time,
+        interval=interval,
+        probes=probes,
+        sites=_demo_sites(prep, tuple(cfg.water.bodies[0].bbox)),
     )
     say(console, f"2/3 run {end_time} s -> {run_dir}", "demo", "bold")
     last = [time.perf_counter()]
@@ -267,7 +316,9 @@ def run_demo(
         say(console, f"hazard maps and building loads -> {run_dir / 'post'}", "demo", "bold")
         hazard = post_run(run_dir)
 
-    say(console, f"3/3 render pressure contours -> {run_dir / 'render'}", "demo", "bold")
+    say(
+        console, f"3/3 render (pressure contours, 3D scene) -> {run_dir / 'render'}", "demo", "bold"
+    )
     t2 = time.perf_counter()
     picture = frame = None
     try:
@@ -278,7 +329,7 @@ def run_demo(
             console=console,
             size="960x540",
             model_dir=prep,
-            what="contour",
+            what="contour,scene,drape" if hazard else "contour,scene",
             snapshots="last",
             cameras=["oblique"],
         )
@@ -294,6 +345,7 @@ def run_demo(
             raise
         say(console, missing_module_message("demo", exc.name or "?"), "no picture", "yellow")
     t_render = time.perf_counter() - t2
+    page = _report(run_dir, console)
     result = {
         "status": summary["status"],
         "prepare": str(prep),
@@ -303,6 +355,7 @@ def run_demo(
         "frame": str(frame) if frame else None,
         "hazard_maps": str(run_dir / "post") if hazard else None,
         "buildings": str(run_dir / "post" / "buildings.csv") if hazard else None,
+        "report": str(page) if page else None,
         "hazard": hazard,
         "prepare_counts": report.get("counts") if isinstance(report, dict) else None,
         "n_fluid": summary["n_fluid"],
