@@ -1,4 +1,5 @@
-"""Shared fixtures of all test folders: the repository root and a runner of the CLI."""
+"""Shared fixtures of all test folders: the repository root, a runner of the CLI and the tiny
+demo's output (prepared, run, post-processed, rendered, reported)."""
 
 from __future__ import annotations
 
@@ -38,3 +39,15 @@ def run_cli() -> Callable[..., subprocess.CompletedProcess]:
         )
 
     return run
+
+
+@pytest.fixture(scope="session")
+def tiny_demo(tmp_path_factory) -> tuple[Path, dict]:
+    """``tsunamisph demo --tiny`` run once for the session: (output folder, its result)."""
+    pytest.importorskip("tsunamisph._core")
+    from tsunamisph.demo import run_demo
+
+    out = tmp_path_factory.mktemp("demo")
+    result = run_demo(out, tiny=True, threads=2)
+    assert result["status"] == "completed"
+    return out, result

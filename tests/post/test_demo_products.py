@@ -13,7 +13,6 @@ import pytest
 import rasterio
 from post_helpers import snapshot_depths
 
-from tsunamisph.demo import run_demo
 from tsunamisph.post.buildings import COLUMNS
 
 PRODUCTS = (
@@ -28,11 +27,8 @@ PRODUCTS = (
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demo")
-    result = run_demo(out, tiny=True, threads=2)
-    assert result["status"] == "completed"
-    return out, result
+def demo(tiny_demo):
+    return tiny_demo
 
 
 def test_geotiffs_have_the_model_crs_and_transform(demo):
