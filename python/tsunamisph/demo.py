@@ -52,7 +52,8 @@ SITE_WIDTH = 10.0
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo",
-        help="prepare, run and render the bundled Merewether demo (a few minutes on 2 cores)",
+        help="prepare, run, post-process and render the bundled Merewether demo and write its "
+        "report (a few minutes on 2 cores)",
     )
     p.add_argument(
         "--out", type=Path, default=Path("out/demo"), help="output folder (default: out/demo)"
