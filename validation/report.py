@@ -16,7 +16,7 @@ whose result files exist and leaves the others as they are (such a block starts 
 generated" and names the command that measured its figures); ``--check`` exits 1 when a block
 differs from what its result files give. Group names: ``validation``, ``performance``,
 ``violent`` (violent_2d, the SPHERIC acceptance, demo_long), ``all`` (the default).
-tests/validation/test_report.py runs the check on the committed docs.
+tests/validation/test_doc_tables.py runs the check on the committed docs.
 """
 
 from __future__ import annotations
