@@ -16,10 +16,12 @@
 //! free-surface zone (free-surface particles and their neighbours, `step::surface_zone`) the
 //! concentration gradient is dominated by the missing support and the shift would push
 //! particles out of the water. Lind et al. (2012, section 3.3) and Khayyer, Gotoh & Shimizu
-//! (2017, J. Comput. Phys. 332) keep the part tangential to the surface,
-//! -D (I - n n^T) grad C with n = -grad C / |grad C|; with n taken from the same gradient that
-//! part is zero, and a separate normal estimate was not measured here, so particles in the
-//! zone are not shifted. The displacement is capped at [`MAX_SHIFT`] dx per step. Field values
+//! (2017, J. Comput. Phys. 332) keep the part tangential to the surface, -D (I - n n^T) grad C.
+//! With n taken from grad C itself that part is zero, so n is the renormalised kernel-sum
+//! gradient of Marrone et al. (2010) ([`surface_normal`]); no shift where it cannot be fitted.
+//! Tangential shifting in the zone lowered the transient compression of the closed-tank dam
+//! breaks and the SPHERIC impact peaks (docs/architecture.md, "Violent flows"). The
+//! displacement is capped at [`MAX_SHIFT`] dx per step. Field values
 //! are not corrected by a Taylor step: with the velocity-scaled D the shift is a fraction of
 //! the step's own motion (|dr| <= A (h/dx) C |grad C| dx dx, C the Courant number).
 //!
@@ -63,6 +65,45 @@ fn concentration_gradient(
     g
 }
 
+/// Outward unit normal of row i from the renormalised kernel-sum gradient (Marrone et al.
+/// 2010), n = -B_i^{-1} sum_j V_j grad_i W_ij / |...|, B_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij
+/// (the identity on y in 2D); None where B_i is near-singular or the sum vanishes.
+fn surface_normal(
+    parts: &Particles,
+    nl: &NeighbourList,
+    kernel: &Kernel,
+    i: usize,
+    two_d: bool,
+) -> Option<Vec3> {
+    let xi = parts.pos[i];
+    let mut b = glam::DMat3::ZERO;
+    let mut s = Vec3::ZERO;
+    for &j in nl.of(i) {
+        let j = j as usize;
+        let d = xi - parts.pos[j];
+        let r = d.length();
+        if r <= 1e-12 * kernel.h() {
+            continue;
+        }
+        let f = parts.mass[j] / parts.rho[j] * kernel.dw(r) / r;
+        s += d * f;
+        // (x_j - x_i) (x) grad_i W_ij = -d (x) d f
+        b -= glam::DMat3::from_cols(d * (d.x * f), d * (d.y * f), d * (d.z * f));
+    }
+    if two_d {
+        b.x_axis.y = 0.0;
+        b.z_axis.y = 0.0;
+        b.y_axis = Vec3::new(0.0, 1.0, 0.0);
+    }
+    let det = b.determinant();
+    if !det.is_finite() || det.abs() <= 0.05 {
+        return None;
+    }
+    let g = b.inverse() * s;
+    let l = g.length();
+    (l > 1e-12 / kernel.h()).then(|| -g / l)
+}
+
 /// The shift dr_i of every particle for a step of length `dt` with the velocities `vel` (zero
 /// for walls, inflow buffer particles and particles without neighbours), with the coefficient
 /// `params.shifting` (A above; 0: none); `zone`: the free-surface zone (`step::surface_zone`),
@@ -76,6 +117,7 @@ pub fn shifts(
     dt: f64,
 ) -> Vec<Vec3> {
     let (kernel, dx, a) = (&params.kernel(), params.dx, params.shifting);
+    let two_d = params.dim == crate::dim::Dim::Two;
     let w_dx = kernel.w(dx);
     let cap = MAX_SHIFT * dx;
     (0..parts.len())
@@ -85,12 +127,16 @@ pub fn shifts(
             if a == 0.0 || parts.kind[i] != Kind::Fluid || nl.of(i).is_empty() {
                 return Vec3::ZERO;
             }
-            if zone[i] {
-                return Vec3::ZERO;
-            }
             let g = concentration_gradient(parts, nl, kernel, w_dx, i);
             let d = a * kernel.h() * vel[i].length() * dt;
             let mut dr = -g * d;
+            if zone[i] {
+                // Tangential part only, with the separate normal estimate.
+                match surface_normal(parts, nl, kernel, i, two_d) {
+                    Some(n) => dr -= n * n.dot(dr),
+                    None => return Vec3::ZERO,
+                }
+            }
             let l = dr.length();
             if l > cap {
                 dr *= cap / l;
@@ -159,7 +205,7 @@ mod tests {
     }
 
     #[test]
-    fn a_displaced_particle_moves_back_and_the_surface_zone_stays() {
+    fn a_displaced_particle_moves_back_and_the_surface_zone_moves_along_the_surface() {
         let dx = 0.01;
         let prm = SolverParams::defaults(Dim::Two, dx);
         let kernel = prm.kernel();
@@ -177,12 +223,17 @@ mod tests {
         // Back towards its lattice site (-x), not beyond the cap.
         assert!(s[ia].x < 0.0, "{}", s[ia]);
         assert!(s[ia].length() <= MAX_SHIFT * dx * (1.0 + 1e-12));
-        // The free-surface zone is not shifted (never pushed out of the water).
+        // In the free-surface zone only along the surface: the displaced surface particle goes
+        // back along it (-x), and no particle of the top rows is pushed out of the water.
         let zone = crate::step::surface_zone(&p, &nl);
         assert!(zone[ib]);
+        assert!(s[ib].x < 0.0, "{}", s[ib]);
+        assert!(s[ib].z <= 0.1 * s[ib].x.abs(), "{}", s[ib]);
         for (i, dr) in s.iter().enumerate() {
-            if zone[i] {
-                assert_eq!(*dr, Vec3::ZERO, "{i}");
+            let x = p.pos[i];
+            let top = x.z > 12.0 * dx && x.x > 3.0 * dx && x.x < 13.0 * dx;
+            if zone[i] && top {
+                assert!(dr.z <= 0.1 * dr.length() + 1e-15 * dx, "{i}: {dr}");
             }
         }
     }

@@ -608,8 +608,8 @@ impl Solver {
         let lap_coeffs = sys.into_buffer();
 
         // 7. Corrector with the corrected gradient on every fluid row (the wall pressures of the
-        // solve as neighbour values, dry wall particles left out; see the module doc).
-        // u* becomes u^{n+1} in place.
+        // solve as neighbour values, dry wall particles left out; see the module doc), blended
+        // with gradient B where it alone would add kinetic energy. u* becomes u^{n+1} in place.
         let (grad_p, theta) = crate::projection::corrector_gradient(
             parts,
             &u_star,
