@@ -9,10 +9,10 @@ and falls back. Asserted, with the definitions of validation/violent_2d.py (``an
 - max |volume drift| < 1 %;
 - u_max after the first impact < 4 sqrt(g H) (6.8 m/s; the front runs at about 2 sqrt(g H)).
 
-Expected to fail on the solver of issue 14 (at this spacing u_max passes 4 sqrt(g H) from
-t sqrt(g/H) = 6.3 and the run stops at 8.9 as "time step collapsed";
-docs/validation/violent-flows.md), so it is marked xfail (not strict): the default suite passes,
-and the test reports XPASS once the solver holds; then the mark goes. About 25 s on 2 cores.
+The volume bound is a separate test marked xfail (not strict): the interior compresses for a
+while after the impact (|volume drift| up to 1.4 % at t sqrt(g/H) ~ 6;
+docs/validation/violent-flows.md); it reports XPASS once the solver holds, and then the mark
+goes. One run of about 25 s on 2 cores for both tests.
 """
 
 from __future__ import annotations
@@ -34,18 +34,15 @@ N = 40
 TAU_END = 8.0
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 14: the solver blows up in violent flows (here u_max > 4 sqrt(gH) from "
-    "t sqrt(g/H) = 6.3, blow-up at 8.9); remove this mark when the fix lands",
-)
-def test_closed_tank_dam_break_stays_bounded(tmp_path):
+@pytest.fixture(scope="module")
+def closed_tank(tmp_path_factory):
+    """The run (once for the module) and its analysis."""
     pytest.importorskip("tsunamisph._core")
     pytest.importorskip("meshio")
     from tsunamisph.run import run
 
     geom = GEOMETRIES["A"]
-    out = tmp_path / "run"
+    out = tmp_path_factory.mktemp("violent") / "run"
     summary = run(
         common.CASES / geom.case,
         out,
@@ -53,11 +50,24 @@ def test_closed_tank_dam_break_stays_bounded(tmp_path):
         t_end=TAU_END * time_unit(geom),
         threads=2,
     )
-    m = analyse(out, geom, N)
+    return summary, analyse(out, geom, N)
+
+
+def test_closed_tank_dam_break_completes_with_bounded_speeds(closed_tank):
+    summary, m = closed_tank
     assert m["tau_impact"] < 2.5, f"no impact on the far wall: {m['tau_impact']}"
     assert summary["status"] == "completed", f"{summary['status']}: {summary['message']}"
-    assert m["volume_drift_maxabs"] < 0.01, f"|volume drift| max {m['volume_drift_maxabs']:.4f}"
     assert m["u_max_after_impact_over_U"] < U_BOUND, (
         f"u_max after the impact {m['u_max_after_impact_over_U']:.2f} sqrt(gH) at t sqrt(g/H) "
         f"= {m['tau_u_max_after_impact']:.2f}"
     )
+
+
+@pytest.mark.xfail(
+    strict=False,
+    reason="issue 14: |volume drift| reaches 1.4 % after the impact (no blow-up, u_max "
+    "within 4 sqrt(gH)); remove this mark when the compression is fixed",
+)
+def test_closed_tank_dam_break_keeps_its_volume(closed_tank):
+    _, m = closed_tank
+    assert m["volume_drift_maxabs"] < 0.01, f"|volume drift| max {m['volume_drift_maxabs']:.4f}"
