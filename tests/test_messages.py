@@ -9,6 +9,7 @@ import subprocess
 import sys
 from importlib import metadata
 
+import pytest
 from rich.console import Console
 
 from tsunamisph.messages import install_command, missing_module_message, requirement_for, say
@@ -18,6 +19,9 @@ def test_version(run_cli):
     r = run_cli("--version")
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith(f"tsunamisph {metadata.version('tsunamisph')}")
+    # The built extension reports its crate version beside the package's.
+    core = pytest.importorskip("tsunamisph._core")
+    assert f"(Rust core {core.__version__})" in r.stdout
 
 
 def test_say_prints_brackets_verbatim():

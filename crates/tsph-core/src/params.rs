@@ -84,25 +84,17 @@ impl SolverParams {
     /// rho/rho0 = 0.82, while the second row has rho/rho0 = 0.99 (docs/validation.md).
     pub const DEFAULT_FREE_SURFACE_DENSITY: f64 = 0.95;
 
-    /// Default relative residual of the PPE solve. `python -m validation.ppe_tolerance`
-    /// (docs/validation.md) ran still water 2D / 3D and SPHERIC test 2 at 1e-7 ... 3e-5: the 3D
-    /// tank and the P1 impact give the same numbers at every tolerance, and the 2D tank's mean
-    /// displacement (0.69-0.80 dx for tolerances 5e-7 ... 2e-6), floor pressure and SPHERIC's
-    /// H2 / H4 move at 1e-5 no more than between runs whose tolerances differ by less than a
-    /// factor 2 near 1e-6, while
-    /// 1e-5 takes about one BiCGSTAB iteration less per step than 1e-6 (SPHERIC 6.3 -> 5.3,
-    /// still water 2D 4.2 -> 3.3). Re-run after the still-water fix (seventh session): the
-    /// still tanks and the P1 impulse are the same at every tolerance, SPHERIC's H2 RMS scatters
-    /// by +-20 % without a trend.
+    /// Default relative residual of the PPE solve: at 1e-5 the still tanks and SPHERIC test 2
+    /// give the figures of 1e-6 within their run-to-run scatter, for about one BiCGSTAB
+    /// iteration less per step (`python -m validation.ppe_tolerance`,
+    /// docs/validation/ppe-tolerance.md).
     pub const DEFAULT_PPE_TOLERANCE: f64 = 1.0e-5;
 
-    /// Default density-invariance relaxation alpha. With the corrected pressure gradient of the
-    /// corrector (step.rs) the particles keep no lattice order by themselves, and 0.01 let
-    /// violent flows compress: summation-density volume -3.2 % after 2 s of SPHERIC test 2 at
-    /// dx = 0.055 m (gradient B: -0.9 %) and -1.1 ... -1.4 % after 0.4 s of the 2D dam break at
-    /// L/20 (gradient B: +0.3 %). 0.05: -0.9 % and -0.4 %, with the lowest wall-pressure noise
-    /// of the dam break among 0, 0.01, 0.05, 1 (146 Pa; 152 Pa at 0.01; 0.1 gave 202 Pa) and the
-    /// still tanks unchanged (docs/validation.md, "alpha").
+    /// Default density-invariance relaxation alpha. The corrected gradient of the corrector
+    /// (step.rs) keeps no lattice order by itself, and 0.01 let violent flows compress
+    /// (SPHERIC test 2 at 0.055 m: volume -3.2 % after 2 s, -0.9 % at 0.05); 0.05 also gave the
+    /// lowest wall-pressure noise of the dam break among 0, 0.01, 0.05, 0.1 and 1, with the still
+    /// tanks unchanged (docs/validation/alpha.md).
     pub const DEFAULT_ALPHA: f64 = 0.05;
 
     /// Default particle shifting coefficient A (`shifting.rs`).

@@ -24,8 +24,8 @@ use std::path::{Path, PathBuf};
 /// First bytes of every checkpoint.
 pub const MAGIC: &[u8; 8] = b"TSPHCKPT";
 /// The format version this build writes and reads. 2: the particles carry the pressure rate
-/// (`Particles::p_rate`, 2026-12-14); 3: the run's checkpoint also holds the kept multigrid
-/// hierarchy (2026-12-14); 4: the hazard state holds the building-load patches and the time
+/// (`Particles::p_rate`); 3: the run's checkpoint also holds the kept multigrid
+/// hierarchy; 4: the hazard state holds the building-load patches and the time
 /// windows of the filtered loads and inundation depth. Older files cannot be resumed by this
 /// build.
 pub const VERSION: u32 = 4;

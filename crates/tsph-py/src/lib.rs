@@ -105,5 +105,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_case, m)?)?;
     m.add("CaseFileError", m.py().get_type::<CaseFileError>())?;
     m.add("RunFailure", m.py().get_type::<RunFailure>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -11,7 +11,7 @@ use tsph_run::validate;
 
 /// 14 layers of water. At 7 layers (0.05 m) the floor pressure is resolution-bound: -3.6 %
 /// with plain Shepard marker pressures, -4.5 % with the hydrostatic shift of boundary.rs; at
-/// 14 layers -0.97 % and -0.88 % (measured 2026-12-13), so the test runs where the 2 % of
+/// 14 layers -0.97 % and -0.88 % (measured), so the test runs where the 2 % of
 /// the still-water target (issue 2) applies.
 const DX: f64 = 0.025;
 /// Floor surface z = 0; the floor spans x, y in [-LAT, L + LAT] (under the tank walls too).
