@@ -11,6 +11,7 @@ pub mod kernel;
 pub mod linalg;
 pub mod multigrid;
 pub mod neighbours;
+pub mod normals;
 pub mod operators;
 pub mod params;
 pub mod particles;

@@ -18,7 +18,7 @@
 //! particles out of the water. Lind et al. (2012, section 3.3) and Khayyer, Gotoh & Shimizu
 //! (2017, J. Comput. Phys. 332) keep the part tangential to the surface, -D (I - n n^T) grad C.
 //! With n taken from grad C itself that part is zero, so n is the renormalised kernel-sum
-//! gradient of Marrone et al. (2010) ([`surface_normal`]); no shift where it cannot be fitted.
+//! gradient of Marrone et al. (2010) (`normals::surface_normal`); no shift where it cannot be fitted.
 //! Tangential shifting in the zone lowered the transient compression of the closed-tank dam
 //! breaks and the SPHERIC impact peaks (docs/architecture.md, "Violent flows"). The
 //! displacement is capped at [`MAX_SHIFT`] dx per step. Field values
@@ -65,45 +65,6 @@ fn concentration_gradient(
     g
 }
 
-/// Outward unit normal of row i from the renormalised kernel-sum gradient (Marrone et al.
-/// 2010), n = -B_i^{-1} sum_j V_j grad_i W_ij / |...|, B_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij
-/// (the identity on y in 2D); None where B_i is near-singular or the sum vanishes.
-fn surface_normal(
-    parts: &Particles,
-    nl: &NeighbourList,
-    kernel: &Kernel,
-    i: usize,
-    two_d: bool,
-) -> Option<Vec3> {
-    let xi = parts.pos[i];
-    let mut b = glam::DMat3::ZERO;
-    let mut s = Vec3::ZERO;
-    for &j in nl.of(i) {
-        let j = j as usize;
-        let d = xi - parts.pos[j];
-        let r = d.length();
-        if r <= 1e-12 * kernel.h() {
-            continue;
-        }
-        let f = parts.mass[j] / parts.rho[j] * kernel.dw(r) / r;
-        s += d * f;
-        // (x_j - x_i) (x) grad_i W_ij = -d (x) d f
-        b -= glam::DMat3::from_cols(d * (d.x * f), d * (d.y * f), d * (d.z * f));
-    }
-    if two_d {
-        b.x_axis.y = 0.0;
-        b.z_axis.y = 0.0;
-        b.y_axis = Vec3::new(0.0, 1.0, 0.0);
-    }
-    let det = b.determinant();
-    if !det.is_finite() || det.abs() <= 0.05 {
-        return None;
-    }
-    let g = b.inverse() * s;
-    let l = g.length();
-    (l > 1e-12 / kernel.h()).then(|| -g / l)
-}
-
 /// The shift dr_i of every particle for a step of length `dt` with the velocities `vel` (zero
 /// for walls, inflow buffer particles and particles without neighbours), with the coefficient
 /// `params.shifting` (A above; 0: none); `zone`: the free-surface zone (`step::surface_zone`),
@@ -132,7 +93,7 @@ pub fn shifts(
             let mut dr = -g * d;
             if zone[i] {
                 // Tangential part only, with the separate normal estimate.
-                match surface_normal(parts, nl, kernel, i, two_d) {
+                match crate::normals::surface_normal(parts, nl, kernel, i, two_d) {
                     Some(n) => dr -= n * n.dot(dr),
                     None => return Vec3::ZERO,
                 }
