@@ -129,8 +129,10 @@ def test_checkpoint_and_steps_table_exist(dam_break_run):
     assert (out / "checkpoints" / "latest.ckpt").is_file()
     assert (out / "checkpoints" / "latest.ckpt").stat().st_size > 0
     header, rows = read_csv(out / "steps.csv")
-    assert header[:3] == ["step", "time", "dt"]
+    assert header[:4] == ["step", "time", "dt", "dt_limit"]
     assert len(rows) == read_summary(out)["steps"]
+    # Adaptive steps: CFL, force, viscous, dt_max or the landing on the end time (codes 1-5).
+    assert set(rows[:, 3]) <= {1.0, 2.0, 3.0, 4.0, 5.0}
 
 
 def test_force_probe_columns(run_cli, tmp_path):

@@ -55,10 +55,38 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
+/// The limit that set a step's dt ([`choose_dt_and_limit`]); steps.csv `dt_limit` is its code.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DtLimit {
+    /// `dt_fixed`.
+    #[default]
+    Fixed = 0,
+    /// cfl dx / u_max.
+    Cfl = 1,
+    /// force_number sqrt(h / |g|).
+    Force = 2,
+    /// visc_number h^2 / nu.
+    Viscous = 3,
+    /// dt_max.
+    DtMax = 4,
+    /// Shortened by [`land_softly`] to land on the end time.
+    EndTime = 5,
+}
+
+impl DtLimit {
+    /// The steps.csv code (docs/formats.md).
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+}
+
 /// What one step did.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct StepStats {
     pub dt: f64,
+    /// What set `dt`.
+    #[serde(default)]
+    pub dt_limit: DtLimit,
     pub ppe: SolveStatsRecord,
     pub n_fluid: usize,
     pub n_surface: usize,
@@ -394,23 +422,33 @@ pub fn update_pressure_rate(rate: &mut [f64], new: &[f64], old: &[f64], dt: f64,
 /// Time step from the current state: min(C dx/u_max, C_v h^2/nu, C_f sqrt(h/|g|), dt_max), or
 /// the fixed one.
 pub fn choose_dt(parts: &Particles, params: &SolverParams) -> f64 {
+    choose_dt_and_limit(parts, params).0
+}
+
+/// [`choose_dt`] and the limit that set it (on a tie the first of CFL, viscous, force).
+pub fn choose_dt_and_limit(parts: &Particles, params: &SolverParams) -> (f64, DtLimit) {
     if let Some(dt) = params.dt_fixed {
-        return dt;
+        return (dt, DtLimit::Fixed);
     }
     let u_max = fluid_speed_max(parts);
     let h = params.h();
-    let mut dt = params.dt_max;
+    let mut best = (params.dt_max, DtLimit::DtMax);
+    let mut take = |dt: f64, limit| {
+        if dt < best.0 {
+            best = (dt, limit);
+        }
+    };
     if u_max > 0.0 {
-        dt = dt.min(params.cfl * params.dx / u_max);
+        take(params.cfl * params.dx / u_max, DtLimit::Cfl);
     }
     if params.nu > 0.0 {
-        dt = dt.min(params.visc_number * h * h / params.nu);
+        take(params.visc_number * h * h / params.nu, DtLimit::Viscous);
     }
     let g = params.gravity.length();
     if g > 0.0 {
-        dt = dt.min(params.force_number * (h / g).sqrt());
+        take(params.force_number * (h / g).sqrt(), DtLimit::Force);
     }
-    dt
+    best
 }
 
 /// The step to take when `remaining` (s) is left to a time that must be hit exactly: the
@@ -530,9 +568,14 @@ impl Solver {
         let t_nb = t0.elapsed().as_secs_f64();
         let prm = &self.params;
         let kernel = prm.kernel();
-        let natural = choose_dt(parts, prm);
+        let (natural, limit) = choose_dt_and_limit(parts, prm);
         diagnostics::check_time_step(parts, prm, natural, self.step, self.time)?;
         let dt = land_softly(natural, self.dt_limit);
+        let bound = if dt < natural {
+            DtLimit::EndTime
+        } else {
+            limit
+        };
 
         // 3. Markers and wall velocities from u^n. Only rows near wall particles can have
         // wall neighbours (the same result as visiting all rows); the walls do not move, so
@@ -680,6 +723,7 @@ impl Solver {
         }
         Ok(StepStats {
             dt,
+            dt_limit: bound,
             ppe: stats.into(),
             n_fluid,
             n_surface: parts.surface.iter().filter(|&&s| s).count(),
@@ -711,7 +755,54 @@ impl Solver {
 
 #[cfg(test)]
 mod tests {
-    use super::{land_softly, update_pressure_rate};
+    use super::{choose_dt, choose_dt_and_limit, land_softly, update_pressure_rate, DtLimit};
+    use crate::dim::Dim;
+    use crate::params::SolverParams;
+    use crate::particles::Particles;
+    use crate::Vec3;
+
+    #[test]
+    fn the_time_step_names_the_limit_that_set_it() {
+        let dx = 0.02;
+        let mut prm = SolverParams::defaults(Dim::Three, dx);
+        let h = prm.h();
+        let force = prm.force_number * (h / 9.81).sqrt();
+        let mut parts = Particles::default();
+        parts.push_fluid(Vec3::ZERO, Vec3::ZERO, 1000.0, 1.0);
+        let check = |parts: &Particles, prm: &SolverParams, want: DtLimit| {
+            let (dt, limit) = choose_dt_and_limit(parts, prm);
+            assert_eq!(limit, want);
+            assert_eq!(dt, choose_dt(parts, prm));
+            dt
+        };
+        // At rest: the force number.
+        assert_eq!(check(&parts, &prm, DtLimit::Force), force);
+        // Fast enough that cfl dx / u is below the force limit.
+        let u = 2.0 * prm.cfl * dx / force;
+        parts.vel[0] = Vec3::new(u, 0.0, 0.0);
+        assert_eq!(check(&parts, &prm, DtLimit::Cfl), prm.cfl * dx / u);
+        // Viscous, then dt_max, then fixed.
+        prm.nu = 1.0;
+        check(&parts, &prm, DtLimit::Viscous);
+        prm.nu = 0.0;
+        prm.gravity = Vec3::ZERO;
+        parts.vel[0] = Vec3::ZERO;
+        assert_eq!(check(&parts, &prm, DtLimit::DtMax), prm.dt_max);
+        prm.dt_fixed = Some(1e-4);
+        assert_eq!(check(&parts, &prm, DtLimit::Fixed), 1e-4);
+        assert_eq!(
+            [
+                DtLimit::Fixed,
+                DtLimit::Cfl,
+                DtLimit::Force,
+                DtLimit::Viscous,
+                DtLimit::DtMax,
+                DtLimit::EndTime
+            ]
+            .map(DtLimit::code),
+            [0, 1, 2, 3, 4, 5]
+        );
+    }
 
     #[test]
     fn the_pressure_rate_has_no_trend_from_the_start_or_across_dirichlet_rows() {
