@@ -36,8 +36,9 @@ def _build(r: dict) -> str:
 
 
 def _order(records: list[dict]) -> list[dict]:
-    """Largest case first; records of one size in the order of their files."""
-    return sorted(records, key=lambda r: -r["particles"])
+    """The ``--sizes`` records (``--case`` ones carry a ``case``), largest first; records of one
+    size in the order of their files."""
+    return sorted((r for r in records if "case" not in r), key=lambda r: -r["particles"])
 
 
 def bench(records: list[dict]) -> str:

@@ -1,12 +1,20 @@
-"""``tsunamisph bench``: solver throughput on 3D dam-break cases of a given particle count.
+"""``tsunamisph bench``: solver throughput on 3D dam-break cases of a given particle count, and
+time to solution on a case file.
 
-Each size is a water column (0.4 x 0.5 x 0.4 m) in a 1.0 x 0.5 x 0.5 m open-top box tank; only
-the spacing changes with the size. A case runs ``warmup`` steps, the ``steps`` timed steps and
-one last step (which also writes the final snapshot and checkpoint, so it is not timed), in a
-fresh process so that its peak RSS is its own. One JSON object per case goes to stdout, and with
-``--json FILE`` also into FILE (JSON lines; the records of docs/performance/solver.md are kept in
-validation/results/bench/ and turned into its tables by ``python -m validation.report
-performance --write``). A record carries the options that made it and the solver build.
+``--sizes``: each size is a water column (0.4 x 0.5 x 0.4 m) in a 1.0 x 0.5 x 0.5 m open-top box
+tank; only the spacing changes with the size. A case runs ``warmup`` steps, the ``steps`` timed
+steps and one last step (which also writes the final snapshot and checkpoint, so it is not
+timed), in a fresh process so that its peak RSS is its own.
+
+``--case column`` (cases/dam_break_column_3d.toml, or any case file): the whole case to
+``--t-end`` at each of ``--spacings``, each in a fresh process; wall seconds per simulated second
+of the whole run and of the stepping alone, next to the figures of other solvers on that case
+(``COLUMN_REFERENCE``).
+
+One JSON object per run goes to stdout, and with ``--json FILE`` also into FILE (JSON lines; the
+records of docs/performance/solver.md are kept in validation/results/bench/ and turned into its
+tables by ``python -m validation.report performance --write``); a readable summary of each goes
+to stderr. A record carries the options that made it and the solver build.
 """
 
 from __future__ import annotations
@@ -32,6 +40,32 @@ TANK = (1.0, 0.5, 0.5)
 COLUMN = (0.4, 0.5, 0.4)
 WALL_LAYERS = 3  # ceil(2h/dx) for the default h/dx = 1.3 (only used to size the case)
 PHASES = ("neighbours", "operators", "assembly", "ppe")
+#: steps.csv ``dt_limit`` codes (docs/formats.md): the limit that set each step's dt.
+DT_LIMITS = {0: "fixed", 1: "cfl", 2: "force", 3: "viscous", 4: "dt_max", 5: "end_time"}
+
+#: ``--case`` names: case files in the source tree's cases/ folder.
+CASES_DIR = Path(__file__).resolve().parents[2] / "cases"
+CASES = {"column": "dam_break_column_3d.toml"}
+CASE_SPACINGS = "0.015,0.010"
+CASE_T_END = 0.5
+
+#: Wall seconds per simulated second of other solvers on cases/dam_break_column_3d.toml's
+#: geometry (DualSPHysics CaseDambreak), 0.5 s from rest: issue 15's measurements on a 2-core
+#: (2-thread) machine. Spacing (m) -> (solver, low, high, what was timed; "" = not stated).
+COLUMN_REFERENCE: dict[float, list[tuple[str, float, float, str]]] = {
+    0.015: [
+        ("DualSPHysics 5.4 CPU (WCSPH)", 582.0, 582.0, ""),
+        ("SPlisHSPlasH 2.16 DFSPH (example settings)", 20.8, 31.0, "stepping"),
+        ("SPlisHSPlasH 2.16 DFSPH", 34.0, 43.0, "whole run, wall maps built"),
+        ("SPlisHSPlasH IISPH", 57.6, 57.6, ""),
+    ],
+    0.010: [
+        ("SPlisHSPlasH 2.16 DFSPH", 213.0, 287.0, ""),
+        ("DualSPHysics 5.4 CPU (WCSPH)", 3276.0, 3276.0, ""),
+    ],
+}
+#: Issue 15's target (wall s per simulated s, half of DFSPH's time) by spacing (m).
+COLUMN_TARGET = {0.015: 14.0, 0.010: 107.0}
 
 CASE_TEMPLATE = """\
 name = "bench_dam_break_3d"
@@ -191,11 +225,13 @@ def make_record(summary: dict, rows: list[dict], clocks: dict, warmup: int) -> d
         "steps_timed": len(timed),
         "seconds_per_step": seconds / len(timed),
         "particle_steps_per_second": particles * len(timed) / seconds,
+        "fluid_particle_steps_per_second": sum(r["n_fluid"] for r in timed) / seconds,
         "particle_steps_per_cpu_second": particles * len(timed) / cpu_seconds,
         "cpu_utilisation": cpu_seconds / seconds,
         "summary_particle_steps_per_second": summary["particle_steps_per_second"],
         "ppe_iterations_mean": sum(r["ppe_iterations"] for r in timed) / len(timed),
         "dt_seconds": sum(r["dt"] for r in timed) / len(timed),
+        "dt_limit_share": dt_limit_share(timed),
         "bytes_per_particle": summary["peak_memory_bytes"] / particles,
         "bytes_per_particle_stepping": clocks["rss"][last - 1] / particles,
         "time_split": {k: timing[k] / phase_total for k in PHASES},
@@ -203,11 +239,191 @@ def make_record(summary: dict, rows: list[dict], clocks: dict, warmup: int) -> d
     }
 
 
+def dt_limit_share(rows: list[dict]) -> dict[str, float]:
+    """Share of the steps of ``rows`` (steps.csv) whose dt each limit set (``DT_LIMITS``)."""
+    counts = dict.fromkeys(DT_LIMITS.values(), 0)
+    for r in rows:
+        code = int(r["dt_limit"])
+        if code not in DT_LIMITS:
+            raise InputError(f"steps.csv: unknown dt_limit code {code}")
+        counts[DT_LIMITS[code]] += 1
+    return {k: v / len(rows) for k, v in counts.items()}
+
+
+def resolve_case(name: str) -> Path:
+    """A ``--case`` name (``CASES``) or the path of a case file."""
+    path = CASES_DIR / CASES[name] if name in CASES else Path(name)
+    if not path.is_file():
+        fix = (
+            "the named cases are in the source tree's cases/ folder: run from a checkout, or "
+            "pass the case file's path"
+            if name in CASES
+            else f"name a case ({', '.join(CASES)}) or an existing case file"
+        )
+        raise InputError("the bench case file does not exist", file=path, field="--case", fix=fix)
+    return path
+
+
+def parse_spacings(text: str) -> list[float]:
+    """'0.015,0.010' -> [0.015, 0.01]; each positive."""
+    out = []
+    for item in (t.strip() for t in text.split(",")):
+        if not item:
+            continue
+        try:
+            value = float(item)
+        except ValueError:
+            raise InputError(f"not a spacing in metres: {item!r}", field="--spacings") from None
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"a spacing must be positive, got {item!r}", field="--spacings")
+        out.append(value)
+    if not out:
+        raise InputError("no spacing given", field="--spacings", fix="e.g. --spacings 0.015,0.010")
+    return out
+
+
+def run_case(label: str, path: str, spacing: float, t_end: float, threads: int) -> dict:
+    """Run the case file ``path`` at ``spacing`` to ``t_end`` (meant for a fresh process) and
+    return its JSON record."""
+    from tsunamisph.run.api import run
+
+    walls: dict[int, float] = {}
+    last_print = [time.monotonic()]
+
+    def progress(info: dict) -> bool:
+        walls[info["step"]] = info["wall_seconds"]
+        if time.monotonic() - last_print[0] > 10 or info["step"] == 1:
+            last_print[0] = time.monotonic()
+            print(
+                f"bench {label} dx = {spacing:g} m: t = {info['time']:.4f}/{t_end:g} s, step "
+                f"{info['step']}, {info['wall_seconds']:.1f} s, PPE {info['ppe_iterations']} it",
+                file=sys.stderr,
+                flush=True,
+            )
+        return True
+
+    load = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="tsph-bench-") as tmp:
+        start = time.perf_counter()
+        summary = run(
+            path,
+            Path(tmp) / "out",
+            spacing=spacing,
+            t_end=t_end,
+            threads=threads,
+            progress=progress,
+        )
+        whole = time.perf_counter() - start
+        with open(Path(tmp) / "out" / "steps.csv", newline="") as f:
+            rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+    record = make_case_record(summary, rows, walls, whole)
+    record["load_average"] = [load, os.getloadavg()[0]]
+    return record
+
+
+def make_case_record(summary: dict, rows: list[dict], walls: dict, whole_seconds: float) -> dict:
+    """The JSON record of a whole-case run: ``walls`` maps step -> wall seconds since the
+    stepping started (the progress callback's clock), ``whole_seconds`` is the wall time of the
+    whole ``run`` call (model building and the first outputs included)."""
+    if summary["status"] != "completed":
+        raise InputError(f"the benchmark run stopped: {summary['status']} {summary['message']}")
+    if not rows:
+        raise InputError("the benchmark run took no step", fix="raise --t-end")
+    simulated = summary["simulated_seconds"]
+    stepping = walls[int(rows[-1]["step"])]
+    fluid_steps = sum(r["n_fluid"] for r in rows)
+    n_wall = summary["n_wall"]
+    return {
+        "spacing": summary["spacing"],
+        "t_end": simulated,
+        "n_fluid": summary["mass_balance"]["initial"],
+        "n_fluid_end": summary["n_fluid"],
+        "n_wall": n_wall,
+        "threads": summary["threads"],
+        "steps": len(rows),
+        "dt_mean": simulated / len(rows),
+        "dt_limit_share": dt_limit_share(rows),
+        "ppe_iterations_mean": sum(r["ppe_iterations"] for r in rows) / len(rows),
+        "whole_run_seconds": whole_seconds,
+        "stepping_seconds": stepping,
+        "set_up_seconds": whole_seconds - stepping,
+        "wall_seconds_per_simulated_second": whole_seconds / simulated,
+        "stepping_seconds_per_simulated_second": stepping / simulated,
+        "fluid_particle_steps_per_second": fluid_steps / stepping,
+        "particle_steps_per_second": (fluid_steps + n_wall * len(rows)) / stepping,
+        "bytes_per_particle": summary["peak_memory_bytes"] / (summary["n_fluid"] + n_wall),
+        "time_split": {
+            k: summary["timing"][k] / (sum(summary["timing"][q] for q in PHASES) or 1.0)
+            for k in PHASES
+        },
+    }
+
+
+def _share_text(share: dict[str, float]) -> str:
+    names = {"cfl": "CFL", "dt_max": "dt_max", "end_time": "end time"}
+    parts = [f"{names.get(k, k)} {100 * v:.0f} %" for k, v in share.items() if v > 0]
+    return ", ".join(parts) or "none"
+
+
+def _reference_spacing(spacing: float) -> float | None:
+    return next((s for s in COLUMN_REFERENCE if math.isclose(s, spacing, rel_tol=1e-6)), None)
+
+
+def case_report(r: dict) -> str:
+    """The readable lines of a case record, with the reference figures of its spacing (for the
+    column case)."""
+    lines = [
+        f"bench {r['case']} dx = {r['spacing']:g} m: {r['n_fluid']:,} fluid + {r['n_wall']:,} "
+        f"wall particles, {r['steps']} steps to {r['t_end']:g} s, mean dt {r['dt_mean']:.3g} s, "
+        f"PPE {r['ppe_iterations_mean']:.1f} it",
+        f"  wall s per simulated s: {r['wall_seconds_per_simulated_second']:.1f} whole run, "
+        f"{r['stepping_seconds_per_simulated_second']:.1f} stepping "
+        f"(set-up and last outputs {r['set_up_seconds']:.2f} s)",
+        f"  particle-steps/s (stepping): {r['fluid_particle_steps_per_second'] / 1e6:.3f} M "
+        f"fluid, {r['particle_steps_per_second'] / 1e6:.3f} M total",
+        f"  dt set by: {_share_text(r['dt_limit_share'])}",
+    ]
+    ref = _reference_spacing(r["spacing"]) if r["case"] == "column" else None
+    if ref is None:
+        return "\n".join(lines)
+    lines.append("  reference (issue 15, 2-core machine), wall s per simulated s:")
+    for solver, lo, hi, what in COLUMN_REFERENCE[ref]:
+        figure = f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
+        lines.append(f"    {solver}: {figure}" + (f" ({what})" if what else ""))
+    lines.append(f"    target: <= {COLUMN_TARGET[ref]:g}")
+    return "\n".join(lines)
+
+
+def size_report(r: dict) -> str:
+    """The readable line of a size record."""
+    return (
+        f"bench {r['size']}: {r['particles']:,} particles ({r['n_fluid']:,} fluid), "
+        f"{r['seconds_per_step']:.3f} s per step, "
+        f"{r['particle_steps_per_second'] / 1e6:.3f} M particle-steps/s, "
+        f"{r['fluid_particle_steps_per_second'] / 1e6:.3f} M fluid, "
+        f"PPE {r['ppe_iterations_mean']:.1f} it, dt {r['dt_seconds']:.3g} s "
+        f"(set by: {_share_text(r['dt_limit_share'])})"
+    )
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="solver throughput on 3D dam-break cases (JSON lines)")
-    p.add_argument("--sizes", default="100k,1M", help="particle counts (default: 100k,1M)")
-    p.add_argument("--steps", type=int, default=20, help="timed steps per case (default: 20)")
-    p.add_argument("--warmup", type=int, default=3, help="untimed steps first (default: 3)")
+    p = sub.add_parser(
+        "bench", help="solver throughput on 3D dam breaks, time to solution on a case (JSON lines)"
+    )
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--sizes", help="particle counts (default: 100k,1M)")
+    which.add_argument(
+        "--case",
+        metavar="NAME|FILE",
+        help=f"run a whole case instead: {', '.join(CASES)} (cases/{CASES['column']}) or a "
+        "case file",
+    )
+    p.add_argument("--steps", type=int, help="--sizes: timed steps per case (default: 20)")
+    p.add_argument("--warmup", type=int, help="--sizes: untimed steps first (default: 3)")
+    p.add_argument("--spacings", help=f"--case: particle spacings in m (default: {CASE_SPACINGS})")
+    p.add_argument(
+        "--t-end", type=float, help=f"--case: simulated end time in s (default: {CASE_T_END})"
+    )
     p.add_argument("--threads", type=int, default=2, help="worker threads (default: 2)")
     p.add_argument(
         "--json",
@@ -233,19 +449,61 @@ def write_records(records: list[dict], path: Path) -> None:
     path.write_text("".join(json.dumps(r) + "\n" for r in records))
 
 
+def _in_fresh_process(fn, *args) -> dict:
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+        return pool.submit(fn, *args).result()
+
+
 def main(args: argparse.Namespace) -> int:
-    sizes = [(s.strip(), parse_size(s)) for s in args.sizes.split(",") if s.strip()]
-    if args.steps < 1 or args.warmup < 1 or args.threads < 1:
-        raise InputError("--steps, --warmup and --threads must be at least 1")
-    options = {"steps": args.steps, "warmup": args.warmup}
+    if args.threads < 1:
+        raise InputError("must be at least 1", field="--threads")
+    if args.case is not None:
+        return main_case(args)
+    for name in ("spacings", "t_end"):
+        if getattr(args, name) is not None:
+            raise InputError("only with --case", field="--" + name.replace("_", "-"))
+    steps = 20 if args.steps is None else args.steps
+    warmup = 3 if args.warmup is None else args.warmup
+    sizes = [(s.strip(), parse_size(s)) for s in (args.sizes or "100k,1M").split(",") if s.strip()]
+    if steps < 1 or warmup < 1:
+        raise InputError("--steps and --warmup must be at least 1")
+    options = {"steps": steps, "warmup": warmup}
     build = solver_build()
     records = []
     for label, n in sizes:
-        with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
-            job = pool.submit(run_one, label, n, args.warmup, args.steps, args.threads)
-            record = {"size": label, **options, **job.result(), "solver_build": build}
+        result = _in_fresh_process(run_one, label, n, warmup, steps, args.threads)
+        record = {"size": label, **options, **result, "solver_build": build}
         records.append(record)
         print(json.dumps(record), flush=True)
+        print(size_report(record), file=sys.stderr, flush=True)
+        if args.json:
+            write_records(records, args.json)
+    return 0
+
+
+def main_case(args: argparse.Namespace) -> int:
+    """``--case``: the whole case at each spacing, each in a fresh process."""
+    for name in ("steps", "warmup"):
+        if getattr(args, name) is not None:
+            raise InputError("only with --sizes", field="--" + name)
+    path = resolve_case(args.case)
+    spacings = parse_spacings(CASE_SPACINGS if args.spacings is None else args.spacings)
+    t_end = CASE_T_END if args.t_end is None else args.t_end
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise InputError(f"must be positive, got {t_end}", field="--t-end")
+    label = args.case if args.case in CASES else path.stem
+    from tsunamisph.run.api import load_case
+
+    for dx in spacings:  # all inputs checked before the first run
+        load_case(path, spacing=dx, t_end=t_end)
+    build = solver_build()
+    records = []
+    for dx in spacings:
+        result = _in_fresh_process(run_case, label, str(path), dx, t_end, args.threads)
+        record = {"case": label, "case_file": str(path), **result, "solver_build": build}
+        records.append(record)
+        print(json.dumps(record), flush=True)
+        print(case_report(record), file=sys.stderr, flush=True)
         if args.json:
             write_records(records, args.json)
     return 0

@@ -154,3 +154,6 @@ def test_bench_tables_from_records():
     assert f"| 0.474 | 6.0e-04 | {4.74e5 * 6.0e-4:,.0f} |" in comparison
     split = perf_tables.bench_split(recs)
     assert f"| {0.55 * 986_462 / 4.74e5:.3f} s (55 %) |" in split
+    # `--case` records (whole-case runs) are not rows of the size tables.
+    case_record = {"case": "column", "particles": 68_000, "spacing": 0.015}
+    assert perf_tables.bench([*recs, case_record]).splitlines() == table
