@@ -820,6 +820,27 @@ impl NeighbourList {
         &self.idx[self.off[i]..self.off[i + 1]]
     }
 
+    /// Call `f(j, x_i - x_j, |x_i - x_j|)` for the neighbours j of row i, in order, skipping
+    /// those at distance `min_r` or closer (a coincident pair has no kernel-gradient direction).
+    #[inline]
+    pub fn for_pairs_apart(
+        &self,
+        pos: &[Vec3],
+        i: usize,
+        min_r: f64,
+        mut f: impl FnMut(usize, Vec3, f64),
+    ) {
+        let xi = pos[i];
+        for &j in self.of(i) {
+            let j = j as usize;
+            let d = xi - pos[j];
+            let r = d.length();
+            if r > min_r {
+                f(j, d, r);
+            }
+        }
+    }
+
     pub fn rows(&self) -> usize {
         self.off.len().saturating_sub(1)
     }

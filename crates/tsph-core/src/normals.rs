@@ -18,21 +18,14 @@ pub fn surface_normal(
     i: usize,
     two_d: bool,
 ) -> Option<Vec3> {
-    let xi = parts.pos[i];
     let mut b = glam::DMat3::ZERO;
     let mut s = Vec3::ZERO;
-    for &j in nl.of(i) {
-        let j = j as usize;
-        let d = xi - parts.pos[j];
-        let r = d.length();
-        if r <= 1e-12 * kernel.h() {
-            continue;
-        }
+    nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
         let f = parts.mass[j] / parts.rho[j] * kernel.dw(r) / r;
         s += d * f;
         // (x_j - x_i) (x) grad_i W_ij = -d (x) d f
         b -= glam::DMat3::from_cols(d * (d.x * f), d * (d.y * f), d * (d.z * f));
-    }
+    });
     if two_d {
         b.x_axis.y = 0.0;
         b.z_axis.y = 0.0;

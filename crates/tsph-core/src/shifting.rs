@@ -48,20 +48,13 @@ fn concentration_gradient(
     w_dx: f64,
     i: usize,
 ) -> Vec3 {
-    let xi = parts.pos[i];
     let mut g = Vec3::ZERO;
-    for &j in nl.of(i) {
-        let j = j as usize;
-        let d = xi - parts.pos[j];
-        let r = d.length();
-        if r <= 1e-12 * kernel.h() {
-            continue;
-        }
+    nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
         let q = kernel.w(r) / w_dx;
         let q2 = q * q;
         let v = parts.mass[j] / parts.rho[j];
         g += d * (v * (1.0 + TIC_R * q2 * q2) * kernel.dw(r) / r);
-    }
+    });
     g
 }
 
