@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -11,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from tsunamisph.errors import InputError
+from tsunamisph.run.folder import read_case
 
 #: The hazard grids the solver writes to DIR/hazard/ ((ny, nx) float64, row j from the south).
 GRIDS = ("max_depth", "max_speed", "max_momentum_flux", "arrival_time")
@@ -91,7 +91,7 @@ def read_run(run: str | Path) -> RunInputs:
             file=run,
             fix="give the folder written by `tsunamisph run CASE --out DIR`",
         )
-    case = tomllib.loads(case_path.read_text())
+    case = read_case(run)
     if "model" not in case:
         raise InputError(
             "the case has no [model]: hazard products live on a prepared model's land grid",

@@ -5,7 +5,6 @@ All checks raise :class:`InputError` naming the file and the field, before any l
 
 from __future__ import annotations
 
-import tomllib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from tsunamisph.errors import InputError
+from tsunamisph.run.folder import read_case
 
 FLUID = 0
 WALL = 1
@@ -99,14 +99,7 @@ def open_run_folder(path: Path) -> RunFolder:
             fix="run `tsunamisph run` first, or pass the run's output folder",
         )
     refs = read_pvd(pvd)
-    case: dict[str, Any] = {}
-    case_path = root / "case.toml"
-    if case_path.is_file():
-        try:
-            case = tomllib.loads(case_path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"not valid TOML ({exc})", file=case_path) from exc
-    return RunFolder(root=root, snapshots=refs, case=case)
+    return RunFolder(root=root, snapshots=refs, case=read_case(root))
 
 
 def read_pvd(pvd: Path) -> tuple[SnapshotRef, ...]:

@@ -4,12 +4,12 @@ there, and the prepared model, ``post/`` and ``render/`` products, which may be 
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from tsunamisph.errors import InputError
+from tsunamisph.run.folder import read_case
 
 RUN_FIX = "give the folder written by `tsunamisph run CASE --out DIR` (it holds summary.json)"
 
@@ -76,13 +76,7 @@ def open_run(path: str | Path) -> RunFolder:
         fix = f"tsunamisph report {root / 'run'}" if inner.is_file() else RUN_FIX
         raise InputError("is not a run folder (no summary.json)", file=root, fix=fix)
     summary = _read_json(summary_path)
-    case: dict[str, Any] = {}
-    case_path = root / "case.toml"
-    if case_path.is_file():
-        try:
-            case = tomllib.loads(case_path.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise InputError(f"cannot be read as TOML ({exc})", file=case_path) from exc
+    case = read_case(root)
     model_dir = _model_dir(root, case)
     model = None
     if model_dir is not None:
