@@ -7,7 +7,10 @@ use crate::Vec3;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-/// Velocity condition imposed on walls through the virtual marker.
+/// Tangential velocity condition imposed on walls through the virtual marker, in the viscous
+/// term. The divergence of the PPE source always takes the slip mirror (no penetration only;
+/// step.rs, step 5), because at the spacings of violent flows the boundary layer is far below
+/// dx and a reversed ghost velocity there is spurious divergence, not wall friction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum WallVelocity {

@@ -4,7 +4,8 @@
 //! 2. summation density rho^n, free-surface flags from rho^n / rho0;
 //! 3. virtual markers of the active walls; wall velocities mirrored from u^n;
 //! 4. predictor  u*_i = u^n_i + dt (nu <lap u^n>_i + g);
-//! 5. wall velocities mirrored from u* - dt g, plus dt g; <div u*>_i by gradient A;
+//! 5. wall velocities mirrored from u* - dt g (normal part only: the slip mirror), plus dt g;
+//!    <div u*>_i by gradient A;
 //! 6. stabilized PPE  <lap p>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i)/dt^2, with
 //!    p = (dx/2) |<grad p^n>| on the free surface (`ppe::surface_pressures`) and the
 //!    virtual-marker rows for walls, BiCGSTAB warm-started from p^n; then no tension on the
@@ -46,7 +47,7 @@ use crate::linalg::{self, SolveStats};
 use crate::multigrid::{FineMap, Hierarchy, Multigrid, MultigridOptions};
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::operators::PairContext;
-use crate::params::{PpePreconditioner, SolverParams};
+use crate::params::{PpePreconditioner, SolverParams, WallVelocity};
 use crate::particles::{Kind, Particles};
 use crate::ppe::{PpeInputs, PpeSystem};
 use crate::reduce;
@@ -607,8 +608,12 @@ impl Solver {
         // 5. Wall velocities from u*, divergence of u*. The walls mirror u* - dt g and then
         // take dt g like the fluid: the gravity part of the predictor is held by the Neumann
         // pressure condition of the wall rows (step 6), not by the wall velocity (see the
-        // module doc).
-        markers.mirror_velocity(parts, prm.wall_velocity, &mut u_star, prm.gravity * dt);
+        // module doc). The divergence sees the no-penetration part of the wall condition only
+        // (the slip mirror, whatever `wall_velocity` is): the tangential condition is the
+        // viscous term's (step 4); a no-slip ghost's reversed tangential velocity turned fast
+        // flow along irregular walls into divergence and spurious pressure (docs/architecture.md,
+        // "Violent flows").
+        markers.mirror_velocity(parts, WallVelocity::Slip, &mut u_star, prm.gravity * dt);
         let div_u = ctx.divergence(&lap_coeffs, &u_star);
         let t_ops = t0.elapsed().as_secs_f64();
 

@@ -180,7 +180,8 @@ pub struct Numerics {
     pub ppe_preconditioner: PpePreconditioner,
     /// Free-surface threshold on rho/rho0 (-): fluid particles below it get p = 0.
     pub free_surface_density: f64,
-    /// Wall velocity condition.
+    /// Tangential wall velocity condition of the viscous term (the PPE's divergence always uses
+    /// the slip mirror).
     pub wall_velocity: WallVelocity,
     /// Particle shifting coefficient A (-): each step a fluid particle moves by
     /// -A h |u| dt grad C (the concentration gradient; none next to the free surface),
