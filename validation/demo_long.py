@@ -21,7 +21,12 @@ Metrics (steps.csv, summary.json):
   u <= sqrt(u0^2 + 2 g dz), with u0 the largest initial speed and dz the drop from the top of
   the water (highest fluid particle + dx/2) to the lowest terrain surface point; both figures are
   recorded (``bernoulli_model``); ``t_over_bound`` is the first time u_max > 25 m/s and
-  ``steps_over_bound_fraction`` the share of steps above it.
+  ``steps_over_bound_fraction`` the share of steps above it;
+- building loads (``post`` of the run, docs/post.md): for every building the run wetted, the
+  filtered and raw pressure and force maxima and the FEMA P-646 estimate from the same run's
+  flow (``fema_force_kn``), with ``force_over_fema``; the check asks 1/2 <= F / FEMA <= 2 for
+  every wet building with an estimate. ``--loads-only`` recomputes them from the kept run folder
+  without running again.
 """
 
 from __future__ import annotations
@@ -83,7 +88,38 @@ def bernoulli_bound(prep: Path, dx: float) -> dict:
     }
 
 
-def main(quick: bool = False) -> dict:
+LOAD_KEYS = (
+    "max_pressure_kpa",
+    "max_pressure_raw_kpa",
+    "max_force_kn",
+    "t_max_force_s",
+    "max_force_raw_kn",
+    "fema_force_kn",
+    "force_over_fema",
+    "fema_depth_m",
+    "fema_momentum_flux_m3s2",
+)
+
+
+def loads(run: Path) -> list[dict]:
+    """The building rows of ``post`` on ``run`` (maps skipped) for the buildings it wetted,
+    the most loaded (filtered force) first, with the figures of ``LOAD_KEYS``."""
+    from tsunamisph.post.api import post_run
+
+    rows = [r for r in post_run(run, maps=False)["buildings"] if r.get("max_force_kn") is not None]
+    rows.sort(key=lambda r: -r["max_force_kn"])
+    return [
+        {"body": r["body"], "name": r["name"], **{k: r.get(k) for k in LOAD_KEYS}} for r in rows
+    ]
+
+
+def loads_check(rows: list[dict]) -> bool:
+    """Every wet building with an estimate within a factor 2 of it (issue criterion)."""
+    ratios = [r["force_over_fema"] for r in rows if r["force_over_fema"] is not None]
+    return bool(ratios) and all(0.5 <= q <= 2.0 for q in ratios)
+
+
+def main(quick: bool = False, loads_only: bool = False) -> dict:
     from tsunamisph import demo
 
     prep, dx = prepared(tiny=quick)
@@ -98,6 +134,16 @@ def main(quick: bool = False) -> dict:
         probes=demo._front_probes(prep, dx),
     )
     out = prep.parent / "run"
+    if loads_only:
+        # The kept metrics of the kept run, with its solver build: only the loads are new.
+        import json
+
+        path = RESULTS / "demo_long" / "metrics.json"
+        m = json.loads(path.read_text())
+        m["loads"] = loads(out)
+        m["checks"]["loads_within_factor_2_of_fema"] = loads_check(m["loads"])
+        path.write_text(json.dumps(m, indent=2, default=float) + "\n")
+        return m
     # Stop a runaway: steps at the CFL step (0.2 dx / u) of 100 sqrt(g h), h the block's 4 m.
     summary = run_case(case, out, t_end=end, stall_dt=0.2 * dx / (100 * math.sqrt(G * 4.0)))
     st = read_csv(out / "steps.csv")
@@ -122,11 +168,13 @@ def main(quick: bool = False) -> dict:
         "t_over_bound": float(st["time"][np.argmax(over)]) if over.any() else float("nan"),
         "steps_over_bound_fraction": float(over.mean()),
         "bernoulli_model": bernoulli_bound(prep, dx),
+        "loads": loads(out),
     }
     m["checks"] = {
         "no_blow_up": m["status"] == "completed",
         "volume_drift_below_1pct": m["volume_drift_maxabs"] < 0.01,
         "u_max_below_bound": m["u_max"] < U_BOUND,
+        "loads_within_factor_2_of_fema": loads_check(m["loads"]),
     }
     b = m["bernoulli_model"]
     log(
@@ -165,4 +213,8 @@ if __name__ == "__main__":
 
     ap = argparse.ArgumentParser(prog="python -m validation.demo_long", description=__doc__)
     ap.add_argument("--quick", action="store_true", help="the tiny demo model to 5 s")
-    main(quick=ap.parse_args().quick)
+    ap.add_argument(
+        "--loads-only", action="store_true", help="recompute the loads of the kept run folder"
+    )
+    a = ap.parse_args()
+    main(quick=a.quick, loads_only=a.loads_only)

@@ -410,6 +410,66 @@ def demo_long(m: dict) -> str:
     )
 
 
+def demo_loads(m: dict) -> str:
+    rows = m.get("loads")
+    if rows is None:
+        return f"{NOT_GENERATED}: python -m validation.demo_long --loads-only"
+    out = [
+        "| building | p filtered / raw (kPa) | F filtered / raw (kN) | F at (s) | FEMA (kN) | "
+        "F / FEMA | h (m), h u^2 (m^3/s^2) in front of the face |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r['name'] or r['body']} | {_f(r['max_pressure_kpa'], '.0f')} / "
+            f"{_f(r['max_pressure_raw_kpa'], '.0f')} | {_f(r['max_force_kn'], '.0f')} / "
+            f"{_f(r['max_force_raw_kn'], '.0f')} | {_f(r['t_max_force_s'])} | "
+            f"{_f(r['fema_force_kn'], '.0f')} | {_f(r['force_over_fema'])} | "
+            f"{_f(r['fema_depth_m'], '.1f')}, {_f(r['fema_momentum_flux_m3s2'], '.0f')} |"
+        )
+    ok = m["checks"].get("loads_within_factor_2_of_fema")
+    out.append("")
+    out.append(
+        f"{len(rows)} buildings wet over {m['end_time']} s; all within a factor 2 of the "
+        f"estimate: {_ok(bool(ok))}."
+    )
+    return "\n".join(out)
+
+
+def time_step(m: dict) -> str:
+    out = [
+        "| cfl, force number | still water 2D / 3D: floor p error, mean displacement (dx), u_max "
+        "settled (mm/s) | dam break A, H/dx = 40: status, u_max after impact (sqrt(gH)), "
+        "volume max | SPHERIC 0.055 m to 2 s: P1 / P3 peak 1 ms, 10 ms, impulse | column "
+        "0.015 m: wall s per sim s, steps, PPE iterations, dt limit shares |",
+        "|---|---|---|---|---|",
+    ]
+    for r in m.values():
+        if not isinstance(r, dict) or "cfl" not in r:
+            continue
+        sw = " / ".join(
+            f"{w['p_floor_error_pct']:+.2f} %, {w['disp_mean_dx']:.3f}, "
+            f"{1000 * w['u_max_settled_max']:.1f}"
+            for w in r["still_water"].values()
+        )
+        a = r["dam_break_A40"]
+        dam = (
+            f"{a['status']} (tau {a['tau_reached']:.1f}), {_f(a['u_max_after_impact_over_U'])}, "
+            f"{100 * a['volume_drift_maxabs']:.2f} %"
+        )
+        sp = r["spheric_0.055"]
+        sph = " / ".join(
+            f"{100 * sp[p]['peak_mean_1ms']:+.0f}, {100 * sp[p]['peak_mean_10ms']:+.0f}, "
+            f"{100 * sp[p]['impulse']:+.0f} %"
+            for p in ("P1", "P3")
+        )
+        c = r["column_0.015"]
+        shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in c["dt_limit_share"].items())
+        col = f"{c['wall_s_per_sim_s']:.0f}, {c['steps']}, {c['ppe_iterations_mean']:.1f}, {shares}"
+        out.append(f"| {r['cfl']}, {r['force_number']} | {sw} | {dam} | {sph} | {col} |")
+    return "\n".join(out)
+
+
 # --- sections: which table goes into which page, from which result files ---------------------
 
 
@@ -466,7 +526,9 @@ SECTIONS = {
         ),
         Section("violent_2d", VAL + "violent-flows.md", _metrics("violent_2d"), violent_2d),
         Section("demo_long", VAL + "violent-flows.md", _metrics("demo_long"), demo_long),
+        Section("demo_loads", VAL + "violent-flows.md", _metrics("demo_long"), demo_loads),
         Section("bench", PERF + "solver.md", BENCH, perf_tables.bench),
+        Section("time_step", PERF + "solver.md", _metrics("time_step"), time_step),
         Section("bench_split", PERF + "solver.md", BENCH, perf_tables.bench_split),
         Section(
             "reference_comparison", PERF + "solver.md", BENCH, perf_tables.reference_comparison
@@ -480,7 +542,7 @@ SECTIONS = {
 GROUPS = {
     "validation": [n for n, s in SECTIONS.items() if s.page.startswith(VAL)],
     "performance": [n for n, s in SECTIONS.items() if s.page.startswith(PERF)],
-    "violent": ["violent_2d", "spheric_test2_acceptance", "demo_long"],
+    "violent": ["violent_2d", "spheric_test2_acceptance", "demo_long", "demo_loads"],
 }
 GROUPS["all"] = list(SECTIONS)
 

@@ -1,0 +1,136 @@
+"""How far the time-step limits go: ``python -m validation.time_step``.
+
+The adaptive step is dt = min(cfl dx / u_max, force_number sqrt(h / g), visc_number h^2 / nu,
+dt_max) (step.rs ``choose_dt``). Each setting of ``SETTINGS`` (cfl, force_number) runs
+
+- still water, 2D (cases/still_water_2d.toml, dx = 0.02 m, 5 s) and 3D
+  (cases/still_water_3d.toml, dx = 0.02 m, 2 s): floor-pressure error, mean displacement and
+  the largest speed after settling (still_water.analyse);
+- the closed-tank dam break A at H/dx = 40 to t sqrt(g/H) = 25 (violent_2d.analyse): its checks,
+  u_max after the first impact in sqrt(g H), |volume drift| max;
+- SPHERIC test 2 at dx = 0.055 m to 2 s (the impact): P1 and P3 peak of 1 ms / 10 ms means and
+  impulse against the experiment;
+- the column dam break (cases/dam_break_column_3d.toml, dx = 0.015 m, 0.5 s): wall seconds per
+  simulated second, steps, and which limit set dt (steps.csv ``dt_limit``).
+
+Results in validation/results/time_step/metrics.json, the table in
+docs/performance/solver.md (``python -m validation.report time_step --write``). The column's
+wall time is a timing: run the study alone on the machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from validation import spheric_test2, still_water, violent_2d
+from validation.common import CASES, RESULTS, log, read_csv, run_case, save_metrics
+
+#: label -> (cfl, force_number); the first is the default of the solver.
+SETTINGS = {
+    "cfl 0.2, force 0.025": (0.2, 0.025),
+    "cfl 0.4, force 0.025": (0.4, 0.025),
+    "cfl 0.4, force 0.1": (0.4, 0.1),
+    "cfl 0.6, force 0.1": (0.6, 0.1),
+}
+#: steps.csv dt_limit codes (docs/formats.md).
+LIMITS = {0: "fixed", 1: "cfl", 2: "force", 3: "viscous", 4: "dt_max", 5: "end"}
+
+
+def _slug(label: str) -> str:
+    return label.replace(", ", "_").replace(" ", "")
+
+
+def limit_shares(st: dict) -> dict:
+    codes = st["dt_limit"].astype(int)
+    return {LIMITS[c]: float(np.mean(codes == c)) for c in np.unique(codes)}
+
+
+def still(root, edits: dict) -> dict:
+    out = {}
+    for name in ("still_water_2d", "still_water_3d"):
+        case, depth, dx, t_end, _, _ = still_water.CASES_RUN[name]
+        d = root / name
+        run_case(CASES / case, d, spacing=dx, t_end=t_end, edits=edits)
+        m = still_water.analyse(d, depth, dx, t_end)
+        out[name] = {
+            k: m[k] for k in ("steps", "p_floor_error_pct", "disp_mean_dx", "u_max_settled_max")
+        }
+    return out
+
+
+def dam_break(root, edits: dict) -> dict:
+    geom, n = violent_2d.GEOMETRIES["A"], 40
+    d = root / "violent_A_H40"
+    dx = geom.H / n
+    run_case(
+        CASES / geom.case,
+        d,
+        spacing=dx,
+        t_end=violent_2d.TAU_END * violent_2d.time_unit(geom),
+        edits=edits,
+        stall_dt=violent_2d.stall_dt(dx, violent_2d.STALL_U * np.sqrt(9.81 * geom.H)),
+    )
+    m = violent_2d.analyse(d, geom, n)
+    return {
+        "status": m["status"],
+        "tau_reached": m["tau_reached"],
+        "steps": m["steps"],
+        "u_max_after_impact_over_U": m["u_max_after_impact_over_U"],
+        "volume_drift_maxabs": m["volume_drift_maxabs"],
+        "checks": m["checks"],
+    }
+
+
+def spheric(root, edits: dict) -> dict:
+    exp = spheric_test2.load_experiment()
+    dx, t_end = spheric_test2.QUICK
+    d = root / "spheric_0.055"
+    s = run_case(CASES / "spheric_test2.toml", d, spacing=dx, t_end=t_end, edits=edits)
+    pr = read_csv(d / "probes.csv")
+    out = {"status": s["status"], "steps": s["steps"]}
+    for name in ("P1", "P3"):
+        c = spheric_test2.compare_probe(pr, exp, name, t_end)
+        acc = spheric_test2.acceptance(c) if "impulse_sim" in c else {}
+        out[name] = {k: a["rel"] for k, a in acc.items()}
+    return out
+
+
+def column(root, edits: dict) -> dict:
+    d = root / "column_0.015"
+    s = run_case(CASES / "dam_break_column_3d.toml", d, spacing=0.015, t_end=0.5, edits=edits)
+    st = read_csv(d / "steps.csv")
+    return {
+        "status": s["status"],
+        "steps": s["steps"],
+        "wall_s_per_sim_s": s["wall_clock_seconds"] / float(st["time"][-1]),
+        "ppe_iterations_mean": float(np.mean(st["ppe_iterations"])),
+        "dt_mean": float(np.mean(st["dt"])),
+        "dt_limit_share": limit_shares(st),
+    }
+
+
+def main(labels: list[str] | None = None) -> dict:
+    metrics = {}
+    for label, (cfl, force) in SETTINGS.items():
+        if labels and label not in labels:
+            continue
+        edits = {"numerics": {"cfl": cfl, "force_number": force}}
+        root = RESULTS / "time_step" / _slug(label)
+        log(f"time step: {label}")
+        m = {"cfl": cfl, "force_number": force}
+        m["still_water"] = still(root, edits)
+        m["dam_break_A40"] = dam_break(root, edits)
+        m["spheric_0.055"] = spheric(root, edits)
+        m["column_0.015"] = column(root, edits)
+        metrics[label] = m
+        log(f"  {m}")
+    save_metrics("time_step", metrics)
+    return metrics
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m validation.time_step", description=__doc__)
+    ap.add_argument("--only", nargs="*", help="labels of SETTINGS to run (default: all)")
+    main(ap.parse_args().only)
