@@ -1,7 +1,9 @@
 """How far the time-step limits go: ``python -m validation.time_step``.
 
 The adaptive step is dt = min(cfl dx / u_max, force_number sqrt(h / g), visc_number h^2 / nu,
-dt_max) (step.rs ``choose_dt``). Each setting of ``SETTINGS`` (cfl, force_number) runs
+dt_max) (step.rs ``choose_dt``). The density-error term of the PPE, alpha (rho0 - rho) / dt^2,
+corrects a fraction alpha of the density error per step, so a longer step needs a larger alpha
+to hold the volume; each setting of ``SETTINGS`` (cfl, force_number, alpha) runs
 
 - still water, 2D (cases/still_water_2d.toml, dx = 0.02 m, 5 s) and 3D
   (cases/still_water_3d.toml, dx = 0.02 m, 2 s): floor-pressure error, mean displacement and
@@ -11,7 +13,8 @@ dt_max) (step.rs ``choose_dt``). Each setting of ``SETTINGS`` (cfl, force_number
 - SPHERIC test 2 at dx = 0.055 m to 2 s (the impact): P1 and P3 peak of 1 ms / 10 ms means and
   impulse against the experiment;
 - the column dam break (cases/dam_break_column_3d.toml, dx = 0.015 m, 0.5 s): wall seconds per
-  simulated second, steps, and which limit set dt (steps.csv ``dt_limit``).
+  simulated second (with the 1-minute load average before the run: the figure is a timing),
+steps, and which limit set dt (steps.csv ``dt_limit``).
 
 Results in validation/results/time_step/metrics.json, the table in
 docs/performance/solver.md (``python -m validation.report time_step --write``). The column's
@@ -25,12 +28,18 @@ import numpy as np
 from validation import spheric_test2, still_water, violent_2d
 from validation.common import CASES, RESULTS, log, read_csv, run_case, save_metrics
 
-#: label -> (cfl, force_number); the first is the default of the solver.
+#: label -> (cfl, force_number, alpha); the last is the solver's default.
 SETTINGS = {
-    "cfl 0.2, force 0.025": (0.2, 0.025),
-    "cfl 0.4, force 0.025": (0.4, 0.025),
-    "cfl 0.4, force 0.1": (0.4, 0.1),
-    "cfl 0.6, force 0.1": (0.6, 0.1),
+    "cfl 0.2, force 0.025, alpha 0.05": (0.2, 0.025, 0.05),
+    "cfl 0.4, force 0.025, alpha 0.05": (0.4, 0.025, 0.05),
+    "cfl 0.4, force 0.1, alpha 0.05": (0.4, 0.1, 0.05),
+    "cfl 0.6, force 0.1, alpha 0.05": (0.6, 0.1, 0.05),
+    "cfl 0.2, force 0.025, alpha 0.2": (0.2, 0.025, 0.2),
+    "cfl 0.4, force 0.1, alpha 0.2": (0.4, 0.1, 0.2),
+    "cfl 0.4, force 0.1, alpha 0.5": (0.4, 0.1, 0.5),
+    "cfl 0.4, force 0.1, alpha 1": (0.4, 0.1, 1.0),
+    "cfl 0.6, force 0.1, alpha 0.5": (0.6, 0.1, 0.5),
+    "cfl 0.6, force 0.1, alpha 1": (0.6, 0.1, 1.0),
 }
 #: steps.csv dt_limit codes (docs/formats.md).
 LIMITS = {0: "fixed", 1: "cfl", 2: "force", 3: "viscous", 4: "dt_max", 5: "end"}
@@ -96,13 +105,17 @@ def spheric(root, edits: dict) -> dict:
 
 
 def column(root, edits: dict) -> dict:
+    import os
+
     d = root / "column_0.015"
+    load = os.getloadavg()[0]
     s = run_case(CASES / "dam_break_column_3d.toml", d, spacing=0.015, t_end=0.5, edits=edits)
     st = read_csv(d / "steps.csv")
     return {
         "status": s["status"],
         "steps": s["steps"],
         "wall_s_per_sim_s": s["wall_clock_seconds"] / float(st["time"][-1]),
+        "load_average_before": load,
         "ppe_iterations_mean": float(np.mean(st["ppe_iterations"])),
         "dt_mean": float(np.mean(st["dt"])),
         "dt_limit_share": limit_shares(st),
@@ -111,13 +124,13 @@ def column(root, edits: dict) -> dict:
 
 def main(labels: list[str] | None = None) -> dict:
     metrics = {}
-    for label, (cfl, force) in SETTINGS.items():
+    for label, (cfl, force, alpha) in SETTINGS.items():
         if labels and label not in labels:
             continue
-        edits = {"numerics": {"cfl": cfl, "force_number": force}}
+        edits = {"numerics": {"cfl": cfl, "force_number": force, "alpha": alpha}}
         root = RESULTS / "time_step" / _slug(label)
         log(f"time step: {label}")
-        m = {"cfl": cfl, "force_number": force}
+        m = {"cfl": cfl, "force_number": force, "alpha": alpha}
         m["still_water"] = still(root, edits)
         m["dam_break_A40"] = dam_break(root, edits)
         m["spheric_0.055"] = spheric(root, edits)

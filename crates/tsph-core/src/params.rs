@@ -100,6 +100,17 @@ impl SolverParams {
     /// tanks unchanged (docs/validation/alpha.md).
     pub const DEFAULT_ALPHA: f64 = 0.05;
 
+    /// Default Courant number, dt <= cfl dx / u_max. Longer steps let the violent flows
+    /// compress (0.4: closed-tank dam break at H/dx = 40, |volume drift| 1.6 -> 2.1 %), and a
+    /// larger alpha to hold them broke other checks (`python -m validation.time_step`,
+    /// docs/performance/solver.md, "The time step").
+    pub const DEFAULT_CFL: f64 = 0.2;
+
+    /// Default force number, dt <= force_number sqrt(h / g). Still water stays at rest up to
+    /// 0.1 (largest speed 3.5 mm/s in 2D), but the closed-tank dam break at H/dx = 40 then
+    /// compresses by 5.8 % (docs/performance/solver.md, "The time step").
+    pub const DEFAULT_FORCE_NUMBER: f64 = 0.025;
+
     /// Default particle shifting coefficient A (`shifting.rs`).
     pub const DEFAULT_SHIFTING: f64 = 2.0;
 
@@ -115,9 +126,9 @@ impl SolverParams {
             nu: 1.0e-6,
             gravity,
             alpha: Self::DEFAULT_ALPHA,
-            cfl: 0.2,
+            cfl: Self::DEFAULT_CFL,
             visc_number: 0.125,
-            force_number: 0.025,
+            force_number: Self::DEFAULT_FORCE_NUMBER,
             dt_max: 1.0e-2,
             dt_fixed: None,
             ppe_tolerance: Self::DEFAULT_PPE_TOLERANCE,

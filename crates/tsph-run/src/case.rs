@@ -161,14 +161,14 @@ pub struct Numerics {
     pub dt: Option<f64>,
     /// Largest time step (s) in adaptive mode.
     pub dt_max: f64,
-    /// Courant number (-): dt <= cfl dx / u_max.
+    /// Courant number (-): dt <= cfl dx / u_max (the default 0.2: docs/performance/solver.md,
+    /// "The time step").
     pub cfl: f64,
     /// Viscous number (-): dt <= visc_number h^2 / nu.
     pub visc_number: f64,
-    /// Force number (-): dt <= force_number sqrt(h / g). The default 0.025 is a stability
-    /// limit found on the still-water tank (0.5 m of water, dx = 0.02 m): with 0.025 the tank
-    /// stays at rest (speeds below 2 mm/s over 5 s); with 0.1 its surface speeds grow to 12 mm/s
-    /// within 3 s, with 0.25 it blows up within 2 s (docs/validation.md).
+    /// Force number (-): dt <= force_number sqrt(h / g). Still water stays at rest up to 0.1,
+    /// but longer steps let violent flows compress; the default 0.025 is what the violent-flow
+    /// checks hold at (docs/performance/solver.md, "The time step").
     pub force_number: f64,
     /// PPE relative residual tolerance (-): BiCGSTAB stops at |b - A p| <= tol |b|. The default
     /// 1e-5 is validated against tighter solves (docs/validation.md, "PPE tolerance").
@@ -198,9 +198,9 @@ impl Default for Numerics {
             time_step: TimeStepMode::Adaptive,
             dt: None,
             dt_max: 1.0e-2,
-            cfl: 0.2,
+            cfl: tsph_core::params::SolverParams::DEFAULT_CFL,
             visc_number: 0.125,
-            force_number: 0.025,
+            force_number: tsph_core::params::SolverParams::DEFAULT_FORCE_NUMBER,
             ppe_tolerance: tsph_core::params::SolverParams::DEFAULT_PPE_TOLERANCE,
             ppe_max_iterations: 1000,
             ppe_preconditioner: PpePreconditioner::Multigrid,
