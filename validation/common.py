@@ -3,7 +3,8 @@
 A run is cached: ``run_case`` writes the case copy it runs (with any ``numerics`` overrides) into
 its result folder and skips the run when that folder already holds a ``summary.json`` with
 status ``completed`` or ``blown_up`` (a deterministic result too) for the same case text,
-spacing and end time (``TSUNAMISPH_RERUN=1`` forces the run). A run of the same key that was
+spacing, end time and solver build (the sha256 of the extension, ``solver_build``;
+``TSUNAMISPH_RERUN=1`` forces the run). A run of the same key that was
 stopped before its end (Ctrl-C, a killed process: no summary, or status ``interrupted``) is
 resumed from its last checkpoint (the case's ``run.checkpoint_every_minutes``). Long runs print
 their progress every ``PROGRESS_SECONDS``.
@@ -104,7 +105,9 @@ def run_case(
     out.parent.mkdir(parents=True, exist_ok=True)
     case_copy = out.parent / f"{out.name}.toml"
     case_copy.write_text(text)
-    key = hashlib.sha256(f"{text}|{spacing}|{t_end}".encode()).hexdigest()
+    # The solver build is part of the key: a run of another build is not this build's result.
+    build = solver_build()["sha256"]
+    key = hashlib.sha256(f"{text}|{spacing}|{t_end}|{build}".encode()).hexdigest()
     stamp = out / "validation_key.txt"
     summary_path = out / "summary.json"
     failure_path = out / "validation_failure.json"

@@ -113,7 +113,7 @@ def spheric(m: dict) -> str:
         if "impulse_sim" in c
     ]
     if impacts:
-        rows += ["", IMPACT_HEAD, "|---|---|---|---|---|"]
+        rows += ["", IMPACT_HEAD, "|---|---|---|---|---|---|"]
         rows += [impact_row(dx, name, c) for dx, name, c in impacts]
     leaks = [(r["dx"], r["leak"]) for r in m.values() if isinstance(r, dict) and "leak" in r]
     if leaks:
@@ -138,30 +138,37 @@ def spheric(m: dict) -> str:
 
 
 IMPACT_HEAD = (
-    "| dx (m) | probe | impact window (s) | impulse sim / exp (Pa s) | peak of 10 ms means "
-    "sim / exp (Pa) |"
+    "| dx (m) | probe | impact window exp / sim (s) | impulse sim / exp (Pa s) | the same in "
+    "the experiment's window | peak of 10 ms means sim / exp (Pa) |"
 )
 
 
 def _impact_cells(c: dict) -> str:
     """'impulse sim / exp (error) | peak of 10 ms means sim / exp' of one pressure probe."""
     e = c["impulse_exp"]
-    err = f"{100 * (c['impulse_sim'] / e - 1):+.0f} %" if e > 0 else "n/a"
+
+    def err(v: float) -> str:
+        return f"{100 * (v / e - 1):+.0f} %" if e > 0 else "n/a"
+
+    fixed = c.get("impulse_sim_exp_window")
+    fixed_cell = f"{fixed:.0f} ({err(fixed)})" if fixed is not None else "n/a"
     return (
-        f"{c['impulse_sim']:.0f} / {e:.0f} ({err}) | {c['peak10_sim']:.0f} / {c['peak10_exp']:.0f}"
+        f"{c['impulse_sim']:.0f} / {e:.0f} ({err(c['impulse_sim'])}) | {fixed_cell} | "
+        f"{c['peak10_sim']:.0f} / {c['peak10_exp']:.0f}"
     )
 
 
 def impact_row(dx, name: str, c: dict) -> str:
     a, b = c["impulse_window"]
-    return f"| {dx} | {name} | {a:.3f}-{b:.3f} | {_impact_cells(c)} |"
+    a_s, _ = c.get("impulse_window_sim", (a, b))
+    return f"| {dx} | {name} | {a:.3f} / {a_s:.3f} + 0.25 | {_impact_cells(c)} |"
 
 
 def spheric_dt(m: dict) -> str:
     rows = [
         "| time step | median dt (s) | probe | peak sim / exp (Pa) | impulse sim / exp (Pa s) "
-        "| peak of 10 ms means sim / exp (Pa) |",
-        "|---|---|---|---|---|---|",
+        "| the same in the experiment's window | peak of 10 ms means sim / exp (Pa) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for label, r in m.items():
         if not isinstance(r, dict) or "probes" not in r:

@@ -28,15 +28,16 @@ onto the experiment's times):
 - RMS error sqrt(mean (s_sim - s_exp)^2), and RMS / max|s_exp| (relative);
 - the same RMS after a 51 ms running median of both signals (``rms_median``): the pressure
   shows one-sample spikes; the median keeps the bulk signal;
-- pressures also: the impact impulse, the integral of p over the impact window [arrival_exp -
-  0.05 s, arrival_exp + 0.2 s] (``impulse_sim`` / ``impulse_exp``, Pa s), and the peak of 10 ms
+- pressures also: the impact impulse, the integral of p over the impact window [arrival -
+  0.05 s, arrival + 0.2 s] of each signal's own arrival (``impulse_sim`` / ``impulse_exp``,
+  Pa s; ``impulse_sim_exp_window`` over the experiment's window), and the peak of 10 ms
   running means on the experiment's 1 kHz times (``peak10_sim`` / ``peak10_exp``): an
   incompressible solver stops the front within one time step, so its instantaneous peak grows
   as dt shrinks (``python -m validation.spheric_test2 --dt-study`` runs dx = 0.04 m with half
   the time step), while the impulse is what the momentum of the front fixes.
 
-Impact of P1 and P3 (``impact``), over the impact window W = [arrival_exp - 0.05 s,
-arrival_exp + 0.2 s] of each sensor:
+Impact of P1 and P3 (``impact``), over the impact window W = [arrival - 0.05 s,
+arrival + 0.2 s] of each signal's own arrival:
 
 - the peaks of 1 ms and of 10 ms running means (``peak_mean_1ms_*``, ``peak_mean_10ms_*``):
   both records, the simulated per-step samples and the experiment's 1 kHz record (sample
@@ -183,7 +184,7 @@ def compare(
     }
     # A pressure (Pa): impact impulse and 10 ms peak, once the measured impact is in the window.
     if pressure and np.isfinite(out["arrival_exp"]):
-        out.update(impact(t_sim, s_sim, te, se, out["arrival_exp"]))
+        out.update(impact(t_sim, s_sim, te, se, out["arrival_exp"], out["arrival_sim"]))
     return out
 
 
@@ -202,23 +203,31 @@ def _integral(y: np.ndarray, x: np.ndarray) -> float:
     return float(f(y, x))
 
 
-def impact(t_sim, s_sim, te, se, arrival_exp: float) -> dict:
-    """Impulse over [arrival_exp - 0.05, arrival_exp + 0.2] s and the peak of 10 ms running
-    means (on the experiment's times) of a pressure, simulated and measured."""
+def impact(t_sim, s_sim, te, se, arrival_exp: float, arrival_sim: float) -> dict:
+    """The impact of a pressure, simulated and measured: the impulse and the peaks of 1 ms and
+    10 ms running means over [arrival - 0.05, arrival + 0.2] s of each signal's own arrival
+    (the arrival times are compared on their own: a late front must not read as a small
+    impulse), the impulse of the simulation over the experiment's window as well, and the peak
+    of 10 ms means on the experiment's times."""
     a, b = arrival_exp - 0.05, arrival_exp + 0.2
-    ms, me = (t_sim >= a) & (t_sim <= b), (te >= a) & (te <= b)
+    t0 = arrival_sim if np.isfinite(arrival_sim) else arrival_exp
+    a_s, b_s = t0 - 0.05, t0 + 0.2
+    ms, me = (t_sim >= a_s) & (t_sim <= b_s), (te >= a) & (te <= b)
+    fixed = (t_sim >= a) & (t_sim <= b)
     box = np.ones(10) / 10
     si = np.interp(te, t_sim, s_sim)
     out = {
         "impulse_window": [a, b],
+        "impulse_window_sim": [a_s, b_s],
         "impulse_sim": _integral(s_sim[ms], t_sim[ms]),
+        "impulse_sim_exp_window": _integral(s_sim[fixed], t_sim[fixed]),
         "impulse_exp": _integral(se[me], te[me]),
         "peak10_sim": float(np.convolve(si, box, mode="same").max()),
         "peak10_exp": float(np.convolve(se, box, mode="same").max()),
     }
     for label, w in MEAN_WINDOWS.items():
-        for who, (t, s) in (("sim", (t_sim, s_sim)), ("exp", (te, se))):
-            p, tp = signals.peak_of_means(t, s, w, a, b)
+        for who, (t, s, lo, hi) in (("sim", (t_sim, s_sim, a_s, b_s)), ("exp", (te, se, a, b))):
+            p, tp = signals.peak_of_means(t, s, w, lo, hi)
             out[f"peak_mean_{label}_{who}"] = p
             out[f"peak_mean_{label}_time_{who}"] = tp
     return out

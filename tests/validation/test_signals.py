@@ -49,3 +49,22 @@ def test_unsorted_digitised_points_are_sorted():
     t = np.array([0.0, 2.0, 1.0, 3.0])
     s = np.array([0.0, 2.0, 1.0, 3.0])
     assert signals.running_mean(t, s, 0.5, at=np.array([1.5]))[0] == pytest.approx(1.5)
+
+
+def test_a_late_impact_keeps_its_impulse_and_peaks():
+    # The simulated record is the measured pulse 50 ms later, on another sampling: the impact
+    # figures are taken from each signal's own arrival, so they agree; the simulation's
+    # impulse over the experiment's window misses the pulse's tail.
+    from validation import spheric_test2 as st
+
+    def pulse(t, t0):
+        x = np.clip(t - t0, 0.0, None)
+        return 10e3 * x / 0.01 * np.exp(1.0 - x / 0.01) + 4e3 * (x > 0) * (x < 0.18)
+
+    te = np.arange(0.0, 1.0, 0.001)
+    ts = np.arange(0.0, 1.0, 0.0007)
+    c = st.compare(ts, pulse(ts, 0.45), te, pulse(te, 0.40), 500.0, "rise", 1.0, pressure=True)
+    assert c["arrival_sim"] - c["arrival_exp"] == pytest.approx(0.05, abs=0.002)
+    assert c["impulse_sim"] == pytest.approx(c["impulse_exp"], rel=0.01)
+    assert c["peak_mean_10ms_sim"] == pytest.approx(c["peak_mean_10ms_exp"], rel=0.01)
+    assert c["impulse_sim_exp_window"] < 0.92 * c["impulse_exp"]
