@@ -448,7 +448,8 @@ def time_step(m: dict) -> str:
         "| cfl, force number, alpha | still water 2D / 3D: floor p error, mean displacement "
         "(dx), u_max settled (mm/s) | dam break A, H/dx = 40: status, u_max after impact "
         "(sqrt(gH)), volume max | SPHERIC 0.055 m to 2 s: P1 / P3 peak 1 ms, 10 ms, impulse "
-        "| column 0.015 m: wall s per sim s, steps, PPE iterations, dt limit shares |",
+        "| column 0.015 m: wall s per sim s (load average before), steps, PPE iterations, dt "
+        "limit shares |",
         "|---|---|---|---|---|",
     ]
     for r in m.values():
@@ -472,7 +473,11 @@ def time_step(m: dict) -> str:
         )
         c = r["column_0.015"]
         shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in c["dt_limit_share"].items())
-        col = f"{c['wall_s_per_sim_s']:.0f}, {c['steps']}, {c['ppe_iterations_mean']:.1f}, {shares}"
+        load = _f(c.get("load_average_before"), ".1f")
+        col = (
+            f"{c['wall_s_per_sim_s']:.0f} (load {load}), {c['steps']}, "
+            f"{c['ppe_iterations_mean']:.1f}, {shares}"
+        )
         setting = f"{r['cfl']}, {r['force_number']}, {r.get('alpha', 0.05)}"
         out.append(f"| {setting} | {sw} | {dam} | {sph} | {col} |")
     return "\n".join(out)
