@@ -13,6 +13,7 @@
 
 use crate::case::{Case, Face, TimeStepMode};
 use crate::model::{self, ModelData};
+use crate::wave_tank::{self, Bottom};
 use tsph_core::dim::Dim;
 use tsph_core::kernel::Kernel;
 use tsph_core::params::SolverParams;
@@ -235,6 +236,11 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         }
     }
 
+    // A bed profile cuts the water: only sites half a spacing clear of it are filled.
+    let bed = match Bottom::of(case) {
+        Some(Bottom::Bed(b)) => Some(b),
+        _ => None,
+    };
     for fb in &case.fluid {
         let (lo, hi) = (vec3(&fb.min), vec3(&fb.max));
         let u = fb
@@ -243,11 +249,23 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
             .map(vec3)
             .unwrap_or(Vec3::ZERO);
         for x in lattice.points(lo, hi) {
+            if bed.as_ref().is_some_and(|b| !b.is_clear(x, 0.5 * dx, dx)) {
+                continue;
+            }
             parts.push_fluid(x, u, rho0, mass);
             if fb.hydrostatic {
                 let last = parts.len() - 1;
                 parts.p[last] = rho0 * g * (hi.z - x.z).max(0.0);
             }
+        }
+    }
+
+    // Still water over the bottom, with the solitary wave on it (crate::wave_tank::fill).
+    if let Some((lo, hi)) = wave_tank::fill::candidate_box(case) {
+        for w in wave_tank::fill::water_sites(case, &lattice.points(lo, hi)) {
+            parts.push_fluid(w.pos, w.vel, rho0, mass);
+            let last = parts.len() - 1;
+            parts.p[last] = w.p;
         }
     }
 
@@ -282,6 +300,21 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         if outside_any && all_walls {
             let n = (wp - x).normalize();
             parts.push_wall(x, wp, n, TANK_BODY, rho0, mass);
+        }
+    }
+
+    // The bed: lattice sites at or below the profile within `layers` of it, inside the tank in
+    // x and y (wave_tank::bed); below the tank bottom a z_min wall keeps its own sites.
+    if let Some(b) = &bed {
+        let (zlo, zhi) = b.z_range();
+        let (mut lo, mut hi) = (tmin, tmax);
+        lo.z = zlo - grow;
+        hi.z = zhi;
+        let floor = is_wall(Face::ZMin);
+        for w in b.wall_sites(&lattice.points(lo, hi), grow, dx) {
+            if !(floor && w.pos.z < tmin.z) {
+                parts.push_wall(w.pos, w.point, w.normal, TANK_BODY, rho0, mass);
+            }
         }
     }
 

@@ -11,6 +11,8 @@ use tsph_core::kernel::KernelKind;
 use tsph_core::params::{PpePreconditioner, WallVelocity};
 use tsph_core::probes::LevelReading;
 
+pub use crate::wave_tank::config::{Bed, SolitaryWave, StillWater, WaveDirection};
+
 /// A simulation case.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -67,6 +69,16 @@ pub struct Case {
     /// Outflow boundaries: open tank faces where water leaves; counted per outlet in summary.json.
     #[serde(default)]
     pub outlet: Vec<Outlet>,
+    /// A wave tank's bed: the tank bottom as a piecewise-linear profile z_b(x)
+    /// (docs/boundaries.md, "Wave tanks").
+    #[serde(default)]
+    pub bed: Option<Bed>,
+    /// Still water filling the tank up to a level, over the bed or the tank bottom.
+    #[serde(default)]
+    pub still_water: Option<StillWater>,
+    /// A solitary wave on the still water at t = 0.
+    #[serde(default)]
+    pub solitary_wave: Option<SolitaryWave>,
 }
 
 /// An inflow boundary on an open side face of the tank (docs/boundaries.md). A buffer of wall-
@@ -450,6 +462,25 @@ pub enum Probe {
     /// Fluid velocity (m/s) at a point (Shepard interpolation over the fluid, 0 where dry):
     /// columns `<name>_u`, `<name>_v`, `<name>_w`.
     Velocity(VelocityProbe),
+    /// Surface elevation eta (m) relative to the still-water level at a horizontal position:
+    /// probes.csv column `<name>`. Needs `[still_water]`.
+    SurfaceElevation(SurfaceElevationProbe),
+}
+
+/// A surface-elevation gauge: the level of a vertical line from the bottom (the `[bed]`, else
+/// the tank bottom) up to the tank top, minus the still-water level. Over a dry bottom it reads
+/// the bottom's elevation above still water, z_b - level (eta = z_b + depth - level, depth 0;
+/// docs/formats.md).
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceElevationProbe {
+    pub name: String,
+    /// Horizontal position (m): [x] in 2D, [x, y] in 3D.
+    pub position: Vec<f64>,
+    /// How the colour profile along the line becomes one level, as for a level probe (default
+    /// `column`).
+    #[serde(default)]
+    pub reading: LevelReading,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
@@ -498,6 +529,7 @@ impl Probe {
             Probe::Level(p) => &p.name,
             Probe::Force(p) => &p.name,
             Probe::Velocity(p) => &p.name,
+            Probe::SurfaceElevation(p) => &p.name,
         }
     }
 }

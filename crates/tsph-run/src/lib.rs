@@ -11,3 +11,4 @@ pub mod probes;
 pub mod runner;
 pub mod sites;
 pub mod validate;
+pub mod wave_tank;

@@ -2,6 +2,7 @@
 
 use crate::build::{vec3, Model};
 use crate::case::{Case, Probe};
+use crate::wave_tank::Bottom;
 use tsph_core::particles::Particles;
 use tsph_core::probes;
 use tsph_core::step::Solver;
@@ -10,6 +11,8 @@ use tsph_core::Vec3;
 enum Resolved {
     Pressure(Vec3),
     Level(probes::LevelLine),
+    /// A level line from the bottom to the tank top, read relative to the still-water level.
+    SurfaceElevation(probes::LevelLine, f64),
     Force(i32),
     Velocity(Vec3),
 }
@@ -38,6 +41,21 @@ impl ProbeSet {
                         reading: lp.reading,
                     }));
                     columns.push(lp.name.clone());
+                }
+                Probe::SurfaceElevation(sp) => {
+                    let bottom = Bottom::of(case).expect("validated: a tank");
+                    let tank = case.tank.as_ref().expect("validated: a tank");
+                    let x = sp.position[0];
+                    let y = sp.position.get(1).copied().unwrap_or(0.0);
+                    let line = probes::LevelLine {
+                        bottom: Vec3::new(x, y, bottom.height(x)),
+                        top: *tank.max.last().expect("a vector"),
+                        dz: 0.25 * case.spacing,
+                        reading: sp.reading,
+                    };
+                    let level = case.still_water.as_ref().expect("validated").level;
+                    probes.push(Resolved::SurfaceElevation(line, level));
+                    columns.push(sp.name.clone());
                 }
                 Probe::Velocity(vp) => {
                     probes.push(Resolved::Velocity(vec3(&vp.position)));
@@ -76,6 +94,11 @@ impl ProbeSet {
                     solver.params.rho0,
                     line,
                 )),
+                // eta = level - still-water level; a dry line reads its bottom, so a dry bed
+                // reads z_b - level (docs/formats.md).
+                Resolved::SurfaceElevation(line, level) => row.push(
+                    probes::water_level(parts, grid, &kernel, solver.params.rho0, line) - level,
+                ),
                 Resolved::Velocity(x) => {
                     let u = probes::velocity_at(parts, grid, &kernel, *x);
                     row.extend([u.x, u.y, u.z]);

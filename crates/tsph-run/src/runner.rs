@@ -8,6 +8,7 @@ use crate::budget::{self, Budget};
 use crate::build::{self, Model};
 use crate::case::Case;
 use crate::probes::ProbeSet;
+use crate::wave_tank::runup::{RunupGauge, RunupMax};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -39,6 +40,9 @@ pub struct RunState {
     pub hazard: Option<crate::hazard::Hazard>,
     /// Inlet and outlet counters (crate::inflow).
     pub open: crate::inflow::OpenState,
+    /// The highest wet bed point so far (crate::wave_tank::runup; None without a bed and still
+    /// water, or before water touched the bed).
+    pub runup: Option<RunupMax>,
 }
 
 /// Progress report handed to the caller after every step.
@@ -90,6 +94,13 @@ pub struct Summary {
     pub blow_up: Option<BlowUp>,
     /// Particle count balance: initial + injected - removed_outlets - removed_lost - present = 0.
     pub mass_balance: crate::inflow::MassBalance,
+    /// Maximum run-up (m): the highest bed point water touched during the run, above the
+    /// still-water level (cases with a `[bed]` and `[still_water]`; crate::wave_tank::runup).
+    #[serde(default)]
+    pub max_runup: Option<f64>,
+    /// Where (m): that bed point as a case vector, [x, z] in 2D, [x, y, z] in 3D.
+    #[serde(default)]
+    pub max_runup_at: Option<Vec<f64>>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -215,6 +226,7 @@ fn run_on(
     std::fs::create_dir_all(&dir.root)?;
     let model: Model = build::build(case);
     let probes = ProbeSet::new(case, &model);
+    let runup = RunupGauge::for_case(case);
     let mut solver = Solver::new(model.params.clone());
     let mut st = if resume {
         let (st, kept): (RunState, Option<KeptHierarchy>) = checkpoint::load(&dir.checkpoint())?;
@@ -248,12 +260,14 @@ fn run_on(
             initial_fluid,
             hazard,
             open: Default::default(),
+            runup: None,
         };
         solver.refresh(&mut st.particles);
         let mut row = vec![0.0];
         row.extend(probes.sample(&st.particles, &solver));
         st.probes.push_row(row);
         update_hazard(&mut st, &solver);
+        update_runup(&mut st, &solver, runup.as_ref());
         write_snapshot(&dir, &mut st)?;
         write_tables(&dir, &st)?;
         st
@@ -342,6 +356,7 @@ fn run_on(
         row.extend(probes.sample(&st.particles, &solver));
         st.probes.push_row(row);
         update_hazard(&mut st, &solver);
+        update_runup(&mut st, &solver, runup.as_ref());
         let budget = Budget::of(
             &st.particles,
             &solver.nb.fluid,
@@ -441,6 +456,8 @@ fn run_on(
         mass_balance: model
             .open
             .balance(&st.open, st.initial_fluid, st.n_removed, n_fluid as u64),
+        max_runup: st.runup.map(|r| r.height),
+        max_runup_at: st.runup.map(|r| case_vector(r.at, case.dimension)),
     };
     json::write_json_atomic(&dir.root.join("summary.json"), &summary)?;
     Ok(summary)
@@ -451,6 +468,22 @@ fn update_hazard(st: &mut RunState, solver: &Solver) {
     if let Some(h) = st.hazard.as_mut() {
         let kernel = solver.params.kernel();
         h.update(&st.particles, &solver.nb.fluid, &kernel, st.time);
+    }
+}
+
+/// The run-up after a step (the solver is refreshed for the current particles).
+fn update_runup(st: &mut RunState, solver: &Solver, gauge: Option<&RunupGauge>) {
+    if let Some(g) = gauge {
+        g.update(&mut st.runup, &st.particles, &solver.nb.fluid);
+    }
+}
+
+/// A 3-vector as a case vector ([x, z] in 2D).
+fn case_vector(v: Vec3, dim: usize) -> Vec<f64> {
+    if dim == 2 {
+        vec![v.x, v.z]
+    } else {
+        vec![v.x, v.y, v.z]
     }
 }
 

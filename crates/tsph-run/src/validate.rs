@@ -56,8 +56,20 @@ fn fits_in_memory(
             .product()
     };
     let layers = (2.0 * c.numerics.h_over_dx).ceil();
-    let fluid: f64 = c.fluid.iter().map(|f| cells(&f.min, &f.max, 0.0)).sum();
-    let walls = cells(&t.min, &t.max, layers) - cells(&t.min, &t.max, 0.0);
+    let mut fluid: f64 = c.fluid.iter().map(|f| cells(&f.min, &f.max, 0.0)).sum();
+    let mut walls = cells(&t.min, &t.max, layers) - cells(&t.min, &t.max, 0.0);
+    if let Some(sw) = &c.still_water {
+        // The still water as a block from the tank bottom to the level (an upper bound).
+        let mut top = t.max.clone();
+        top[c.dimension - 1] = sw.level;
+        fluid += cells(&t.min, &top, 0.0);
+    }
+    if c.bed.is_some() {
+        // The bed as a layer of the wall thickness across the tank (slopes add little).
+        let mut slab = t.max.clone();
+        slab[c.dimension - 1] = t.min[c.dimension - 1] + layers * dx;
+        walls += cells(&t.min, &slab, 0.0);
+    }
     let n = fluid + walls;
     let need = n * RUN_BYTES_PER_PARTICLE;
     if need <= available {
@@ -79,7 +91,7 @@ fn fits_in_memory(
 }
 
 /// Samples (of dx/4) a level probe's line may have: 10^5 is 25,000 spacings of height.
-const MAX_LEVEL_SAMPLES: f64 = 1e5;
+pub(crate) const MAX_LEVEL_SAMPLES: f64 = 1e5;
 
 /// Parse and check a case file.
 pub fn load_case(path: &Path) -> Result<Case, CaseError> {
@@ -453,12 +465,14 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
         }
     }
     let body_names = crate::build::body_names(c, model.as_ref());
-    if c.fluid.is_empty() && !has_model_water && c.inlet.is_empty() {
+    crate::wave_tank::check::check(c, file)?;
+    let no_water = c.fluid.is_empty() && c.still_water.is_none();
+    if no_water && !has_model_water && c.inlet.is_empty() {
         return Err(CaseError::new(
             file,
             "fluid",
             "the case has no water",
-            Some("add a [[fluid]] block with min and max, or an [[inlet]]"),
+            Some("add a [[fluid]] block with min and max, [still_water], or an [[inlet]]"),
         ));
     }
     for (k, fb) in c.fluid.iter().enumerate() {
@@ -592,6 +606,15 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
                         Some(&format!("place probes within {rlo:?}..{rhi:?}")),
                     ));
                 }
+            }
+            Probe::SurfaceElevation(sp) => {
+                crate::wave_tank::check::check_surface_probe(
+                    c,
+                    file,
+                    &field,
+                    sp,
+                    MAX_LEVEL_SAMPLES,
+                )?;
             }
             Probe::Force(fp) => {
                 if fp.body == "tank" || !body_names.contains(&fp.body) {

@@ -1,0 +1,303 @@
+//! Checks of the wave-tank sections before anything is built: one message naming the file,
+//! the key and the fix (as crate::validate).
+
+use super::bed::Profile;
+use super::{solitary_wave, Bottom};
+use crate::build::vec3;
+use crate::case::{Case, SurfaceElevationProbe};
+use crate::validate::CaseError;
+
+fn err(file: &str, field: impl Into<String>, message: impl Into<String>, fix: &str) -> CaseError {
+    CaseError {
+        file: file.into(),
+        field: field.into(),
+        message: message.into(),
+        fix: Some(fix.into()),
+    }
+}
+
+/// Eta at a tank end above which a solitary wave counts as cut by it (fraction of H).
+const TAIL: f64 = 0.01;
+
+/// The largest solitary wave, H / d (McCowan 1894).
+const MAX_H_OVER_D: f64 = 0.78;
+
+/// `[bed]`, `[still_water]` and `[solitary_wave]` of a case whose `[tank]` is checked.
+pub fn check(c: &Case, file: &str) -> Result<(), CaseError> {
+    let needs_tank = [
+        ("bed", c.bed.is_some()),
+        ("still_water", c.still_water.is_some()),
+        ("solitary_wave", c.solitary_wave.is_some()),
+    ];
+    for (key, present) in needs_tank {
+        if present && (c.tank.is_none() || c.model.is_some()) {
+            return Err(err(
+                file,
+                key,
+                "belongs to a wave tank: it needs a [tank] and no [model]",
+                "give a [tank] with min, max and walls (a prepared model brings its own terrain \
+                 and water)",
+            ));
+        }
+    }
+    if let Some(b) = &c.bed {
+        check_bed(c, &b.points, file)?;
+    }
+    if let Some(sw) = &c.still_water {
+        check_still_water(c, sw.level, file)?;
+    }
+    if c.solitary_wave.is_some() {
+        check_solitary(c, file)?;
+    }
+    Ok(())
+}
+
+fn check_bed(c: &Case, points: &[Vec<f64>], file: &str) -> Result<(), CaseError> {
+    let t = c.tank.as_ref().expect("checked: a tank");
+    let (lo, hi) = (vec3(&t.min), vec3(&t.max));
+    let span = format!("from x <= {} to x >= {} (the tank)", lo.x, hi.x);
+    if points.len() < 2 {
+        return Err(err(
+            file,
+            "bed.points",
+            format!("has {} point(s); a profile needs at least 2", points.len()),
+            &format!("give [[x, z], ...] {span}"),
+        ));
+    }
+    for (k, p) in points.iter().enumerate() {
+        let field = format!("bed.points[{k}]");
+        if p.len() != 2 {
+            return Err(err(
+                file,
+                field,
+                format!("has {} numbers; a profile point is [x, z]", p.len()),
+                "write every point as [x, z] (in 3D the profile is extruded across the tank in y)",
+            ));
+        }
+        if p.iter().any(|v| !v.is_finite()) {
+            return Err(err(
+                file,
+                field,
+                format!("{p:?} holds a non-finite number"),
+                "give finite coordinates (m)",
+            ));
+        }
+        if k > 0 && p[0] <= points[k - 1][0] {
+            return Err(err(
+                file,
+                field,
+                format!(
+                    "has x = {} after x = {}: the profile's x must increase strictly",
+                    p[0],
+                    points[k - 1][0]
+                ),
+                "sort the points by x and drop repeated x (a steep step needs two x a little \
+                 apart)",
+            ));
+        }
+    }
+    let (first, last) = (points[0][0], points[points.len() - 1][0]);
+    if first > lo.x || last < hi.x {
+        return Err(err(
+            file,
+            "bed.points",
+            format!("runs from x = {first} to x = {last} and does not span the tank"),
+            &format!("extend the profile {span}"),
+        ));
+    }
+    let (zmin, zmax) = Profile::new(points, lo.x, hi.x).z_range();
+    if zmin < lo.z || zmax >= hi.z {
+        return Err(err(
+            file,
+            "bed.points",
+            format!(
+                "reaches z = {zmin} .. {zmax} within the tank, outside its z range [{}, {})",
+                lo.z, hi.z
+            ),
+            "keep the bed inside the tank: lower tank.min z or raise tank.max z",
+        ));
+    }
+    Ok(())
+}
+
+fn check_still_water(c: &Case, level: f64, file: &str) -> Result<(), CaseError> {
+    let t = c.tank.as_ref().expect("checked: a tank");
+    let hi = vec3(&t.max);
+    let lowest = match Bottom::of(c).expect("a tank") {
+        Bottom::Bed(b) => b.z_range().0,
+        Bottom::Flat(z) => z,
+    };
+    if !level.is_finite() || level < lowest + c.spacing || level >= hi.z {
+        return Err(err(
+            file,
+            "still_water.level",
+            format!(
+                "is {level} m: it must be finite, at least one spacing above the lowest bottom \
+                 (z = {lowest}) and below the tank top (z = {})",
+                hi.z
+            ),
+            "give the still-water elevation z (m) between the bottom and the tank top",
+        ));
+    }
+    for (k, fb) in c.fluid.iter().enumerate() {
+        if fb.min.last().is_some_and(|&z| z < level) {
+            return Err(err(
+                file,
+                format!("fluid[{k}] ({})", fb.name),
+                format!(
+                    "reaches below the still-water level {level} m: it would overlap the still \
+                     water, which fills the whole tank up to that level"
+                ),
+                "start the block at z >= still_water.level, or drop it",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_solitary(c: &Case, file: &str) -> Result<(), CaseError> {
+    let w = c.solitary_wave.as_ref().expect("present");
+    if c.still_water.is_none() {
+        return Err(err(
+            file,
+            "solitary_wave",
+            "needs a [still_water] level (the water it travels on)",
+            "add [still_water] level = <z of the still water, m>",
+        ));
+    }
+    let t = c.tank.as_ref().expect("checked: a tank");
+    let (lo, hi) = (vec3(&t.min), vec3(&t.max));
+    if !(w.height.is_finite() && w.height > 0.0) {
+        return Err(err(
+            file,
+            "solitary_wave.height",
+            format!("must be a positive number, got {}", w.height),
+            "give the wave height H above still water (m)",
+        ));
+    }
+    if !(w.x0.is_finite() && w.x0 > lo.x && w.x0 < hi.x) {
+        return Err(err(
+            file,
+            "solitary_wave.x0",
+            format!("is {}: the crest must be inside the tank", w.x0),
+            &format!("give an x between {} and {}", lo.x, hi.x),
+        ));
+    }
+    let wave = solitary_wave(c).expect("a wave on still water");
+    if wave.d < c.spacing {
+        return Err(err(
+            file,
+            "solitary_wave.x0",
+            format!(
+                "the still water at x0 = {} is {:.4} m deep, less than one spacing",
+                w.x0, wave.d
+            ),
+            "place the crest over water (offshore of the still shoreline)",
+        ));
+    }
+    if wave.h / wave.d > MAX_H_OVER_D {
+        return Err(err(
+            file,
+            "solitary_wave.height",
+            format!(
+                "H / d = {:.3} (d = {:.4} m, the depth at x0): no solitary wave is higher than \
+                 H / d = {MAX_H_OVER_D}",
+                wave.h / wave.d,
+                wave.d
+            ),
+            &format!("give a height of at most {:.4} m", MAX_H_OVER_D * wave.d),
+        ));
+    }
+    let level = c.still_water.as_ref().expect("checked").level;
+    if level + wave.h >= hi.z {
+        return Err(err(
+            file,
+            "solitary_wave.height",
+            format!("the crest at z = {} reaches the tank top", level + wave.h),
+            "raise tank.max z above still_water.level + height",
+        ));
+    }
+    let bottom = Bottom::of(c).expect("a tank");
+    for end in [lo.x, hi.x] {
+        let wet = bottom.height(end) < level;
+        if wet && wave.eta(end) > TAIL * wave.h {
+            return Err(err(
+                file,
+                "solitary_wave.x0",
+                format!(
+                    "the wave is cut by the tank end x = {end}: eta there is {:.1} % of H",
+                    100.0 * wave.eta(end) / wave.h
+                ),
+                &format!(
+                    "keep the crest at least {:.3} m (eta < {:.0} % of H) from the tank ends \
+                     that hold water, or lengthen the tank",
+                    wave.half_width(TAIL),
+                    100.0 * TAIL
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A `surface_elevation` probe (`field` names it): a horizontal position inside the tank, in a
+/// case with still water.
+pub fn check_surface_probe(
+    c: &Case,
+    file: &str,
+    field: &str,
+    p: &SurfaceElevationProbe,
+    max_samples: f64,
+) -> Result<(), CaseError> {
+    let (Some(t), Some(_)) = (c.tank.as_ref(), c.still_water.as_ref()) else {
+        return Err(err(
+            file,
+            field,
+            "reads eta relative to still water: the case needs a [tank] and [still_water]",
+            "add [still_water] level = <z of the still water, m>",
+        ));
+    };
+    let d = c.dimension;
+    let form = if d == 2 { "[x]" } else { "[x, y]" };
+    if p.position.len() != d - 1 || p.position.iter().any(|v| !v.is_finite()) {
+        return Err(err(
+            file,
+            format!("{field}.position"),
+            format!(
+                "is {:?}: a {d}D surface-elevation gauge stands at a horizontal position {form}",
+                p.position
+            ),
+            &format!("write it as {form} (finite, m)"),
+        ));
+    }
+    let horizontal = [0, 1].iter().take(d - 1);
+    for (k, &a) in horizontal.enumerate() {
+        if p.position[k] < t.min[a] || p.position[k] > t.max[a] {
+            return Err(err(
+                file,
+                format!("{field}.position"),
+                format!("{:?} is outside the tank", p.position),
+                &format!(
+                    "place it within {:?}..{:?} (the tank without its z)",
+                    &t.min[..d - 1],
+                    &t.max[..d - 1]
+                ),
+            ));
+        }
+    }
+    let bottom = Bottom::of(c).expect("a tank").height(p.position[0]);
+    let top = *t.max.last().expect("a vector");
+    let samples = (top - bottom) / (0.25 * c.spacing);
+    if samples > max_samples {
+        return Err(err(
+            file,
+            field,
+            format!(
+                "its line from the bottom (z = {bottom}) to the tank top (z = {top}) would take \
+                 {samples:.3e} samples of dx/4 per step (at most {max_samples:.0e})"
+            ),
+            "use a level probe with a shorter line, or a coarser spacing",
+        ));
+    }
+    Ok(())
+}

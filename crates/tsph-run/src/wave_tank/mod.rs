@@ -1,0 +1,66 @@
+//! Wave-tank tools (docs/boundaries.md, "Wave tanks"): a bed from a profile (`[bed]`), still
+//! water over it (`[still_water]`), a solitary wave in the initial condition
+//! (`[solitary_wave]`), surface-elevation gauges relative to still water and the maximum
+//! run-up on the bed (summary.json).
+
+pub mod bed;
+pub mod check;
+pub mod config;
+pub mod fill;
+pub mod runup;
+pub mod solitary;
+
+use crate::build::vec3;
+use crate::case::Case;
+use bed::Profile;
+use solitary::Solitary;
+use tsph_core::Vec3;
+
+/// The bottom of a tank case: the `[bed]` profile, else the tank's lower z face.
+#[derive(Clone, Debug)]
+pub enum Bottom {
+    Bed(Profile),
+    Flat(f64),
+}
+
+impl Bottom {
+    /// The bottom of a checked case with a `[tank]` (None without one).
+    pub fn of(case: &Case) -> Option<Bottom> {
+        let t = case.tank.as_ref()?;
+        let (lo, hi) = (vec3(&t.min), vec3(&t.max));
+        Some(match &case.bed {
+            Some(b) => Bottom::Bed(Profile::new(&b.points, lo.x, hi.x)),
+            None => Bottom::Flat(lo.z),
+        })
+    }
+
+    /// Bottom height at x (m).
+    pub fn height(&self, x: f64) -> f64 {
+        match self {
+            Bottom::Bed(p) => p.height(x),
+            Bottom::Flat(z) => *z,
+        }
+    }
+
+    /// True where water may sit: above the bottom and at least half a spacing from it.
+    pub fn is_clear(&self, p: Vec3, dx: f64) -> bool {
+        match self {
+            Bottom::Bed(b) => b.is_clear(p, 0.5 * dx, dx),
+            Bottom::Flat(z) => p.z >= z + 0.5 * dx - 1e-9 * dx,
+        }
+    }
+}
+
+/// The solitary wave of a checked case: depth d = still-water level - bottom height at x0.
+pub fn solitary_wave(case: &Case) -> Option<Solitary> {
+    let w = case.solitary_wave.as_ref()?;
+    let level = case.still_water.as_ref()?.level;
+    let bottom = Bottom::of(case)?;
+    Some(Solitary {
+        h: w.height,
+        d: level - bottom.height(w.x0),
+        x0: w.x0,
+        sign: w.direction.sign(),
+        g: case.physics.gravity,
+    })
+}

@@ -1,0 +1,93 @@
+//! The maximum run-up on the bed: the highest point of the bed profile that water touched,
+//! as an elevation above the still-water level, over the whole run (summary.json `max_runup`,
+//! `max_runup_at`; cases with a `[bed]` and `[still_water]`).
+//!
+//! After every step (and at t = 0) each fluid particle that is on the bed and part of the water
+//! marks the bed as wet at its foot, the nearest point of the profile:
+//! - on the bed: closer than one spacing to the profile (the first water layer sits half a
+//!   spacing above it);
+//! - part of the water: at least [`MIN_NEIGHBOURS`] other fluid particles within its kernel
+//!   support, so a single drop or a pair of spray particles landing ahead of the front does not
+//!   count; a film one particle thick does.
+//!
+//! The run-up is the largest z_foot - level. Still water on a gentle slope reads about one
+//! spacing below the still shoreline: the top water row sits half a spacing below the level and
+//! its foot half a spacing below that (the wedge of water thinner than a spacing at the shore
+//! holds no lattice site; on a 1:20 beach it is 20 spacings long).
+
+use super::{bed::Profile, Bottom};
+use crate::case::Case;
+use serde::{Deserialize, Serialize};
+use tsph_core::neighbours::NeighbourList;
+use tsph_core::particles::{Kind, Particles};
+use tsph_core::Vec3;
+
+/// Fluid neighbours a particle needs to count as water on the bed.
+pub const MIN_NEIGHBOURS: usize = 2;
+
+/// The highest wet bed point so far: its elevation above still water (m) and the point (m).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunupMax {
+    pub height: f64,
+    pub at: Vec3,
+}
+
+/// What the run-up is measured against: the bed and the still-water level.
+#[derive(Clone, Debug)]
+pub struct RunupGauge {
+    profile: Profile,
+    level: f64,
+    dx: f64,
+}
+
+impl RunupGauge {
+    /// The gauge of a checked case with a `[bed]` and `[still_water]`; None otherwise.
+    pub fn for_case(case: &Case) -> Option<RunupGauge> {
+        let level = case.still_water.as_ref()?.level;
+        match Bottom::of(case)? {
+            Bottom::Bed(profile) => Some(RunupGauge {
+                profile,
+                level,
+                dx: case.spacing,
+            }),
+            Bottom::Flat(_) => None,
+        }
+    }
+
+    /// Raise `max` to the highest wet bed point of this state (`fluid_nl`: the solver's fluid
+    /// neighbour lists of `parts`, within the kernel support).
+    pub fn update(&self, max: &mut Option<RunupMax>, parts: &Particles, fluid_nl: &NeighbourList) {
+        let dx = self.dx;
+        for i in 0..parts.len() {
+            let x = parts.pos[i];
+            if parts.kind[i] != Kind::Fluid {
+                continue;
+            }
+            // The foot is within dx of the particle: it cannot beat the best unless z + dx does.
+            if max.is_some_and(|m| x.z + dx - self.level <= m.height) {
+                continue;
+            }
+            if x.z <= self.profile.height(x.x) {
+                continue;
+            }
+            let Some(foot) = self.profile.nearest_within(x.x, x.z, dx) else {
+                continue;
+            };
+            let height = foot.z - self.level;
+            if foot.dist >= dx || max.is_some_and(|m| height <= m.height) {
+                continue;
+            }
+            let neighbours = fluid_nl
+                .of(i)
+                .iter()
+                .filter(|&&j| j as usize != i && parts.kind[j as usize] == Kind::Fluid)
+                .count();
+            if neighbours >= MIN_NEIGHBOURS {
+                *max = Some(RunupMax {
+                    height,
+                    at: Vec3::new(foot.x, x.y, foot.z),
+                });
+            }
+        }
+    }
+}

@@ -1,0 +1,330 @@
+//! The wave-tank tools: a bed from a profile, still water over it, a solitary wave in the
+//! initial condition, surface-elevation gauges and the maximum run-up (docs/boundaries.md,
+//! "Wave tanks"), on cases/solitary_runup_2d.toml and small variants of it.
+mod common;
+
+use tsph_core::particles::Kind;
+use tsph_core::Vec3;
+use tsph_run::validate::{self, CaseError};
+
+const CASE: &str = "solitary_runup_2d.toml";
+
+fn text() -> String {
+    std::fs::read_to_string(common::repo().join("cases").join(CASE)).unwrap()
+}
+
+/// The example case with `from` replaced by `to` (which must occur).
+fn variant(from: &str, to: &str) -> Result<tsph_run::case::Case, CaseError> {
+    let t = text();
+    assert!(t.contains(from), "the case no longer has {from:?}");
+    validate::parse_case(&t.replacen(from, to, 1), CASE)
+}
+
+fn refused(from: &str, to: &str) -> CaseError {
+    variant(from, to).expect_err("must be refused")
+}
+
+/// Beach of the example: z_b(x) = -x / 19.85 for x < X0, -d offshore.
+const D: f64 = 0.15;
+const X0: f64 = 2.9775;
+
+fn bed(x: f64) -> f64 {
+    if x < X0 {
+        -x / 19.85
+    } else {
+        -D
+    }
+}
+
+#[test]
+fn the_bed_is_walls_with_the_profile_normals_and_the_water_stands_clear_of_it() {
+    let case = common::case(CASE, None, None);
+    let dx = case.spacing;
+    let m = tsph_run::build::build(&case);
+    let p = &m.particles;
+    let slope = Vec3::new(1.0, 0.0, 19.85).normalize();
+    let (mut on_slope, mut on_flat, mut at_toe) = (0, 0, 0);
+    for i in (0..p.len()).filter(|&i| p.kind[i] == Kind::Wall) {
+        let (x, w, n) = (p.pos[i], p.wall_point[i], p.normal[i]);
+        assert!((n.length() - 1.0).abs() < 1e-12, "{n:?}");
+        if x.x < -X0 || x.x > 5.0 {
+            continue; // the x walls
+        }
+        assert!(x.z <= bed(x.x) + 1e-9, "wall site {x:?} above the bed");
+        assert!(
+            (w.z - bed(w.x)).abs() < 1e-12,
+            "surface point {w:?} off the bed"
+        );
+        assert!(
+            (w - x).length() < 3.0 * dx,
+            "{x:?} deeper than the wall thickness"
+        );
+        if x.x < X0 - 0.1 {
+            // Under the slope (away from the toe): the slope's outward normal.
+            assert!((n - slope).length() < 1e-9, "{n:?} at {x:?}");
+            on_slope += 1;
+        } else if x.x > X0 + 0.1 {
+            assert_eq!(n, Vec3::Z, "at {x:?}");
+            on_flat += 1;
+        } else {
+            // Near the toe: one of the two normals or, under the toe, between them.
+            assert!(
+                n.x > -1e-12 && n.x < slope.x + 1e-12 && n.z > 0.0,
+                "{n:?} at {x:?}"
+            );
+            at_toe += 1;
+        }
+    }
+    // Three layers along the slope and the flat bottom.
+    assert!(
+        on_slope > 3 * 300 && on_flat > 3 * 100,
+        "{on_slope} {on_flat}"
+    );
+    assert!(at_toe > 3 * 10, "{at_toe}");
+    for i in (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid) {
+        let x = p.pos[i];
+        // Perpendicular distance to the profile (the slope and the flat part).
+        let to_slope = (x - Vec3::new(0.0, 0.0, 0.0)).dot(slope);
+        let clear = if x.x > X0 { x.z + D } else { to_slope };
+        assert!(clear >= 0.5 * dx - 1e-9, "fluid {x:?} {clear} from the bed");
+        assert!(x.x > -X0 && x.x < 5.0 && x.z < 0.045);
+    }
+}
+
+#[test]
+fn the_solitary_wave_adds_its_volume_and_moves_at_the_long_wave_speed() {
+    let with = tsph_run::build::build(&common::case(CASE, None, None));
+    let wave = "[solitary_wave]\nheight = 0.045\nx0 = 3.666330\ndirection = \"-x\"\n";
+    let still = variant(wave, "")
+        .map(|c| tsph_run::build::build(&c))
+        .unwrap();
+    let dx = 0.015;
+    let (h, x0) = (0.045, 3.666330);
+    let gamma = (3.0 * h / (4.0 * D)).sqrt();
+    // The wave's volume per unit width, int H sech^2 = 2 H d / gamma, in particles.
+    let expected = 2.0 * h * D / gamma / (dx * dx);
+    let added =
+        with.particles.count(Kind::Fluid) as f64 - still.particles.count(Kind::Fluid) as f64;
+    assert!(
+        (added / expected - 1.0).abs() < 0.1,
+        "{added} against {expected:.1}"
+    );
+    let p = &with.particles;
+    let c = (9.81 / D).sqrt();
+    let mut crest = 0;
+    for i in (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid) {
+        let x = p.pos[i];
+        let eta = h / ((gamma * (x.x - x0) / D).cosh().powi(2));
+        assert!(x.z <= eta + 1e-9, "{x:?} above the wave surface {eta}");
+        assert!(
+            (p.vel[i].x + eta * c).abs() < 1e-12,
+            "{:?} at {x:?}",
+            p.vel[i]
+        );
+        // Hydrostatic below the local surface.
+        assert!((p.p[i] - 1000.0 * 9.81 * (eta - x.z)).abs() < 1e-6);
+        // Ahead of the crest (towards -x) the water rises, behind it falls.
+        if (x.x - x0).abs() > dx {
+            assert!(p.vel[i].z * (x.x - x0) < 0.0, "w {:?} at {x:?}", p.vel[i]);
+            crest += 1;
+        }
+    }
+    assert!(crest > 0);
+    // Still water: all at rest, the top row half a spacing below the level.
+    let q = &still.particles;
+    let top = (0..q.len())
+        .filter(|&i| q.kind[i] == Kind::Fluid)
+        .map(|i| q.pos[i].z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!((top + 0.5 * dx).abs() < 1e-9, "{top}");
+}
+
+#[test]
+fn bad_wave_tank_input_is_refused_with_the_key_and_a_fix() {
+    let pts = "points = [[-2.9775, 0.15], [2.9775, -0.15], [5.0, -0.15]]";
+    let cases = [
+        (
+            pts,
+            "points = [[-2.9775, 0.15], [2.9775, -0.15], [2.0, -0.15]]",
+            "bed.points[2]",
+            "increase strictly",
+        ),
+        (
+            pts,
+            "points = [[-2.9775, 0.15]]",
+            "bed.points",
+            "at least 2",
+        ),
+        (
+            pts,
+            "points = [[-2.9775, 0.15], [2.9775, nan], [5.0, -0.15]]",
+            "bed.points[1]",
+            "non-finite",
+        ),
+        (
+            pts,
+            "points = [[-2.9775, 0.15], [2.9775, -0.15], [4.0, -0.15]]",
+            "bed.points",
+            "does not span",
+        ),
+        (
+            pts,
+            "points = [[-2.9775, 0.15, 0.0], [5.0, -0.15]]",
+            "bed.points[0]",
+            "[x, z]",
+        ),
+        (
+            pts,
+            "points = [[-2.9775, 0.15], [5.0, -0.2]]",
+            "bed.points",
+            "outside its z range",
+        ),
+        (
+            pts,
+            &format!("{pts}\nroughness = 0.01"),
+            "bed.roughness",
+            "unknown field",
+        ),
+        (
+            "level = 0.0",
+            "level = 0.5",
+            "still_water.level",
+            "below the tank top",
+        ),
+        (
+            "height = 0.045",
+            "height = 0.2",
+            "solitary_wave.height",
+            "H / d",
+        ),
+        (
+            "x0 = 3.666330",
+            "x0 = 4.5",
+            "solitary_wave.x0",
+            "cut by the tank end",
+        ),
+        ("x0 = 3.666330", "x0 = -1.0", "solitary_wave.x0", "deep"),
+        (
+            "direction = \"-x\"",
+            "direction = \"left\"",
+            "solitary_wave.direction",
+            "unknown variant",
+        ),
+        (
+            "position = [0.0]",
+            "position = [0.0, 0.1]",
+            "probe[2] (eta_shore).position",
+            "[x]",
+        ),
+        (
+            "position = [0.0]",
+            "position = [6.0]",
+            "probe[2] (eta_shore).position",
+            "outside the tank",
+        ),
+    ];
+    for (from, to, field, says) in cases {
+        let e = refused(from, to);
+        assert_eq!(e.field, field, "{to}: {e}");
+        assert!(e.message.contains(says), "{to}: {e}");
+        assert!(e.fix.is_some() && e.file == CASE, "{e}");
+    }
+    // The wave and the gauges need still water.
+    let t = text().replace("[still_water]\nlevel = 0.0\n", "");
+    let e = validate::parse_case(&t, CASE).unwrap_err();
+    assert_eq!(e.field, "solitary_wave", "{e}");
+    let t = t.replace(
+        "[solitary_wave]\nheight = 0.045\nx0 = 3.666330\ndirection = \"-x\"\n",
+        "",
+    );
+    let t = t.replace(
+        "[bed]",
+        "[[fluid]]\nname = \"w\"\nmin = [3.0, -0.15]\nmax = [5.0, 0.0]\n\n[bed]",
+    );
+    let e = validate::parse_case(&t, CASE).unwrap_err();
+    assert_eq!(e.field, "probe[0] (eta_x0)", "{e}");
+    assert!(e.message.contains("still_water"), "{e}");
+}
+
+#[test]
+fn a_few_steps_of_the_example_give_gauges_and_the_run_up() {
+    let case = common::case(CASE, None, Some(0.005));
+    let dir = common::tmpdir("solitary-runup");
+    let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    assert!(s.steps >= 3, "{} steps", s.steps);
+    let dx = case.spacing;
+    // The wave has not reached the beach: the run-up is that of still water, one spacing below
+    // the still shoreline (the top row sits half a spacing below the level, its foot half a
+    // spacing lower), on the bed.
+    let r = s.max_runup.expect("a bed and still water");
+    let at = s.max_runup_at.clone().unwrap();
+    assert!((r + dx).abs() < 0.1 * dx, "run-up {r}");
+    assert!(
+        (at[1] - bed(at[0])).abs() < 1e-9 && (at[1] - r).abs() < 1e-12,
+        "{at:?}"
+    );
+    let last = |name: &str| common::probe(&dir, name).last().unwrap().1;
+    // Offshore at the crest: eta = H to within a spacing; at the toe H / 20; the dry beach
+    // gauge reads its bed elevation above still water.
+    assert!((last("eta_x0") - 0.045).abs() < dx, "{}", last("eta_x0"));
+    assert!(last("eta_toe").abs() < 0.5 * dx, "{}", last("eta_toe"));
+    assert!(
+        (last("eta_beach") - 0.5 / 19.85).abs() < 1e-12,
+        "{}",
+        last("eta_beach")
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["max_runup"].as_f64(), Some(r));
+    assert_eq!(json["max_runup_at"].as_array().map(|a| a.len()), Some(2));
+}
+
+#[test]
+fn a_3d_tank_extrudes_the_bed_and_cases_without_a_bed_report_no_run_up() {
+    // The example as a narrow 3D tank with y walls.
+    let t = text()
+        .replace("dimension = 2", "dimension = 3")
+        .replace("min = [-2.9775, -0.15]", "min = [-2.9775, 0.0, -0.15]")
+        .replace("max = [5.0, 0.35]", "max = [5.0, 0.06, 0.35]")
+        .replace(
+            "walls = [\"x_min\", \"x_max\"]",
+            "walls = [\"x_min\", \"x_max\", \"y_min\", \"y_max\"]",
+        )
+        .replace("position = [3.666330]", "position = [3.666330, 0.03]")
+        .replace("position = [2.9775]", "position = [2.9775, 0.03]")
+        .replace("position = [0.0]", "position = [0.0, 0.03]")
+        .replace("position = [-0.5]", "position = [-0.5, 0.03]");
+    let case = validate::parse_case(&t, CASE).unwrap_or_else(|e| panic!("{e}"));
+    let m = tsph_run::build::build(&case);
+    let p = &m.particles;
+    let slope = Vec3::new(1.0, 0.0, 19.85).normalize();
+    let bed_sites: Vec<usize> = (0..p.len())
+        .filter(|&i| p.kind[i] == Kind::Wall && p.pos[i].y > 0.0 && p.pos[i].y < 0.06)
+        .filter(|&i| p.pos[i].x > -X0 + 0.1 && p.pos[i].x < X0 - 0.1)
+        .collect();
+    // 4 columns across y, each with the 2D slope's particles.
+    assert!(bed_sites.len() > 4 * 3 * 300, "{}", bed_sites.len());
+    for &i in &bed_sites {
+        assert!((p.normal[i] - slope).length() < 1e-9, "{:?}", p.normal[i]);
+        assert_eq!(p.wall_point[i].y, p.pos[i].y);
+    }
+    // Without a bed: still water over the tank bottom, gauges work, no run-up.
+    let t = text()
+        .replace(
+            "[bed]\npoints = [[-2.9775, 0.15], [2.9775, -0.15], [5.0, -0.15]]\n",
+            "",
+        )
+        .replace(
+            "walls = [\"x_min\", \"x_max\"]",
+            "walls = [\"x_min\", \"x_max\", \"z_min\"]",
+        );
+    let mut case = validate::parse_case(&t, CASE).unwrap_or_else(|e| panic!("{e}"));
+    case.end_time = 0.002;
+    let dir = common::tmpdir("flat-still");
+    let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    assert_eq!((s.max_runup, s.max_runup_at), (None, None));
+    let eta = common::probe(&dir, "eta_beach").last().unwrap().1;
+    assert!(eta.abs() < 0.5 * case.spacing, "{eta}");
+}
