@@ -462,7 +462,9 @@ pub enum Probe {
     /// Fluid velocity (m/s) at a point (Shepard interpolation over the fluid, 0 where dry):
     /// columns `<name>_u`, `<name>_v`, `<name>_w`.
     Velocity(VelocityProbe),
-    /// Surface elevation eta (m) relative to the still-water level at a horizontal position:
+    /// Surface elevation eta (m) relative to the still-water level at a horizontal position,
+    /// read on the vertical line from the bottom (`[bed]` or tank bottom) to the tank top; over a
+    /// dry bottom it reads the bottom's elevation above still water, z_b - level (docs/formats.md):
     /// probes.csv column `<name>`. Needs `[still_water]`.
     SurfaceElevation(SurfaceElevationProbe),
 }

@@ -192,6 +192,12 @@ fn bad_wave_tank_input_is_refused_with_the_key_and_a_fix() {
             "below the tank top",
         ),
         (
+            "[[probe]]",
+            "[[fluid]]\nname = \"w\"\nmin = [3.0, -0.1]\nmax = [3.5, 0.02]\n\n[[probe]]",
+            "fluid[0] (w)",
+            "below the still-water level",
+        ),
+        (
             "height = 0.045",
             "height = 0.2",
             "solitary_wave.height",

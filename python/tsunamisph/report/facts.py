@@ -114,6 +114,11 @@ def run_facts(run: RunFolder) -> list[Fact]:
         )
     if "volume_drift" in s and math.isfinite(float(s["volume_drift"])):
         facts.append(Fact("volume drift", f"{100 * float(s['volume_drift']):+.3f} %"))
+    if isinstance(s.get("max_runup"), (int, float)):
+        at = ", ".join(f"{float(v):.3f}" for v in s.get("max_runup_at") or [])
+        facts.append(
+            Fact("maximum run-up", f"{float(s['max_runup']):.4f} m above still water at ({at}) m")
+        )
     return facts + _hazard_facts(run)
 
 

@@ -1,5 +1,5 @@
 """Time-series plots of the probes (``probes.csv``) and gauges (``post/gauges.csv``), one PNG per
-kind of probe: pressure, water depth (or level), horizontal force, speed."""
+kind of probe: pressure, water depth (or level), surface elevation, horizontal force, speed."""
 
 from __future__ import annotations
 
@@ -43,6 +43,7 @@ def _series(run: RunFolder) -> tuple[np.ndarray | None, list[Series]]:
     level = Series("Water level at the level probes", "level (m)", {})
     force = Series("Horizontal force on the bodies of the force probes", "force (kN)", {})
     speed = Series("Flow speed at the velocity probes", "speed (m/s)", {})
+    eta = Series("Surface elevation at the surface-elevation gauges", "eta (m)", {})
     used = {"time"}
     for p in run.case.get("probe", []):
         name, kind = p.get("name"), p.get("type")
@@ -59,6 +60,9 @@ def _series(run: RunFolder) -> tuple[np.ndarray | None, list[Series]]:
             parts = [probes[f"{name}_f{c}"] for c in horizontal]
             force.lines[name] = np.sqrt(sum(f * f for f in parts)) / 1000.0
             used |= {f"{name}_f{c}" for c in "xyz"}
+        elif kind == "surface_elevation" and name in probes:
+            eta.lines[name] = probes[name]
+            used.add(name)
         elif kind == "velocity" and f"{name}_u" in probes:
             u = [probes.get(f"{name}_{c}", 0.0) for c in "uvw"]
             speed.lines[name] = np.sqrt(sum(v * v for v in u))
@@ -66,7 +70,7 @@ def _series(run: RunFolder) -> tuple[np.ndarray | None, list[Series]]:
     other = Series(
         "Other probes.csv columns", "value", {k: v for k, v in probes.items() if k not in used}
     )
-    groups = [pressure, depth, level, force, speed, other]
+    groups = [pressure, depth, level, eta, force, speed, other]
     return probes["time"], [g for g in groups if g.lines]
 
 
