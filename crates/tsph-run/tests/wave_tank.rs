@@ -334,3 +334,77 @@ fn a_3d_tank_extrudes_the_bed_and_cases_without_a_bed_report_no_run_up() {
     let eta = common::probe(&dir, "eta_beach").last().unwrap().1;
     assert!(eta.abs() < 0.5 * case.spacing, "{eta}");
 }
+
+/// A small tank with a 1:1 beach: still water 0.1 m deep and a block of water thrown onto it at
+/// 0.5 m/s. The run-up peaks at about t = 0.35 s (step ~300 of ~390), below the beach top.
+const SPLASH: &str = r#"name = "splash"
+dimension = 2
+spacing = 0.02
+end_time = 0.5
+output_interval = 0.05
+
+[tank]
+min = [0.0, 0.0]
+max = [0.6, 0.5]
+walls = ["x_min", "x_max"]
+
+[bed]
+points = [[0.0, 0.0], [0.3, 0.0], [0.6, 0.3]]
+
+[still_water]
+level = 0.1
+
+[[fluid]]
+name = "throw"
+min = [0.1, 0.1]
+max = [0.3, 0.2]
+velocity = [0.5, 0.0]
+
+[[probe]]
+type = "surface_elevation"
+name = "eta_slope"
+position = [0.35]
+
+[run]
+checkpoint_every_steps = 20
+"#;
+
+struct StopAt(u64);
+impl tsph_run::runner::Progress for StopAt {
+    fn update(&mut self, info: &tsph_run::runner::ProgressInfo) -> bool {
+        info.step < self.0
+    }
+}
+
+#[test]
+fn the_run_up_climbs_with_the_water_and_survives_a_resume() {
+    let case = validate::parse_case(SPLASH, "splash.toml").unwrap_or_else(|e| panic!("{e}"));
+    let dx = case.spacing;
+    let (full, part) = (common::tmpdir("splash-full"), common::tmpdir("splash-part"));
+    let a = tsph_run::runner::run(&case, &full, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed", "{}", a.message);
+    let r = a.max_runup.unwrap();
+    let at = a.max_runup_at.clone().unwrap();
+    println!("run-up {r:.4} m at {at:?} after {} steps", a.steps);
+    // Still water on a 1:1 slope reads about -0.5 dx (the foot of the top row, half a spacing
+    // below it along the normal); the thrown block must carry water well above that.
+    assert!(r > 2.0 * dx, "run-up {r}");
+    assert!(
+        (at[1] - (at[0] - 0.3)).abs() < 1e-9 && at[0] > 0.4,
+        "{at:?} not on the slope"
+    );
+    assert!(
+        at[1] < 0.3 - dx,
+        "{at:?}: the water reached the top of the beach"
+    );
+    // Interrupted after the peak (the receding water no longer reaches it): the resumed run
+    // must carry the maximum over from the checkpoint.
+    let stop = a.steps - 40;
+    let b = tsph_run::runner::run(&case, &part, false, &mut StopAt(stop)).unwrap();
+    assert_eq!(b.status, "interrupted");
+    assert_eq!(b.max_runup, a.max_runup, "the peak comes after step {stop}");
+    let c = tsph_run::runner::run(&case, &part, true, &mut ()).unwrap();
+    assert_eq!((c.max_runup, c.max_runup_at), (a.max_runup, a.max_runup_at));
+    let probes = |d: &std::path::Path| std::fs::read_to_string(d.join("probes.csv")).unwrap();
+    assert_eq!(probes(&full), probes(&part));
+}
