@@ -304,7 +304,13 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
     }
 
     // The bed: lattice sites at or below the profile within `layers` of it, inside the tank in
-    // x and y (wave_tank::bed); below the tank bottom a z_min wall keeps its own sites.
+    // x and y (wave_tank::bed); below the tank bottom a z_min wall keeps its own sites, and an
+    // obstacle reaching into the bed keeps the sites inside its box.
+    let in_obstacle = |x: Vec3| {
+        case.obstacle
+            .iter()
+            .any(|o| x.cmpge(vec3(&o.min)).all() && x.cmple(vec3(&o.max)).all())
+    };
     if let Some(b) = &bed {
         let (zlo, zhi) = b.z_range();
         let (mut lo, mut hi) = (tmin, tmax);
@@ -312,7 +318,7 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         hi.z = zhi;
         let floor = is_wall(Face::ZMin);
         for w in b.wall_sites(&lattice.points(lo, hi), grow, dx) {
-            if !(floor && w.pos.z < tmin.z) {
+            if !(floor && w.pos.z < tmin.z) && !in_obstacle(w.pos) {
                 parts.push_wall(w.pos, w.point, w.normal, TANK_BODY, rho0, mass);
             }
         }

@@ -36,12 +36,49 @@ fn bed(x: f64) -> f64 {
     }
 }
 
+/// No two particles at one place (the bed, the tank walls, obstacles and the water share one
+/// lattice).
+fn assert_distinct(p: &tsph_core::particles::Particles) {
+    let mut seen = std::collections::HashSet::new();
+    for x in &p.pos {
+        let key = (x * 1e6).round().to_array().map(|v| v as i64);
+        assert!(seen.insert(key), "two particles at {x:?}");
+    }
+}
+
+#[test]
+fn an_obstacle_on_the_beach_keeps_its_sites_from_the_bed_and_the_water() {
+    // A block standing in the still water on the slope, its base inside the bed; and the tank
+    // floor (z_min) as a wall under the flat bottom.
+    let t = text()
+        .replace(
+            "walls = [\"x_min\", \"x_max\"]",
+            "walls = [\"x_min\", \"x_max\", \"z_min\"]",
+        )
+        .replace(
+            "[still_water]",
+            "[[obstacle]]\nname = \"block\"\nmin = [0.5, -0.1]\nmax = [0.8, 0.1]\n\n[still_water]",
+        );
+    let case = validate::parse_case(&t, CASE).unwrap_or_else(|e| panic!("{e}"));
+    let m = tsph_run::build::build(&case);
+    let p = &m.particles;
+    assert_distinct(p);
+    let inside = |x: Vec3| x.x > 0.5 && x.x < 0.8 && x.z > -0.1 && x.z < 0.1;
+    for i in 0..p.len() {
+        if inside(p.pos[i]) {
+            assert_eq!((p.kind[i], p.body[i]), (Kind::Wall, 1), "{:?}", p.pos[i]);
+        }
+    }
+    assert!((0..p.len()).any(|i| inside(p.pos[i]) && p.pos[i].z < bed(p.pos[i].x)));
+}
+
 #[test]
 fn the_bed_is_walls_with_the_profile_normals_and_the_water_stands_clear_of_it() {
     let case = common::case(CASE, None, None);
     let dx = case.spacing;
     let m = tsph_run::build::build(&case);
     let p = &m.particles;
+    assert_distinct(p);
     let slope = Vec3::new(1.0, 0.0, 19.85).normalize();
     let (mut on_slope, mut on_flat, mut at_toe) = (0, 0, 0);
     for i in (0..p.len()).filter(|&i| p.kind[i] == Kind::Wall) {
@@ -304,6 +341,7 @@ fn a_3d_tank_extrudes_the_bed_and_cases_without_a_bed_report_no_run_up() {
     let case = validate::parse_case(&t, CASE).unwrap_or_else(|e| panic!("{e}"));
     let m = tsph_run::build::build(&case);
     let p = &m.particles;
+    assert_distinct(p);
     let slope = Vec3::new(1.0, 0.0, 19.85).normalize();
     let bed_sites: Vec<usize> = (0..p.len())
         .filter(|&i| p.kind[i] == Kind::Wall && p.pos[i].y > 0.0 && p.pos[i].y < 0.06)

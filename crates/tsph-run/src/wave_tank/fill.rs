@@ -2,8 +2,8 @@
 //! fluid sites of the case's lattice: every site of the tank whose centre is at or below the
 //! surface s(x) = level + eta(x) (eta = 0 without a wave; as for a `[[fluid]]` box, the surface
 //! is thus represented to the nearest spacing) and at least half a spacing clear of the bottom.
-//! Pressure hydrostatic below the local surface, p = rho0 g (s(x) - z); velocity 0, or the
-//! wave's (crate::wave_tank::solitary).
+//! Sites inside an `[[obstacle]]` box are the obstacle's. Pressure hydrostatic below the local
+//! surface, p = rho0 g (s(x) - z); velocity 0, or the wave's (crate::wave_tank::solitary).
 
 use super::{solitary_wave, Bottom};
 use crate::build::vec3;
@@ -39,11 +39,21 @@ pub fn water_sites(case: &Case, sites: &[Vec3]) -> Vec<WaterSite> {
     let dx = case.spacing;
     let rho_g = case.physics.rho0 * case.physics.gravity;
     let wave = solitary_wave(case);
+    let obstacles: Vec<(Vec3, Vec3)> = case
+        .obstacle
+        .iter()
+        .map(|o| (vec3(&o.min), vec3(&o.max)))
+        .collect();
+    let in_obstacle = |p: Vec3| {
+        obstacles
+            .iter()
+            .any(|(lo, hi)| p.cmpge(*lo).all() && p.cmple(*hi).all())
+    };
     sites
         .iter()
         .filter_map(|&p| {
             let surface = sw.level + wave.map_or(0.0, |w| w.eta(p.x));
-            if p.z > surface + 1e-9 * dx || !bottom.is_clear(p, dx) {
+            if p.z > surface + 1e-9 * dx || !bottom.is_clear(p, dx) || in_obstacle(p) {
                 return None;
             }
             let vel = wave.map_or(Vec3::ZERO, |w| w.velocity(p, bottom.height(p.x)));
