@@ -236,7 +236,7 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         }
     }
 
-    // A bed profile cuts the water: only sites half a spacing clear of it are filled.
+    // A bed profile cuts the lattice: only sites above it are filled with water.
     let bed = match Bottom::of(case) {
         Some(Bottom::Bed(b)) => Some(b),
         _ => None,
@@ -249,7 +249,7 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
             .map(vec3)
             .unwrap_or(Vec3::ZERO);
         for x in lattice.points(lo, hi) {
-            if bed.as_ref().is_some_and(|b| !b.is_clear(x, 0.5 * dx, dx)) {
+            if bed.as_ref().is_some_and(|b| !b.is_water(x, dx)) {
                 continue;
             }
             parts.push_fluid(x, u, rho0, mass);

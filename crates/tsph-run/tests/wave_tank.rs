@@ -120,10 +120,7 @@ fn the_bed_is_walls_with_the_profile_normals_and_the_water_stands_clear_of_it() 
     assert!(at_toe > 3 * 10, "{at_toe}");
     for i in (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid) {
         let x = p.pos[i];
-        // Perpendicular distance to the profile (the slope and the flat part).
-        let to_slope = (x - Vec3::new(0.0, 0.0, 0.0)).dot(slope);
-        let clear = if x.x > X0 { x.z + D } else { to_slope };
-        assert!(clear >= 0.5 * dx - 1e-9, "fluid {x:?} {clear} from the bed");
+        assert!(x.z > bed(x.x), "fluid {x:?} in the bed");
         assert!(x.x > -X0 && x.x < 5.0 && x.z < 0.045);
     }
 }
@@ -167,8 +164,19 @@ fn the_solitary_wave_adds_its_volume_and_moves_at_the_long_wave_speed() {
         }
     }
     assert!(crest > 0);
-    // Still water: all at rest, the top row half a spacing below the level.
+    // Still water: every lattice site of the tank above the bed and at or below the level.
     let q = &still.particles;
+    let sites = |lo: f64, hi: f64| ((hi - lo) / dx).round() as i64;
+    let expected: usize = (0..sites(-X0, 5.0))
+        .map(|i| -X0 + (i as f64 + 0.5) * dx)
+        .map(|x| {
+            (0..sites(-D, 0.0))
+                .filter(|&k| -D + (k as f64 + 0.5) * dx > bed(x))
+                .count()
+        })
+        .sum();
+    assert_eq!(q.count(Kind::Fluid), expected);
+    assert!((0..q.len()).all(|i| q.vel[i] == Vec3::ZERO));
     let top = (0..q.len())
         .filter(|&i| q.kind[i] == Kind::Fluid)
         .map(|i| q.pos[i].z)
@@ -297,12 +305,12 @@ fn a_few_steps_of_the_example_give_gauges_and_the_run_up() {
     assert_eq!(s.status, "completed", "{}", s.message);
     assert!(s.steps >= 3, "{} steps", s.steps);
     let dx = case.spacing;
-    // The wave has not reached the beach: the run-up is that of still water, one spacing below
-    // the still shoreline (the top row sits half a spacing below the level, its foot half a
-    // spacing lower), on the bed.
+    // The wave has not reached the beach: the run-up is that of still water, half a spacing
+    // below the still shoreline (the top row sits half a spacing below the level, its last site
+    // just above the bed), on the bed.
     let r = s.max_runup.expect("a bed and still water");
     let at = s.max_runup_at.clone().unwrap();
-    assert!((r + dx).abs() < 0.1 * dx, "run-up {r}");
+    assert!((r + 0.5 * dx).abs() < 0.1 * dx, "run-up {r}");
     assert!(
         (at[1] - bed(at[0])).abs() < 1e-9 && (at[1] - r).abs() < 1e-12,
         "{at:?}"
@@ -424,8 +432,8 @@ fn the_run_up_climbs_with_the_water_and_survives_a_resume() {
     let r = a.max_runup.unwrap();
     let at = a.max_runup_at.clone().unwrap();
     println!("run-up {r:.4} m at {at:?} after {} steps", a.steps);
-    // Still water on a 1:1 slope reads about -0.5 dx (the foot of the top row, half a spacing
-    // below it along the normal); the thrown block must carry water well above that.
+    // Still water reads about -0.5 dx (the top row); the thrown block must carry water well
+    // above that.
     assert!(r > 2.0 * dx, "run-up {r}");
     assert!(
         (at[1] - (at[0] - 0.3)).abs() < 1e-9 && at[0] > 0.4,
@@ -445,4 +453,29 @@ fn the_run_up_climbs_with_the_water_and_survives_a_resume() {
     assert_eq!((c.max_runup, c.max_runup_at), (a.max_runup, a.max_runup_at));
     let probes = |d: &std::path::Path| std::fs::read_to_string(d.join("probes.csv")).unwrap();
     assert_eq!(probes(&full), probes(&part));
+}
+
+#[test]
+fn still_water_on_the_beach_stays_still() {
+    // The example without its wave for 0.25 s (~225 steps). With the water kept half a spacing
+    // off the bed instead of the lattice cut, u_max peaked at 0.74 m/s within 0.04 s (bed.rs);
+    // with the cut at 0.074 m/s in the first steps, then about 0.02 m/s.
+    let wave = "[solitary_wave]\nheight = 0.045\nx0 = 3.666330\ndirection = \"-x\"\n";
+    let mut case = variant(wave, "").unwrap();
+    case.end_time = 0.25;
+    let dir = common::tmpdir("still-beach");
+    let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let t = tsph_io::Table::read_csv(&dir.join("steps.csv")).unwrap();
+    let k = t.columns.iter().position(|c| c == "u_max").unwrap();
+    let u_max = t.rows.iter().map(|r| r[k]).fold(0.0, f64::max);
+    println!("u_max {u_max:.4} m/s over {} steps", s.steps);
+    assert!(u_max < 0.1, "still water moved at {u_max} m/s");
+    for g in ["eta_x0", "eta_toe"] {
+        let worst = common::probe(&dir, g)
+            .iter()
+            .map(|r| r.1.abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.25 * case.spacing, "{g}: {worst}");
+    }
 }

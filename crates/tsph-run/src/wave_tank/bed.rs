@@ -1,9 +1,19 @@
 //! The bed profile z_b(x) as geometry: heights, nearest points, the wall particles under it
-//! and the clearance of the water above it.
+//! and the water sites above it.
 //!
-//! Conventions (the same as the terrain of a prepared model, python/tsunamisph/model/
-//! terrain_fill.py, and the box walls of build.rs): a wall particle is a lattice site at or
-//! below z_b(x) closer than the wall thickness L = layers dx to the profile; its surface point
+//! The profile cuts the lattice: a site at or below z_b(x) closer than the wall thickness
+//! L = layers dx to the profile is a wall particle (the convention of a prepared model's
+//! terrain, python/tsunamisph/model/terrain_fill.py), every site above it may hold water. Water
+//! and walls are thus one spacing apart or more (one lattice), and the mean gap across the bed
+//! is one spacing as at a box wall. A clearance of half a spacing between the water and the
+//! profile (the rule of a prepared model's water, clearance = 0.5) leaves a mean gap of 1.5
+//! spacings on a slope, and still water did not stay still over it: on the 1:19.85 beach of
+//! cases/solitary_runup_2d.toml (dx = d / 10, 1 s) u_max peaked at 0.74 m/s with it (median
+//! over the steps 0.32), at 0.72 (0.21) with a clearance of 0.25 dx and at 0.074 (0.022) with
+//! the cut; kinetic energy at 1 s 0.67, 0.23 and 0.0007 J/m; the motion was in the thin water
+//! near the shore.
+//!
+//! Wall particles (as the box walls of build.rs): its surface point
 //! x_w is the nearest point of the profile and its outward normal n = (x_w - x) / |x_w - x|,
 //! the gradient of the distance to the bed (what the virtual-marker mirror x_v = 2 x_w - x
 //! assumes). Below a segment that is the segment's normal; below a slope break the nearest
@@ -144,12 +154,10 @@ impl Profile {
             .collect()
     }
 
-    /// True when `p` is above the bed and at least `gap` (m) from it (with a tolerance of
-    /// 1e-9 dx): where water particles may sit (the clearance of water next to box walls, whose
-    /// first particles are half a spacing from the wall surface).
-    pub fn is_clear(&self, p: Vec3, gap: f64, dx: f64) -> bool {
-        let tol = 1e-9 * dx;
-        p.z > self.height(p.x) && self.nearest_within(p.x, p.z, gap - tol).is_none()
+    /// True when the lattice site `p` is above the bed: not a wall site ([`Self::wall_sites`],
+    /// the same tolerance of 1e-9 dx), so it may hold water.
+    pub fn is_water(&self, p: Vec3, dx: f64) -> bool {
+        p.z > self.height(p.x) + 1e-9 * dx
     }
 }
 
@@ -229,16 +237,24 @@ mod tests {
     }
 
     #[test]
-    fn water_keeps_half_a_spacing_clear_of_the_slope() {
+    fn walls_and_water_split_the_lattice_at_the_profile() {
         let b = beach();
         let dx = 0.1;
-        // On the slope: 0.5 dx perpendicular is 0.5 dx * sqrt(5)/2 vertically.
-        let z = b.height(2.0);
-        let v = 0.5 * dx * 5f64.sqrt() / 2.0;
-        assert!(!b.is_clear(Vec3::new(2.0, 0.0, z + 0.99 * v), 0.5 * dx, dx));
-        assert!(b.is_clear(Vec3::new(2.0, 0.0, z + 1.01 * v), 0.5 * dx, dx));
-        // On the flat part exactly half a spacing up: clear (the lattice's first row).
-        assert!(b.is_clear(Vec3::new(0.5, 0.0, 0.05), 0.5 * dx, dx));
-        assert!(!b.is_clear(Vec3::new(0.5, 0.0, -0.05), 0.5 * dx, dx));
+        // A column of sites under and over the slope, one exactly on the profile (x = 2.2,
+        // z_b = 0.6): each site is a wall (within the thickness), water, or deeper than the
+        // walls; never two of these.
+        let sites: Vec<Vec3> = (0..12)
+            .map(|k| Vec3::new(2.2, 0.0, 0.1 * k as f64))
+            .collect();
+        let walls = b.wall_sites(&sites, 0.3, dx);
+        for p in &sites {
+            let wall = walls.iter().any(|w| w.pos == *p);
+            assert!(!(wall && b.is_water(*p, dx)), "{p:?} both");
+            let below = p.z <= 0.6 + 1e-9;
+            assert_eq!(b.is_water(*p, dx), !below, "{p:?}");
+            // 0.3 perpendicular is 0.3 sqrt(5) / 2 = 0.335 vertically.
+            assert_eq!(wall, below && p.z > 0.6 - 0.335, "{p:?}");
+        }
+        assert_eq!(walls.len(), 4, "{walls:?}");
     }
 }

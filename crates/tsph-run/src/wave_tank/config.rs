@@ -17,9 +17,8 @@ pub struct Bed {
     pub points: Vec<Vec<f64>>,
 }
 
-/// Still water at t = 0: every lattice site of the tank at or below `level` and at least half
-/// a spacing above the bed (`[bed]`, else the tank bottom) is water, at rest, with hydrostatic
-/// pressure. `level` is also the datum of `surface_elevation` probes and of the run-up in
+/// Still water at t = 0: every lattice site of the tank at or below `level` and above the bed
+/// (`[bed]`, else the tank bottom) is water, at rest, with hydrostatic pressure. `level` is also the datum of `surface_elevation` probes and of the run-up in
 /// summary.json.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]

@@ -1,7 +1,8 @@
 //! The still water of `[still_water]`, with the solitary wave of `[solitary_wave]` on it, as
 //! fluid sites of the case's lattice: every site of the tank whose centre is at or below the
 //! surface s(x) = level + eta(x) (eta = 0 without a wave; as for a `[[fluid]]` box, the surface
-//! is thus represented to the nearest spacing) and at least half a spacing clear of the bottom.
+//! is thus represented to the nearest spacing) and above the bottom (the bed cuts the lattice:
+//! crate::wave_tank::bed).
 //! Sites inside an `[[obstacle]]` box are the obstacle's. Pressure hydrostatic below the local
 //! surface, p = rho0 g (s(x) - z); velocity 0, or the wave's (crate::wave_tank::solitary).
 
@@ -53,7 +54,7 @@ pub fn water_sites(case: &Case, sites: &[Vec3]) -> Vec<WaterSite> {
         .iter()
         .filter_map(|&p| {
             let surface = sw.level + wave.map_or(0.0, |w| w.eta(p.x));
-            if p.z > surface + 1e-9 * dx || !bottom.is_clear(p, dx) || in_obstacle(p) {
+            if p.z > surface + 1e-9 * dx || !bottom.is_water(p, dx) || in_obstacle(p) {
                 return None;
             }
             let vel = wave.map_or(Vec3::ZERO, |w| w.velocity(p, bottom.height(p.x)));

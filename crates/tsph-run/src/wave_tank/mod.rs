@@ -42,11 +42,11 @@ impl Bottom {
         }
     }
 
-    /// True where water may sit: above the bottom and at least half a spacing from it.
-    pub fn is_clear(&self, p: Vec3, dx: f64) -> bool {
+    /// True where a lattice site may hold water: above the bottom (bed::Profile::is_water).
+    pub fn is_water(&self, p: Vec3, dx: f64) -> bool {
         match self {
-            Bottom::Bed(b) => b.is_clear(p, 0.5 * dx, dx),
-            Bottom::Flat(z) => p.z >= z + 0.5 * dx - 1e-9 * dx,
+            Bottom::Bed(b) => b.is_water(p, dx),
+            Bottom::Flat(z) => p.z > z + 1e-9 * dx,
         }
     }
 }

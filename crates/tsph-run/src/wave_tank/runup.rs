@@ -4,16 +4,16 @@
 //!
 //! After every step (and at t = 0) each fluid particle that is on the bed and part of the water
 //! marks the bed as wet at its foot, the nearest point of the profile:
-//! - on the bed: closer than one spacing to the profile (the first water layer sits half a
-//!   spacing above it);
+//! - on the bed: closer than one spacing to the profile (the first water layer is within a
+//!   spacing of it);
 //! - part of the water: at least [`MIN_NEIGHBOURS`] other fluid particles within its kernel
 //!   support, so a single drop or a pair of spray particles landing ahead of the front does not
 //!   count; a film one particle thick does.
 //!
-//! The run-up is the largest z_foot - level. Still water on a gentle slope reads about one
+//! The run-up is the largest z_foot - level. Still water on a gentle slope reads about half a
 //! spacing below the still shoreline: the top water row sits half a spacing below the level and
-//! its foot half a spacing below that (the wedge of water thinner than a spacing at the shore
-//! holds no lattice site; on a 1:20 beach it is 20 spacings long).
+//! its last site at the shore is just above the bed (the wedge of water thinner than half a
+//! spacing at the shore holds no lattice site; on a 1:20 beach it is 10 spacings long).
 
 use super::{bed::Profile, Bottom};
 use crate::case::Case;
