@@ -318,7 +318,8 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         hi.z = zhi;
         let floor = is_wall(Face::ZMin);
         for w in b.wall_sites(&lattice.points(lo, hi), grow, dx) {
-            if !(floor && w.pos.z < tmin.z) && !in_obstacle(w.pos) {
+            let taken = (floor && w.pos.z < tmin.z) || in_obstacle(w.pos);
+            if !taken {
                 parts.push_wall(w.pos, w.point, w.normal, TANK_BODY, rho0, mass);
             }
         }
