@@ -86,6 +86,13 @@ def main(args: argparse.Namespace) -> int:
     )
     if summary.get("message"):
         console.print(summary["message"], highlight=False, markup=False)
+    if summary.get("max_runup") is not None:
+        # A wave tank (docs/boundaries.md): the highest bed point water touched.
+        at = ", ".join(f"{v:.4f}" for v in summary["max_runup_at"])
+        console.print(
+            f"maximum run-up {summary['max_runup']:.4f} m above still water at ({at}) m",
+            markup=False,
+        )
     console.print(f"results in {out}/ (summary.json, probes.csv, particles.pvd)", markup=False)
     if status != "blown_up" and (Path(out) / "hazard" / "max_depth.npy").is_file():
         # A [model] case: the hazard products (docs/post.md) and the site/building tables.
