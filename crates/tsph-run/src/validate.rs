@@ -630,6 +630,7 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
     }
     crate::sites::check_sites(c, file, model.as_ref())?;
     crate::inflow::check(c, file)?;
+    crate::wave_tank::check::check_inlets(c, file)?;
     crate::loads::check(c, file)?;
     Ok(())
 }

@@ -280,6 +280,15 @@ fn bad_wave_tank_input_is_refused_with_the_key_and_a_fix() {
         assert!(e.message.contains(says), "{to}: {e}");
         assert!(e.fix.is_some() && e.file == CASE, "{e}");
     }
+    // An inlet on the land side: its floor (the tank bottom) is below the bed there.
+    let t = text().replace("walls = [\"x_min\", \"x_max\"]", "walls = [\"x_max\"]")
+        + "\n[[inlet]]\nname = \"up\"\nface = \"x_min\"\neta = 0.2\nu = 0.1\n";
+    let e = validate::parse_case(&t, CASE).unwrap_err();
+    assert_eq!(e.field, "inlet[0] (up).min", "{e}");
+    assert!(
+        e.message.contains("below the bed, which reaches z = 0.15"),
+        "{e}"
+    );
     // The wave and the gauges need still water.
     let t = text().replace("[still_water]\nlevel = 0.0\n", "");
     let e = validate::parse_case(&t, CASE).unwrap_err();

@@ -66,6 +66,14 @@ impl Profile {
         interpolate(&self.pts, x)
     }
 
+    /// The vertex x within [x0, x1] (m).
+    pub fn vertices_between(&self, x0: f64, x1: f64) -> impl Iterator<Item = f64> + '_ {
+        self.pts
+            .iter()
+            .map(|p| p.0)
+            .filter(move |&x| x >= x0 && x <= x1)
+    }
+
     /// Lowest and highest vertex z (m).
     pub fn z_range(&self) -> (f64, f64) {
         self.pts

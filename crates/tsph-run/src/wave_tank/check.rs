@@ -4,7 +4,7 @@
 use super::bed::Profile;
 use super::{solitary_wave, Bottom};
 use crate::build::vec3;
-use crate::case::{Case, SurfaceElevationProbe};
+use crate::case::{Case, Face, SurfaceElevationProbe};
 use crate::validate::CaseError;
 
 fn err(file: &str, field: impl Into<String>, message: impl Into<String>, fix: &str) -> CaseError {
@@ -234,6 +234,44 @@ fn check_solitary(c: &Case, file: &str) -> Result<(), CaseError> {
                     wave.half_width(TAIL),
                     100.0 * TAIL
                 ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Inlets over a `[bed]` (after crate::inflow::check): an inlet's floor (its `min` z, else the
+/// tank bottom) must not lie below the bed where the inlet meets it, or the buffer would inject
+/// water into the bed's walls.
+pub fn check_inlets(c: &Case, file: &str) -> Result<(), CaseError> {
+    let (Some(Bottom::Bed(bed)), Some(t)) = (Bottom::of(c), c.tank.as_ref()) else {
+        return Ok(());
+    };
+    let (lo, hi) = (vec3(&t.min), vec3(&t.max));
+    for (k, inlet) in c.inlet.iter().enumerate() {
+        let min = inlet.min.as_deref().map_or(lo, vec3);
+        let max = inlet.max.as_deref().map_or(hi, vec3);
+        // The x range where the inlet's face meets the bed.
+        let (x0, x1) = match inlet.face {
+            Face::XMin => (lo.x, lo.x),
+            Face::XMax => (hi.x, hi.x),
+            _ => (min.x, max.x),
+        };
+        let top = [x0, x1]
+            .into_iter()
+            .chain(bed.vertices_between(x0, x1))
+            .map(|x| bed.height(x))
+            .fold(f64::NEG_INFINITY, f64::max);
+        if min.z < top - 1e-9 * c.spacing {
+            return Err(err(
+                file,
+                format!("inlet[{k}] ({}).min", inlet.name),
+                format!(
+                    "the inlet's floor z = {} is below the bed, which reaches z = {top} at the \
+                     inlet's face",
+                    min.z
+                ),
+                &format!("give the inlet a min with z = {top} (the bed height at the face)"),
             ));
         }
     }
