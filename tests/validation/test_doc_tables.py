@@ -117,7 +117,12 @@ def test_replace_block_refuses_a_page_without_the_markers():
 
 
 def test_group_names_expand_to_sections():
-    assert report._names(["violent"]) == ["violent_2d", "spheric_test2_acceptance", "demo_long"]
+    assert report._names(["violent"]) == [
+        "violent_2d",
+        "spheric_test2_acceptance",
+        "demo_long",
+        "demo_loads",
+    ]
     assert set(report._names(["validation", "performance"])) == set(report.SECTIONS)
     with pytest.raises(SystemExit):
         report._names(["no_such_section"])
