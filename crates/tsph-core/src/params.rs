@@ -94,10 +94,9 @@ impl SolverParams {
     pub const DEFAULT_PPE_TOLERANCE: f64 = 1.0e-5;
 
     /// Default density-invariance relaxation alpha. The corrected gradient of the corrector
-    /// (step.rs) keeps no lattice order by itself, and 0.01 let violent flows compress
-    /// (SPHERIC test 2 at 0.055 m: volume -3.2 % after 2 s, -0.9 % at 0.05); 0.05 also gave the
-    /// lowest wall-pressure noise of the dam break among 0, 0.01, 0.05, 0.1 and 1, with the still
-    /// tanks unchanged (docs/validation/alpha.md).
+    /// (step.rs) keeps no lattice order by itself, and 0.01 let violent flows compress (the
+    /// open dam break: 1.0 % against 0.4 % at 0.05), at the price of more wall-pressure noise
+    /// (docs/validation/alpha.md).
     pub const DEFAULT_ALPHA: f64 = 0.05;
 
     /// Default Courant number, dt <= cfl dx / u_max. Longer steps let the violent flows
