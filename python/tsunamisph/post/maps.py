@@ -1,7 +1,10 @@
-"""PNG maps of the hazard grids: colour bar, building outlines and a scale bar (matplotlib).
+"""PNG maps of the hazard grids over the terrain: colour bar, building outlines and a scale bar
+(matplotlib).
 
-Axes are easting/northing of the model CRS (m); cells never wet (maximum depth at or below the
-arrival threshold) and cells outside the data are left white.
+Axes are easting/northing of the model CRS (m). Under the hazard layer lies a grey hillshade of
+the run's ground grid (``RunInputs.ground``, the terrain under every land cell), so cells never
+wet (maximum depth at or below the arrival threshold) show the terrain; cells outside the data
+are left white.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import LightSource  # noqa: E402
 
 from tsunamisph.post.rasters import PRODUCTS, inundated, products  # noqa: E402
 from tsunamisph.post.runfolder import RunInputs  # noqa: E402
@@ -59,6 +63,19 @@ def scale_bar(ax, extent: tuple[float, float, float, float]) -> float:
     return length
 
 
+def hillshade(ground: np.ndarray, cell: float) -> np.ndarray:
+    """Grey hillshade in [0, 1] of a (ny, nx) elevation grid (row 0 at the south edge), lit from
+    the north-west at 45 degrees (matplotlib's LightSource); NaN where the ground is NaN."""
+    z = np.asarray(ground, dtype=float)
+    ok = np.isfinite(z)
+    if not ok.any():
+        return np.full(z.shape, np.nan)
+    # LightSource reads row 0 as the top (north): flip in and out of it.
+    filled = np.flipud(np.where(ok, z, np.nanmean(z[ok])))
+    shade = np.flipud(LightSource(azdeg=315, altdeg=45).hillshade(filled, dx=cell, dy=cell))
+    return np.where(ok, shade, np.nan)
+
+
 def write_map(path: Path, inp: RunInputs, name: str, features: list[dict]) -> None:
     g = inp.land
     e0, n0, _ = inp.origin
@@ -76,6 +93,16 @@ def write_map(path: Path, inp: RunInputs, name: str, features: list[dict]) -> No
     finite = data[np.isfinite(data)]
     vmax = float(finite.max()) if finite.size else 1.0
     vmin = float(finite.min()) if (finite.size and name == "arrival_time") else 0.0
+    # The terrain under everything, light grey so the hazard colours stay readable.
+    ax.imshow(
+        0.55 + 0.4 * hillshade(inp.ground, g.cell_size),
+        origin="lower",
+        extent=extent,
+        cmap="gray",
+        vmin=0.0,
+        vmax=1.0,
+        interpolation="nearest",
+    )
     im = ax.imshow(
         data,
         origin="lower",
