@@ -306,15 +306,8 @@ pub fn surface_zone(parts: &Particles, nl: &NeighbourList) -> Vec<bool> {
 pub const HIERARCHY_STEPS: u32 = 16;
 /// A kept hierarchy is rebuilt once the solves on it have taken this many BiCGSTAB iterations
 /// more, summed over them, than the fewest any of them took: a rebuild costs about 1-2
-/// iterations (1M particles: ~0.27 s against ~0.16 s per iteration; 36k: about one), so it is
-/// paid once the staleness has cost as much (the rent-or-buy rule). Against the earlier rule
-/// (rebuild after 8 steps or once the fastest particle may have moved 0.05 dx, which in a
-/// developed flow meant every step), measured with `step_bench` (docs/performance.md): the 1M
-/// dam break over 20 steps 8 -> 2 builds, 3.9 -> 4.0 iterations, 1.781 -> 1.684 s/step;
-/// the 100k one over 40 steps 26 -> 6 builds, 4.1 -> 4.2 iterations, -3.5 %;
-/// cases/still_water_3d.toml 400 steps 71 -> 38 builds, the same iterations, -6 %;
-/// cases/spheric_test2.toml (36k particles, 1100 steps) 1083 -> 271 builds, 5.4 -> 5.9
-/// iterations, PPE 31.5 -> 31.8 s (a build there costs about one iteration).
+/// iterations, so it is paid once the staleness has cost as much (the rent-or-buy rule). The
+/// figures against earlier rules: docs/performance/ppe.md, "Decisions".
 pub const HIERARCHY_PENALTY: usize = 2;
 
 /// A multigrid hierarchy kept between steps, with what decides its rebuild. Part of a run's

@@ -205,11 +205,9 @@ pub fn run(
 }
 
 /// Models below this many particles step inside `install` of a pool (when [`run_with_threads`]
-/// passes one), larger ones from the calling thread. `step_bench` with and without `install`
-/// (`TSPH_POOL=1`), two alternated pairs each: 36k particles (cases/spheric_test2.toml, 400
-/// steps) 0.046 against 0.054-0.055 s/step, 100k 0.122-0.124 against 0.128-0.130, 300k
-/// 0.514-0.521 against 0.477-0.501, 1M 1.905-1.919 against 1.735-1.743 s/step. Why the two
-/// ways cross over was not looked into (docs/performance.md).
+/// passes one), larger ones from the calling thread: each way is faster on its side of this
+/// size (`step_bench` with and without `install`, `TSPH_POOL=1`; the figures in
+/// docs/performance/solver.md, "Decisions").
 const INSTALL_BELOW: usize = 200_000;
 
 /// [`run`]; with `step_pool = Some((pool, below))` the steps of a model of fewer than `below`

@@ -25,12 +25,11 @@
 //! Cycle (one application per BiCGSTAB preconditioner call, zero initial guess). Fine level:
 //! Jacobi pre-smoothing z = omega D^-1 r, residual, restriction by aggregate sums, coarse
 //! correction, prolongation (fluid rows: the aggregate's value; wall rows: W of it), no
-//! post-smoothing (a post-smoothing sweep cut the iterations by only ~5 % at 100 k and 1 M
-//! particles for 50 % more fine-level products per iteration, docs/performance.md). Coarse
-//! levels (1/8 of the work each): a W-cycle (cycle index `gamma` = 2): one Jacobi sweep, then
-//! twice a coarse-grid correction followed by a sweep. The more accurate coarse solve is what
-//! the plain aggregates need: at 1 M particles 9.7 -> 6.0 BiCGSTAB iterations for ~10 % more
-//! work per iteration, with the correction scaled by 1.4 instead of 1.6 (1.3: 6.7 iterations).
+//! post-smoothing (it saved few iterations for many more fine-level products). Coarse levels
+//! (1/8 of the work each): a W-cycle (cycle index `gamma` = 2): one Jacobi sweep, then twice a
+//! coarse-grid correction followed by a sweep, the correction scaled by 1.4. The more accurate
+//! coarse solve is what the plain aggregates need. Figures of each choice:
+//! docs/performance/ppe.md, "Decisions".
 //!
 //! Reuse. The coarse part ([`Hierarchy`]) is built on the PPE of one step and may precondition
 //! the next few (the solver decides when to rebuild, `step.rs`); [`FineMap::of`] maps each
