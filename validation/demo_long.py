@@ -140,6 +140,11 @@ def main(quick: bool = False, loads_only: bool = False) -> dict:
 
         path = RESULTS / "demo_long" / "metrics.json"
         m = json.loads(path.read_text())
+        kept = (out / "validation_key.txt").is_file() and (out / "summary.json").is_file()
+        if not kept:
+            raise SystemExit(
+                f"{out}: no finished run to read the loads of; run without --loads-only"
+            )
         m["loads"] = loads(out)
         m["checks"]["loads_within_factor_2_of_fema"] = loads_check(m["loads"])
         path.write_text(json.dumps(m, indent=2, default=float) + "\n")
@@ -217,4 +222,6 @@ if __name__ == "__main__":
         "--loads-only", action="store_true", help="recompute the loads of the kept run folder"
     )
     a = ap.parse_args()
+    if a.quick and a.loads_only:
+        ap.error("--loads-only recomputes the full run's loads; it does not take --quick")
     main(quick=a.quick, loads_only=a.loads_only)

@@ -467,8 +467,8 @@ def time_step(m: dict) -> str:
         )
         sp = r["spheric_0.055"]
         sph = " / ".join(
-            f"{100 * sp[p]['peak_mean_1ms']:+.0f}, {100 * sp[p]['peak_mean_10ms']:+.0f}, "
-            f"{100 * sp[p]['impulse']:+.0f} %"
+            f"{_f(sp[p].get('peak_mean_1ms'), '+.0%')}, {_f(sp[p].get('peak_mean_10ms'), '+.0%')}, "
+            f"{_f(sp[p].get('impulse'), '+.0%')}"
             for p in ("P1", "P3")
         )
         c = r["column_0.015"]

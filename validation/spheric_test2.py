@@ -216,14 +216,16 @@ def impact(t_sim, s_sim, te, se, arrival_exp: float, arrival_sim: float) -> dict
     fixed = (t_sim >= a) & (t_sim <= b)
     box = np.ones(10) / 10
     si = np.interp(te, t_sim, s_sim)
+    # The 10-sample box on the experiment's times, inside each signal's own impact window.
+    ws = (te >= a_s) & (te <= b_s)
     out = {
         "impulse_window": [a, b],
         "impulse_window_sim": [a_s, b_s],
         "impulse_sim": _integral(s_sim[ms], t_sim[ms]),
         "impulse_sim_exp_window": _integral(s_sim[fixed], t_sim[fixed]),
         "impulse_exp": _integral(se[me], te[me]),
-        "peak10_sim": float(np.convolve(si, box, mode="same").max()),
-        "peak10_exp": float(np.convolve(se, box, mode="same").max()),
+        "peak10_sim": float(np.convolve(si, box, mode="same")[ws].max()) if ws.any() else np.nan,
+        "peak10_exp": float(np.convolve(se, box, mode="same")[me].max()),
     }
     for label, w in MEAN_WINDOWS.items():
         for who, (t, s, lo, hi) in (("sim", (t_sim, s_sim, a_s, b_s)), ("exp", (te, se, a, b))):

@@ -28,7 +28,7 @@ import numpy as np
 from validation import spheric_test2, still_water, violent_2d
 from validation.common import CASES, RESULTS, log, read_csv, run_case, save_metrics
 
-#: label -> (cfl, force_number, alpha); the last is the solver's default.
+#: label -> (cfl, force_number, alpha); the first is the solver's default.
 SETTINGS = {
     "cfl 0.2, force 0.025, alpha 0.05": (0.2, 0.025, 0.05),
     "cfl 0.4, force 0.025, alpha 0.05": (0.4, 0.025, 0.05),
@@ -123,7 +123,12 @@ def column(root, edits: dict) -> dict:
 
 
 def main(labels: list[str] | None = None) -> dict:
-    metrics = {}
+    # --only adds to (or replaces) the settings it names in the kept results.
+    import json
+
+    path = RESULTS / "time_step" / "metrics.json"
+    metrics = json.loads(path.read_text()) if labels and path.is_file() else {}
+    metrics.pop("solver_build", None)
     for label, (cfl, force, alpha) in SETTINGS.items():
         if labels and label not in labels:
             continue

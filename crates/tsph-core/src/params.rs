@@ -95,8 +95,8 @@ impl SolverParams {
 
     /// Default density-invariance relaxation alpha. The corrected gradient of the corrector
     /// (step.rs) keeps no lattice order by itself, and 0.01 let violent flows compress (the
-    /// open dam break: 1.0 % against 0.4 % at 0.05), at the price of more wall-pressure noise
-    /// (docs/validation/alpha.md).
+    /// open dam break: 1.0 % against 0.4 % at 0.05); 0.05 costs wall-pressure noise there
+    /// (149 Pa against 14 Pa at 0.01; docs/validation/alpha.md).
     pub const DEFAULT_ALPHA: f64 = 0.05;
 
     /// Default Courant number, dt <= cfl dx / u_max. Longer steps let the violent flows

@@ -240,7 +240,14 @@ fn bad_wave_tank_input_is_refused_with_the_key_and_a_fix() {
             "[[probe]]",
             "[[fluid]]\nname = \"w\"\nmin = [3.0, -0.1]\nmax = [3.5, 0.02]\n\n[[probe]]",
             "fluid[0] (w)",
-            "below the still-water level",
+            "would overlap the still water",
+        ),
+        (
+            // Above the level but below the crest of the 0.045 m wave.
+            "[[probe]]",
+            "[[fluid]]\nname = \"w\"\nmin = [3.0, 0.02]\nmax = [3.5, 0.1]\n\n[[probe]]",
+            "fluid[0] (w)",
+            "solitary wave's height",
         ),
         (
             "height = 0.045",

@@ -70,8 +70,12 @@ def hillshade(ground: np.ndarray, cell: float) -> np.ndarray:
     ok = np.isfinite(z)
     if not ok.any():
         return np.full(z.shape, np.nan)
-    # LightSource reads row 0 as the top (north): flip in and out of it.
-    filled = np.flipud(np.where(ok, z, np.nanmean(z[ok])))
+    # Holes take their nearest valid value (no false cliffs at their edges); LightSource reads
+    # row 0 as the top (north): flip in and out of it.
+    from scipy.ndimage import distance_transform_edt
+
+    nearest = distance_transform_edt(~ok, return_distances=False, return_indices=True)
+    filled = np.flipud(z[tuple(nearest)])
     shade = np.flipud(LightSource(azdeg=315, altdeg=45).hillshade(filled, dx=cell, dy=cell))
     return np.where(ok, shade, np.nan)
 
@@ -81,7 +85,7 @@ def write_map(path: Path, inp: RunInputs, name: str, features: list[dict]) -> No
     e0, n0, _ = inp.origin
     x0, y0 = g.origin[0] + e0, g.origin[1] + n0
     extent = (x0, x0 + g.nx * g.cell_size, y0, y0 + g.ny * g.cell_size)
-    # Cells never wet are left white: by the raw depth on the raw maps, else the filtered one.
+    # Cells never wet show the terrain: by the raw depth on the raw maps, else the filtered one.
     wet = inp.grids["max_depth_raw" if name.endswith("_raw") else "max_depth"] > inp.threshold
     if name == "inundated":
         data = np.where(inundated(inp) == 1, 1.0, np.nan)
