@@ -59,9 +59,11 @@ fn fits_in_memory(
     let mut fluid: f64 = c.fluid.iter().map(|f| cells(&f.min, &f.max, 0.0)).sum();
     let mut walls = cells(&t.min, &t.max, layers) - cells(&t.min, &t.max, 0.0);
     if let Some(sw) = &c.still_water {
-        // The still water as a block from the tank bottom to the level (an upper bound).
+        // The still water as a block from the tank bottom to the level, plus a solitary wave's
+        // height (an upper bound).
+        let crest = c.solitary_wave.as_ref().map_or(0.0, |w| w.height.max(0.0));
         let mut top = t.max.clone();
-        top[c.dimension - 1] = sw.level;
+        top[c.dimension - 1] = (sw.level + crest).min(t.max[c.dimension - 1]);
         fluid += cells(&t.min, &top, 0.0);
     }
     if c.bed.is_some() {
