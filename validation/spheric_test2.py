@@ -221,6 +221,10 @@ def impact(t_sim, s_sim, te, se, arrival_exp: float, arrival_sim: float) -> dict
     out = {
         "impulse_window": [a, b],
         "impulse_window_sim": [a_s, b_s],
+        # The simulated window is the experiment's when the simulation never arrived, and a
+        # window past the end of either record is cut there: both are recorded, not hidden.
+        "arrival_sim_missing": not np.isfinite(arrival_sim),
+        "window_truncated": bool(b_s > t_sim[-1] or b > te[-1]),
         "impulse_sim": _integral(s_sim[ms], t_sim[ms]),
         "impulse_sim_exp_window": _integral(s_sim[fixed], t_sim[fixed]),
         "impulse_exp": _integral(se[me], te[me]),

@@ -68,3 +68,16 @@ def test_a_late_impact_keeps_its_impulse_and_peaks():
     assert c["impulse_sim"] == pytest.approx(c["impulse_exp"], rel=0.01)
     assert c["peak_mean_10ms_sim"] == pytest.approx(c["peak_mean_10ms_exp"], rel=0.01)
     assert c["impulse_sim_exp_window"] < 0.92 * c["impulse_exp"]
+    assert not c["arrival_sim_missing"] and not c["window_truncated"]
+    # A record that ends inside the simulated window says so.
+    cut = st.compare(
+        ts[ts < 0.6],
+        pulse(ts[ts < 0.6], 0.45),
+        te,
+        pulse(te, 0.40),
+        500.0,
+        "rise",
+        1.0,
+        pressure=True,
+    )
+    assert cut["window_truncated"]
