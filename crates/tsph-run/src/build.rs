@@ -306,11 +306,7 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
     // The bed: lattice sites at or below the profile within `layers` of it, inside the tank in
     // x and y (wave_tank::bed); below the tank bottom a z_min wall keeps its own sites, and an
     // obstacle reaching into the bed keeps the sites inside its box.
-    let in_obstacle = |x: Vec3| {
-        case.obstacle
-            .iter()
-            .any(|o| x.cmpge(vec3(&o.min)).all() && x.cmple(vec3(&o.max)).all())
-    };
+    let in_obstacle = wave_tank::in_obstacle(case);
     if let Some(b) = &bed {
         let (zlo, zhi) = b.z_range();
         let (mut lo, mut hi) = (tmin, tmax);

@@ -61,9 +61,9 @@ fn fits_in_memory(
     if let Some(sw) = &c.still_water {
         // The still water as a block from the tank bottom to the level, plus a solitary wave's
         // height (an upper bound).
-        let crest = c.solitary_wave.as_ref().map_or(0.0, |w| w.height.max(0.0));
+        let surface = crate::wave_tank::highest_surface(c).unwrap_or(sw.level);
         let mut top = t.max.clone();
-        top[c.dimension - 1] = (sw.level + crest).min(t.max[c.dimension - 1]);
+        top[c.dimension - 1] = surface.min(t.max[c.dimension - 1]);
         fluid += cells(&t.min, &top, 0.0);
     }
     if c.bed.is_some() {

@@ -140,17 +140,18 @@ fn check_still_water(c: &Case, level: f64, file: &str) -> Result<(), CaseError> 
         ));
     }
     // A solitary wave lifts the fill up to level + eta(x) <= level + H.
-    let crest = c.solitary_wave.as_ref().map_or(0.0, |w| w.height.max(0.0));
+    let top = super::highest_surface(c).expect("still water present");
     for (k, fb) in c.fluid.iter().enumerate() {
-        if fb.min.last().is_some_and(|&z| z < level + crest) {
+        if fb.min.last().is_some_and(|&z| z < top) {
             return Err(err(
                 file,
                 format!("fluid[{k}] ({})", fb.name),
                 format!(
                     "reaches below z = {} m: it would overlap the still water, which fills the \
                      whole tank up to the still-water level {level} m (plus the solitary wave's \
-                     height {crest} m)",
-                    level + crest
+                     height {} m)",
+                    top,
+                    top - level
                 ),
                 "start the block at z >= still_water.level + solitary_wave.height, or drop it",
             ));

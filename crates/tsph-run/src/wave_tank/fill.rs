@@ -6,7 +6,7 @@
 //! Sites inside an `[[obstacle]]` box are the obstacle's. Pressure hydrostatic below the local
 //! surface, p = rho0 g (s(x) - z); velocity 0, or the wave's (crate::wave_tank::solitary).
 
-use super::{solitary_wave, Bottom};
+use super::{highest_surface, in_obstacle, solitary_wave, Bottom};
 use crate::build::vec3;
 use crate::case::Case;
 use tsph_core::Vec3;
@@ -23,12 +23,12 @@ pub struct WaterSite {
 /// up to the highest surface (level + H).
 pub fn candidate_box(case: &Case) -> Option<(Vec3, Vec3)> {
     let t = case.tank.as_ref()?;
-    let level = case.still_water.as_ref()?.level;
+    let top = highest_surface(case)?;
     let (mut lo, mut hi) = (vec3(&t.min), vec3(&t.max));
     if let Some(Bottom::Bed(b)) = Bottom::of(case) {
         lo.z = lo.z.min(b.z_range().0);
     }
-    hi.z = level + case.solitary_wave.as_ref().map_or(0.0, |w| w.height);
+    hi.z = top;
     Some((lo, hi))
 }
 
@@ -40,16 +40,7 @@ pub fn water_sites(case: &Case, sites: &[Vec3]) -> Vec<WaterSite> {
     let dx = case.spacing;
     let rho_g = case.physics.rho0 * case.physics.gravity;
     let wave = solitary_wave(case);
-    let obstacles: Vec<(Vec3, Vec3)> = case
-        .obstacle
-        .iter()
-        .map(|o| (vec3(&o.min), vec3(&o.max)))
-        .collect();
-    let in_obstacle = |p: Vec3| {
-        obstacles
-            .iter()
-            .any(|(lo, hi)| p.cmpge(*lo).all() && p.cmple(*hi).all())
-    };
+    let in_obstacle = in_obstacle(case);
     sites
         .iter()
         .filter_map(|&p| {

@@ -51,6 +51,34 @@ impl Bottom {
     }
 }
 
+/// The highest water surface at t = 0 (m): the still-water level plus a solitary wave's height
+/// (None without `[still_water]`).
+pub fn highest_surface(case: &Case) -> Option<f64> {
+    let level = case.still_water.as_ref()?.level;
+    Some(
+        level
+            + case
+                .solitary_wave
+                .as_ref()
+                .map_or(0.0, |w| w.height.max(0.0)),
+    )
+}
+
+/// Whether a point lies in (or on) one of the case's `[[obstacle]]` boxes: those sites are the
+/// obstacle's, neither bed walls nor still water.
+pub fn in_obstacle(case: &Case) -> impl Fn(Vec3) -> bool {
+    let boxes: Vec<(Vec3, Vec3)> = case
+        .obstacle
+        .iter()
+        .map(|o| (vec3(&o.min), vec3(&o.max)))
+        .collect();
+    move |p| {
+        boxes
+            .iter()
+            .any(|(lo, hi)| p.cmpge(*lo).all() && p.cmple(*hi).all())
+    }
+}
+
 /// The solitary wave of a checked case: depth d = still-water level - bottom height at x0.
 pub fn solitary_wave(case: &Case) -> Option<Solitary> {
     let w = case.solitary_wave.as_ref()?;
