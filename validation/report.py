@@ -472,7 +472,7 @@ def time_step(m: dict) -> str:
             for p in ("P1", "P3")
         )
         c = r["column_0.015"]
-        shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in c["dt_limit_share"].items())
+        shares = ", ".join(f"{k} {100 * v:.0f} %" for k, v in c["dt_limit_share"].items() if v > 0)
         load = _f(c.get("load_average_before"), ".1f")
         col = (
             f"{c['wall_s_per_sim_s']:.0f} (load {load}), {c['steps']}, "

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tsunamisph.bench import dt_limit_share
 from validation import spheric_test2, still_water, violent_2d
 from validation.common import CASES, RESULTS, log, read_csv, run_case, save_metrics
 
@@ -41,17 +42,10 @@ SETTINGS = {
     "cfl 0.6, force 0.1, alpha 0.5": (0.6, 0.1, 0.5),
     "cfl 0.6, force 0.1, alpha 1": (0.6, 0.1, 1.0),
 }
-#: steps.csv dt_limit codes (docs/formats.md).
-LIMITS = {0: "fixed", 1: "cfl", 2: "force", 3: "viscous", 4: "dt_max", 5: "end"}
 
 
 def _slug(label: str) -> str:
     return label.replace(", ", "_").replace(" ", "")
-
-
-def limit_shares(st: dict) -> dict:
-    codes = st["dt_limit"].astype(int)
-    return {LIMITS[c]: float(np.mean(codes == c)) for c in np.unique(codes)}
 
 
 def still(root, edits: dict) -> dict:
@@ -70,15 +64,7 @@ def still(root, edits: dict) -> dict:
 def dam_break(root, edits: dict) -> dict:
     geom, n = violent_2d.GEOMETRIES["A"], 40
     d = root / "violent_A_H40"
-    dx = geom.H / n
-    run_case(
-        CASES / geom.case,
-        d,
-        spacing=dx,
-        t_end=violent_2d.TAU_END * violent_2d.time_unit(geom),
-        edits=edits,
-        stall_dt=violent_2d.stall_dt(dx, violent_2d.STALL_U * np.sqrt(9.81 * geom.H)),
-    )
+    violent_2d.run(geom, n, out=d, edits=edits)
     m = violent_2d.analyse(d, geom, n)
     return {
         "status": m["status"],
@@ -118,7 +104,7 @@ def column(root, edits: dict) -> dict:
         "load_average_before": load,
         "ppe_iterations_mean": float(np.mean(st["ppe_iterations"])),
         "dt_mean": float(np.mean(st["dt"])),
-        "dt_limit_share": limit_shares(st),
+        "dt_limit_share": dt_limit_share([{"dt_limit": c} for c in st["dt_limit"]]),
     }
 
 

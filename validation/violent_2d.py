@@ -189,14 +189,22 @@ def run_dir(geom: Geometry, n: int) -> Path:
     return RESULTS / "violent_2d" / f"{geom.name}_H{n}"
 
 
-def run(geom: Geometry, n: int, tau_end: float = TAU_END, out: Path | None = None) -> dict:
-    """Run geometry ``geom`` at H/dx = n to tau_end (cached); returns summary.json."""
+def run(
+    geom: Geometry,
+    n: int,
+    tau_end: float = TAU_END,
+    out: Path | None = None,
+    edits: dict[str, dict[str, object]] | None = None,
+) -> dict:
+    """Run geometry ``geom`` at H/dx = n to tau_end (cached), with the case ``edits`` of
+    ``run_case``; returns summary.json."""
     dx = geom.H / n
     return run_case(
         CASES / geom.case,
         out or run_dir(geom, n),
         spacing=dx,
         t_end=tau_end * time_unit(geom),
+        edits=edits,
         stall_dt=stall_dt(dx, STALL_U * math.sqrt(G * geom.H)),
     )
 
