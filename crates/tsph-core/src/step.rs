@@ -1,4 +1,5 @@
-//! The one time-step skeleton of the stabilized ISPH method (projection method, method.md):
+//! The one time-step skeleton of the stabilized ISPH method (projection method,
+//! ../shared/docs/method.md):
 //!
 //! 1. sort particles by cell (Morton order), rebuild cells and fluid neighbour lists;
 //! 2. summation density rho^n, free-surface flags from rho^n / rho0;
@@ -8,8 +9,8 @@
 //!    <div u*>_i by gradient A;
 //! 6. stabilized PPE  <lap p>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i)/dt^2, with
 //!    p = (dx/2) |<grad p^n>| on the free surface (`ppe::surface_pressures`) and the
-//!    virtual-marker rows for walls, BiCGSTAB warm-started from p^n; then no tension on the
-//!    fluid rows, p = max(p, 0) (`ppe::without_tension`);
+//!    virtual-marker rows for walls, BiCGSTAB started from p^n + dt dp/dt (the last step's rate);
+//!    then no tension on the fluid rows, p = max(p, 0) (`ppe::without_tension`);
 //! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i with the corrected gradient
 //!    (Bonet & Lok 1999) on every fluid row, dry wall particles left out of it, blended with
 //!    gradient B where the corrected one alone would add kinetic energy (projection.rs);
@@ -18,8 +19,9 @@
 //!    that still ended up inside a wall cell is put back (penetration.rs).
 //!
 //! Violent flows (docs/architecture.md, "Violent flows"): no tension, the energy-stable
-//! corrector and the shifting of step 8 (none in the free-surface zone, [`surface_zone`]); a
-//! step whose time step has collapsed is refused (`diagnostics::check_time_step`).
+//! corrector and the shifting of step 8 (only tangential to the surface in the free-surface
+//! zone, [`surface_zone`]); a step whose time step has collapsed is refused
+//! (`diagnostics::check_time_step`).
 //!
 //! Inflow buffer particles ([`Kind::Inflow`]) are the one prescribed-velocity hook: they take
 //! part as fluid in the neighbour lists, the divergence and the PPE (fluid rows, rho = rho0), but
@@ -686,8 +688,9 @@ impl Solver {
         let t_wall = t0.elapsed().as_secs_f64();
 
         diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time)?;
-        // Particle shifting (none when switched off): not in the free-surface zone, the rows
-        // whose kernel support is cut by the surface (shifting.rs).
+        // Particle shifting (none when switched off): in the free-surface zone, the rows whose
+        // kernel support is cut by the surface, only its part tangential to the surface
+        // (shifting.rs).
         let shift = (prm.shifting > 0.0).then(|| {
             let zone = surface_zone(parts, &self.nb.fluid);
             crate::shifting::shifts(parts, &new_vel, &zone, &self.nb.fluid, prm, dt)
