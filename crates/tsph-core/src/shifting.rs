@@ -61,7 +61,8 @@ fn concentration_gradient(
 /// The shift dr_i of every particle for a step of length `dt` with the velocities `vel` (zero
 /// for walls, inflow buffer particles and particles without neighbours), with the coefficient
 /// `params.shifting` (A above; 0: none); `zone`: the free-surface zone (`step::surface_zone`),
-/// where particles are not shifted.
+/// where only the part tangential to the surface is kept (none where the normal cannot be
+/// fitted).
 pub fn shifts(
     parts: &Particles,
     vel: &[Vec3],
