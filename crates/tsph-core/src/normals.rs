@@ -1,7 +1,6 @@
 //! Free-surface normals: the outward unit normal of a particle near the free surface, from the
 //! renormalised gradient of its kernel sum (Marrone et al. 2010, CMAME 199). Used by the
-//! tangential shifting in the free-surface zone (shifting.rs) and by the free-surface pressure
-//! (ppe.rs `surface_pressures`).
+//! tangential shifting in the free-surface zone (shifting.rs).
 
 use crate::kernel::Kernel;
 use crate::neighbours::NeighbourList;
