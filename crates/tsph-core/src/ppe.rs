@@ -16,7 +16,7 @@
 //!
 //! The wall rows make the matrix non-symmetric, so it is solved with BiCGSTAB (`linalg.rs`).
 //! Off-diagonal values are stored aligned with the fluid neighbour list and with the marker
-//! rows, so the matrix costs one f64 per neighbour pair and no second index array.
+//! rows, so the matrix costs one f32 per neighbour pair and no second index array.
 
 use crate::boundary::Markers;
 use crate::linalg::LinearOperator;
@@ -96,10 +96,11 @@ pub fn without_tension(p: &mut [f64], parts: &Particles) {
 /// with the corrected gradient of the corrector (`include` as there: dry wall particles out).
 /// A free-surface particle stands for the volume dx^d around its centre, so the water surface
 /// lies about dx/2 beyond it; p = 0 at the centre puts the surface half a spacing too low and the
-/// whole hydrostatic column with it (floor pressure rho0 g (H - dx/2): -2.0 % for the 2D
-/// still-water tank, -4.2 % for the 3D one, docs/validation.md). In still water |grad p| =
-/// rho0 g, so p_s = rho0 g dx/2; in free fall grad p = 0 and p_s = 0. The value lags one step;
-/// as an iteration (p_s from a fit that contains p_s) it contracts by about 1/2 per step.
+/// whole hydrostatic column with it (floor pressure rho0 g (H - dx/2): -2.10 % for the 2D
+/// still-water tank, -4.33 % for the 3D one, docs/validation/still-water.md). In still water
+/// |grad p| = rho0 g, so p_s = rho0 g dx/2; in free fall grad p = 0 and p_s = 0. The value
+/// lags one step; as an iteration (p_s from a fit that contains p_s) it contracts by about 1/2
+/// per step.
 /// Rows that are not free-surface fluid get 0.
 pub fn surface_pressures(
     parts: &Particles,
