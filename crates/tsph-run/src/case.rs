@@ -93,8 +93,8 @@ pub struct Inlet {
     /// The tank face: an open (not listed in `tank.walls`) x or y face.
     pub face: Face,
     /// Lower corner of the inlet's part of the face (m), a full case vector whose component
-    /// normal to the face is ignored; its z is the inlet floor (depth = eta - floor). Default: the
-    /// tank's lower corner.
+    /// normal to the face must equal the face's coordinate; its z is the inlet floor (depth =
+    /// eta - floor). Default: the tank's lower corner.
     #[serde(default)]
     pub min: Option<Vec<f64>>,
     /// Upper corner of the inlet's part of the face (m), as `min`. Default: the tank's upper corner.
@@ -156,7 +156,8 @@ pub enum TimeStepMode {
     Fixed,
 }
 
-/// Numerical parameters (defaults are the validated ones, see docs/validation.md).
+/// Numerical parameters (defaults are the validated ones, see docs/validation.md and its pages
+/// in docs/validation/).
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Numerics {
@@ -183,7 +184,7 @@ pub struct Numerics {
     /// checks hold at (docs/performance/solver.md, "The time step").
     pub force_number: f64,
     /// PPE relative residual tolerance (-): BiCGSTAB stops at |b - A p| <= tol |b|. The default
-    /// 1e-5 is validated against tighter solves (docs/validation.md, "PPE tolerance").
+    /// 1e-5 is validated against tighter solves (docs/validation/ppe-tolerance.md).
     pub ppe_tolerance: f64,
     /// PPE iteration limit.
     pub ppe_max_iterations: usize,
@@ -196,8 +197,9 @@ pub struct Numerics {
     /// the slip mirror).
     pub wall_velocity: WallVelocity,
     /// Particle shifting coefficient A (-): each step a fluid particle moves by
-    /// -A h |u| dt grad C (the concentration gradient; none next to the free surface),
-    /// at most 0.1 dx; 0 switches shifting off (docs/architecture.md).
+    /// -A h |u| dt grad C (the concentration gradient; in the free-surface zone only its part
+    /// tangential to the surface), at most 0.1 dx; 0 switches shifting off
+    /// (docs/architecture.md).
     pub shifting: f64,
 }
 
