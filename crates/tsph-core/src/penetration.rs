@@ -4,9 +4,9 @@
 //! particle with (nearly) zero pressure gets no push from it: free-surface particles (Dirichlet
 //! p = 0) of a thin jet sliding along a floor, splashes, the lee corner of an obstacle. In the
 //! SPHERIC test 2 tank such particles ended up behind the floor and side walls
-//! (docs/validation.md). This kinematic safeguard (not part of the reference method) limits the
-//! velocity of a fluid particle towards its nearest wall particle's surface plane, so that in one
-//! step it cannot come closer than `MIN_GAP` dx to the wall surface:
+//! (docs/validation/spheric-test2.md). This kinematic safeguard (not part of the reference
+//! method) limits the velocity of a fluid particle towards its nearest wall particle's surface
+//! plane, so that in one step it cannot come closer than `MIN_GAP` dx to the wall surface:
 //!
 //!   s = (x_i - x_w) . n,   u_n = u_i . n,   u_n <- max(u_n, min(0, (MIN_GAP dx - s) / dt))
 //!

@@ -1,5 +1,6 @@
 //! Open boundaries: inlets fed by a prescribed water level eta(t) and normal velocity u(t) (the
-//! form a wide-area tsunami model gives, roadmap item 3) and outlets where water leaves.
+//! form a wide-area tsunami model gives, ../shared/docs/roadmap.md item 3) and outlets where
+//! water leaves.
 //! docs/boundaries.md describes the method; this module holds all of it except the one solver
 //! hook ([`Kind::Inflow`] particles keep their prescribed velocity through a step, step.rs).
 //!

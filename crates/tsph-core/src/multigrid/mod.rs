@@ -1,6 +1,7 @@
-//! Aggregation multigrid preconditioner for the PPE on a hierarchy of lattice cells (roadmap 4;
-//! method.md: "multigrid on the neighbour-search cells is what the same research group moved to
-//! for large models (iteration counts grow with model size)").
+//! Aggregation multigrid preconditioner for the PPE on a hierarchy of lattice cells
+//! (../shared/docs/roadmap.md, item 4; ../shared/docs/method.md: "multigrid on the
+//! neighbour-search cells is what the same research group moved to for large models (iteration
+//! counts grow with model size)").
 //!
 //! Written here because no maintained Rust crate offers algebraic multigrid for a matrix that
 //! changes every step and whose rows are of three kinds (see `ppe.rs`); the construction is the
