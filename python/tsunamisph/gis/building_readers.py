@@ -29,6 +29,7 @@ from shapely.geometry.base import BaseGeometry
 
 from tsunamisph.errors import InputError
 from tsunamisph.gis.citygml import horizontal_geographic, poslist, srs_to_crs
+from tsunamisph.gis.crs import is_local, parse_crs
 from tsunamisph.prepare.config import BuildingFormat, BuildingsConfig
 
 _GSI_SRS = {"fguuid:jgd2011.bl": 6668, "fguuid:jgd2000.bl": 4612, "fguuid:jgd2024.bl": 6668}
@@ -46,7 +47,7 @@ class Footprint:
 
 
 def _crs_or_stated(file_crs: CRS | None, cfg: BuildingsConfig, path: Path) -> CRS:
-    stated = CRS.from_user_input(cfg.crs) if cfg.crs else None
+    stated = parse_crs(cfg.crs, field="buildings.crs") if cfg.crs else None
     if file_crs is None:
         if stated is None:
             raise InputError(
@@ -61,7 +62,9 @@ def _crs_or_stated(file_crs: CRS | None, cfg: BuildingsConfig, path: Path) -> CR
             f"buildings.crs = {cfg.crs!r} contradicts the file's CRS {file_crs.name!r}",
             file=path,
             field="buildings.crs",
-            fix="remove buildings.crs or fix the file",
+            fix="use a file without a CRS (outlines in plain laboratory metres)"
+            if is_local(stated)
+            else "remove buildings.crs or fix the file",
         )
     return file_crs
 

@@ -8,6 +8,11 @@ Automatic choice (``crs = "auto"``), from the centre of the region in longitude/
   picks the legal zone for the prefecture capitals we checked (Yokosuka -> IX, Okushiri -> XI,
   Fukuoka -> II, Sapporo -> XII) but can be wrong near zone borders: state `crs` to be sure.
 * elsewhere, the WGS 84 UTM zone of the centre (EPSG:326zz north, 327zz south).
+
+The local frame (``crs = "local"``): plain metres of a laboratory, x and y horizontal, z up, on
+no datum and no projection. It is the engineering CRS :data:`LOCAL_CRS`; nothing is ever
+reprojected from or to it (PROJ has no transformation for it), so a local model takes only local
+inputs: rasters without a CRS, outlines in the same metres.
 """
 
 from __future__ import annotations
@@ -23,9 +28,28 @@ from tsunamisph.errors import InputError
 
 _JGD2011_ZONES = range(6669, 6688)
 
+#: The configuration value that selects the local frame.
+LOCAL = "local"
+#: The local (laboratory) frame: a Cartesian engineering CRS in metres.
+LOCAL_CRS = CRS.from_wkt(
+    'ENGCRS["local",EDATUM["laboratory frame"],CS[Cartesian,2],'
+    'AXIS["x",east,ORDER[1],LENGTHUNIT["metre",1]],'
+    'AXIS["y",north,ORDER[2],LENGTHUNIT["metre",1]]]'
+)
+
+
+def is_local(value: str | CRS | None) -> bool:
+    """True for the configuration value ``"local"`` and for :data:`LOCAL_CRS`."""
+    if isinstance(value, CRS):
+        return value.equals(LOCAL_CRS)
+    return value is not None and value.strip().lower() == LOCAL
+
 
 def parse_crs(text: str, *, file=None, field: str | None = None) -> CRS:
-    """A CRS from any user string (``EPSG:6677``, WKT, PROJ); raises :class:`InputError`."""
+    """A CRS from any user string (``EPSG:6677``, WKT, PROJ, ``local``); raises
+    :class:`InputError`."""
+    if is_local(text):
+        return LOCAL_CRS
     try:
         return CRS.from_user_input(text)
     except CRSError:
@@ -80,7 +104,10 @@ def utm_zone(lon: float, lat: float) -> CRS:
 
 
 def choose_model_crs(setting: str, lon: float, lat: float, *, file=None) -> CRS:
-    """The model CRS: the stated one (checked metric) or the automatic choice described above."""
+    """The model CRS: the local frame, the stated one (checked metric) or the automatic choice
+    described above."""
+    if is_local(setting):
+        return LOCAL_CRS
     if setting.strip().lower() != "auto":
         crs = parse_crs(setting, file=file, field="crs")
         require_metric(crs, file=file, field="crs")
@@ -89,6 +116,8 @@ def choose_model_crs(setting: str, lon: float, lat: float, *, file=None) -> CRS:
 
 
 def crs_label(crs: CRS) -> str:
-    """``EPSG:nnnn`` when the CRS has an EPSG code, else its WKT."""
+    """``local`` for the local frame, ``EPSG:nnnn`` when the CRS has an EPSG code, else its WKT."""
+    if is_local(crs):
+        return LOCAL
     code = crs.to_epsg(min_confidence=90)
     return f"EPSG:{code}" if code else crs.to_wkt()

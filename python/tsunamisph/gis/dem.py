@@ -8,6 +8,11 @@ Mosaic: rasters are grouped by CRS and pixel size and merged in their own CRS
 warped once onto the grid nodes (``rasterio.warp.reproject``, the chosen resampling). Earlier groups
 win where groups overlap. TIN sources are interpolated linearly on their own triangles.
 
+In the local frame (``crs = "local"``) the rasters carry no CRS and are read as they are: the
+same merge and resampling onto the grid nodes, with no reprojection (GDAL is given the same
+engineering CRS on both sides, which it does not transform). A file that states a CRS there,
+and every GSI or PLATEAU file (they always do), is refused.
+
 No data (NaN after warping) is refused, filled by GDAL's inverse-distance ``fillnodata`` with a
 warning, or set to a constant, as configured; a region with no data at all is always an error.
 """
@@ -30,6 +35,7 @@ from rasterio.warp import Resampling as GdalResampling
 from rasterio.warp import reproject, transform_bounds
 
 from tsunamisph.errors import InputError
+from tsunamisph.gis.crs import is_local, parse_crs
 from tsunamisph.gis.gsi_dem import is_gsi_dem, read_gsi_dem
 from tsunamisph.gis.plateau_dem import Tin, is_plateau_tin, read_plateau_tin
 from tsunamisph.gis.region import Grid
@@ -60,18 +66,32 @@ def _check_file(path: Path) -> None:
         raise InputError("file not found", file=path, fix="check terrain.files")
 
 
+def _not_local(crs: CRS, path: Path) -> InputError:
+    return InputError(
+        f'the DEM states the CRS {crs.name!r} but the model is local (crs = "local": plain '
+        "laboratory metres, no reprojection)",
+        file=path,
+        field="terrain.crs",
+        fix="use a raster without a CRS (e.g. an ESRI ASCII grid without its .prj), or give crs, "
+        "region.crs and terrain.crs as map CRSs",
+    )
+
+
 def _raster_crs(ds_crs, cfg: TerrainConfig, path: Path) -> CRS:
-    stated = CRS.from_user_input(cfg.crs) if cfg.crs else None
+    stated = parse_crs(cfg.crs, field="terrain.crs") if cfg.crs else None
     if ds_crs is None:
         if stated is None:
             raise InputError(
                 "the DEM has no CRS",
                 file=path,
                 field="terrain.crs",
-                fix="add a .prj/CRS to the file or state terrain.crs",
+                fix='add a .prj/CRS to the file or state terrain.crs (crs = "local" for a '
+                "laboratory DEM in plain metres)",
             )
         return stated
     crs = CRS.from_user_input(ds_crs)
+    if stated is not None and is_local(stated):
+        raise _not_local(crs, path)
     if stated is not None and not stated.equals(crs):
         raise InputError(
             f"terrain.crs = {cfg.crs!r} contradicts the file's CRS {crs.name!r}",
@@ -135,18 +155,24 @@ def _detect(path: Path, fmt: DemFormat) -> DemFormat:
     return DemFormat.raster
 
 
-def _intersects(bounds, crs: CRS, grid: Grid) -> bool:
+def _grid_bounds_in(crs: CRS, grid: Grid) -> tuple[float, float, float, float]:
+    """The grid's box in ``crs`` (transformed unless it is the grid's own CRS)."""
     gx0, gy0 = grid.x0, grid.y0
     gx1, gy1 = gx0 + grid.length[0], gy0 + grid.length[1]
-    w, s, e, n = transform_bounds(grid.crs, crs, gx0, gy0, gx1, gy1, densify_pts=21)
+    if crs.equals(grid.crs):
+        return gx0, gy0, gx1, gy1
+    return transform_bounds(grid.crs, crs, gx0, gy0, gx1, gy1, densify_pts=21)
+
+
+def _intersects(bounds, crs: CRS, grid: Grid) -> bool:
+    w, s, e, n = _grid_bounds_in(crs, grid)
     return not (bounds[2] <= w or bounds[0] >= e or bounds[3] <= s or bounds[1] >= n)
 
 
 def _warp_group(group: list[_Raster], grid: Grid, resampling: str) -> np.ndarray:
     """Merge rasters of one CRS/pixel size, then warp onto the grid nodes (north-up, NaN holes)."""
     crs = group[0].crs
-    gx1, gy1 = grid.x0 + grid.length[0], grid.y0 + grid.length[1]
-    w, s, e, n = transform_bounds(grid.crs, crs, grid.x0, grid.y0, gx1, gy1, densify_pts=21)
+    w, s, e, n = _grid_bounds_in(crs, grid)
     datasets = [r.open() for r in group]
     # snap the window to the sources' pixel lattice: merge() then copies pixels, no resampling
     t = datasets[0].transform
@@ -259,6 +285,9 @@ def read_terrain(cfg: TerrainConfig, grid: Grid, warnings: list[str]) -> Terrain
             tins.append(read_plateau_tin(path))
         else:
             rasters.append(_open_raster(path, cfg))
+        read = rasters[-1] if fmt != DemFormat.plateau_tin else tins[-1]
+        if is_local(grid.crs) and not is_local(read.crs):  # GSI and PLATEAU state their CRS
+            raise _not_local(read.crs, path)
     inside = [r for r in rasters if _intersects(r.bounds, r.crs, grid)]
     tins_in = [t for t in tins if _intersects(_tin_bounds(t), t.crs, grid)]
     if not inside and not tins_in:
@@ -301,11 +330,13 @@ def _fmt_bounds(b) -> str:
 
 
 def write_geotiff(terrain: Terrain, grid: Grid, path: Path) -> None:
-    """The analysis-grid DEM as a GeoTIFF in the model CRS (pixel centres = grid nodes).
+    """The analysis-grid DEM as a GeoTIFF in the model CRS (pixel centres = grid nodes), without
+    a CRS in the local frame.
 
     ``grid`` is the terrain's grid in absolute model-CRS coordinates (not shifted by the origin).
     """
     g = grid
+    crs = None if is_local(g.crs) else g.crs  # local: plain metres, like the input rasters
     with rasterio.open(
         path,
         "w",
@@ -314,7 +345,7 @@ def write_geotiff(terrain: Terrain, grid: Grid, path: Path) -> None:
         height=g.ny + 1,
         count=1,
         dtype="float32",
-        crs=g.crs,
+        crs=crs,
         transform=g.raster_transform(),
         nodata=-9999.0,
         compress="deflate",

@@ -55,11 +55,11 @@ def _polygonal(g: BaseGeometry) -> Polygon | MultiPolygon | None:
 
 
 def _to_model(fps: list[Footprint], src: CRS, dst: CRS, origin: tuple[float, float]):
-    t = Transformer.from_crs(src, dst, always_xy=True)
+    t = None if src.equals(dst) else Transformer.from_crs(src, dst, always_xy=True)
     ox, oy = origin
 
     def f(xy: np.ndarray) -> np.ndarray:
-        x, y = t.transform(xy[:, 0], xy[:, 1])
+        x, y = (xy[:, 0], xy[:, 1]) if t is None else t.transform(xy[:, 0], xy[:, 1])
         return np.column_stack([np.asarray(x) - ox, np.asarray(y) - oy])
 
     geoms = shapely.transform(np.array([fp.geom for fp in fps], dtype=object), f)

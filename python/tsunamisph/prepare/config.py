@@ -16,6 +16,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from tsunamisph.errors import InputError
+from tsunamisph.gis.crs import LOCAL, is_local
 
 
 class _Strict(BaseModel):
@@ -96,7 +97,10 @@ class WaterKind(StrEnum):
 class RegionConfig(_Strict):
     """The area to model: a box or a polygon, in any CRS."""
 
-    crs: str = Field(description="CRS of `bbox`/`polygon` coordinates, e.g. `EPSG:4326`.")
+    crs: str = Field(
+        description="CRS of `bbox`/`polygon` coordinates, e.g. `EPSG:4326`; `local` (plain "
+        'metres of a laboratory frame) when the top-level `crs = "local"`.'
+    )
     bbox: tuple[float, float, float, float] | None = Field(
         None, description="`[xmin, ymin, xmax, ymax]` in `crs` units (m or degrees)."
     )
@@ -123,7 +127,9 @@ class TerrainConfig(_Strict):
     )
     format: DemFormat = Field(DemFormat.auto, description="Reader; `auto` decides per file.")
     crs: str | None = Field(
-        None, description="CRS of DEM files that carry none (an error if a file states another)."
+        None,
+        description="CRS of DEM files that carry none (an error if a file states another); "
+        'with `crs = "local"` it is `local`: the files must carry no CRS.',
     )
     resolution: float | None = Field(
         None, gt=0, description="Analysis grid cell size (m); default: the particle spacing."
@@ -162,7 +168,9 @@ class BuildingsConfig(_Strict):
     )
     format: BuildingFormat = Field(BuildingFormat.auto, description="Reader; `auto` per file.")
     crs: str | None = Field(
-        None, description="CRS of files that carry none (CSV rings always need it)."
+        None,
+        description="CRS of files that carry none (CSV rings always need it); with "
+        '`crs = "local"` it is `local`: the files must carry no CRS.',
     )
     layer: str | None = Field(None, description="Layer name in multi-layer vector files.")
     id_attribute: str | None = Field(None, description="Attribute used as the building id.")
@@ -225,7 +233,9 @@ class WaterBodyConfig(_Strict):
         description="`block`: a tsunami block with an initial velocity; `still`: water at rest "
         "below `surface_elevation` (sea, river)."
     )
-    crs: str | None = Field(None, description="CRS of `bbox`/`polygon`; default: region.crs.")
+    crs: str | None = Field(
+        None, description="CRS of `bbox`/`polygon`; default: region.crs (`local` in a local model)."
+    )
     bbox: tuple[float, float, float, float] | None = Field(
         None, description="`[xmin, ymin, xmax, ymax]`; default (still water only): the region."
     )
@@ -294,7 +304,9 @@ class PrepareConfig(_Strict):
     crs: str = Field(
         "auto",
         description="Model CRS (metric, projected), e.g. `EPSG:6677`; `auto`: the JGD2011 plane "
-        "rectangular zone in Japan, else the WGS 84 UTM zone, of the region's centre.",
+        "rectangular zone in Japan, else the WGS 84 UTM zone, of the region's centre; `local`: "
+        "plain metres of a laboratory frame, no reprojection (then every CRS of the "
+        "configuration is `local` and input files carry no CRS).",
     )
     region: RegionConfig
     terrain: TerrainConfig
@@ -322,6 +334,48 @@ def _check_shape(bbox, polygon, *, required: bool) -> None:
 
 
 # --- loading -----------------------------------------------------------------------------------
+
+
+def _stated_crs(cfg: PrepareConfig) -> list[tuple[str, str]]:
+    """(field, value) of every CRS the configuration states, the top-level one first."""
+    out = [("crs", cfg.crs), ("region.crs", cfg.region.crs)]
+    if cfg.terrain.crs is not None:
+        out.append(("terrain.crs", cfg.terrain.crs))
+    if cfg.buildings is not None and cfg.buildings.crs is not None:
+        out.append(("buildings.crs", cfg.buildings.crs))
+    for n, body in enumerate(cfg.water.bodies):
+        if body.crs is not None:
+            out.append((f"water.bodies.{n}.crs", body.crs))
+    return out
+
+
+def check_frames(cfg: PrepareConfig, source: str | Path | None = None) -> None:
+    """A local model takes only local CRSs, a map model none; in a local model the terrain's and
+    the buildings' CRS are local (their files must carry none). Raises :class:`InputError`."""
+    stated = _stated_crs(cfg)
+    if is_local(cfg.crs):
+        for name, value in stated[1:]:
+            if not is_local(value):
+                raise InputError(
+                    f'{name} = {value!r} in a model with crs = "local" (plain laboratory metres, '
+                    "no reprojection)",
+                    file=source,
+                    field=name,
+                    fix=f'set {name} = "local", or give crs as a projected CRS or "auto"',
+                )
+        cfg.terrain.crs = LOCAL
+        if cfg.buildings is not None:
+            cfg.buildings.crs = LOCAL
+        return
+    for name, value in stated[1:]:
+        if is_local(value):
+            raise InputError(
+                f'{name} = "local" but crs = {cfg.crs!r}: local (laboratory) coordinates are not '
+                "on the Earth and cannot be reprojected",
+                file=source,
+                field=name,
+                fix='set crs = "local" for a laboratory model, or give a real CRS here',
+            )
 
 
 def _resolve(paths: list[Path], base: Path) -> list[Path]:
@@ -356,6 +410,7 @@ def parse_config(data: dict, *, source: str | Path | None = None, base: Path | N
         else:
             fix = "see docs/prepare-config.md"
         raise InputError(msg, file=source, field=loc, fix=fix) from None
+    check_frames(cfg, source)
     base = base or Path.cwd()
     cfg.terrain.files = _resolve(cfg.terrain.files, base)
     if cfg.buildings is not None:

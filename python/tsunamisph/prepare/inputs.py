@@ -17,7 +17,7 @@ from shapely.geometry import Polygon
 from tsunamisph.errors import InputError
 from tsunamisph.geometry.extrude import set_levels
 from tsunamisph.gis.building_readers import read_footprints
-from tsunamisph.gis.crs import choose_model_crs, lonlat_of, parse_crs
+from tsunamisph.gis.crs import choose_model_crs, is_local, lonlat_of, parse_crs
 from tsunamisph.gis.dem import Terrain, read_terrain
 from tsunamisph.gis.footprints import Building, make_buildings
 from tsunamisph.gis.region import Grid, make_grid, shape_polygon, to_model
@@ -35,7 +35,7 @@ class Inputs:
     terrain: Terrain
     buildings: list[Building]
     water: list[tuple[WaterBodyConfig, Polygon]]
-    centre_lonlat: tuple[float, float]
+    centre_lonlat: tuple[float, float] | None  # None in the local frame
     warnings: list[str] = field(default_factory=list)
 
 
@@ -64,13 +64,9 @@ def _water_outlines(cfg: PrepareConfig, crs: CRS, origin, region: Polygon, sourc
     return out
 
 
-def load_inputs(cfg: PrepareConfig, source: str | Path | None = None) -> Inputs:
-    """Read and check all inputs (raises :class:`InputError`)."""
-    warnings: list[str] = []
-    region_crs = parse_crs(cfg.region.crs, file=source, field="region.crs")
-    region_src = shape_polygon(cfg.region.bbox, cfg.region.polygon)
-    c = region_src.centroid
-    lon, lat = lonlat_of(region_crs, c.x, c.y)
+def _centre_lonlat(region: Polygon, cfg: PrepareConfig, source) -> tuple[float, float]:
+    c = region.centroid
+    lon, lat = lonlat_of(parse_crs(cfg.region.crs), c.x, c.y)
     if not (-180 <= lon <= 180 and -90 <= lat <= 90):
         raise InputError(
             f"the region centre ({c.x}, {c.y}) is not on Earth in {cfg.region.crs}",
@@ -78,7 +74,16 @@ def load_inputs(cfg: PrepareConfig, source: str | Path | None = None) -> Inputs:
             field="region",
             fix="check region.crs",
         )
-    crs = choose_model_crs(cfg.crs, lon, lat, file=source)
+    return lon, lat
+
+
+def load_inputs(cfg: PrepareConfig, source: str | Path | None = None) -> Inputs:
+    """Read and check all inputs (raises :class:`InputError`)."""
+    warnings: list[str] = []
+    region_crs = parse_crs(cfg.region.crs, file=source, field="region.crs")
+    region_src = shape_polygon(cfg.region.bbox, cfg.region.polygon)
+    centre = None if is_local(region_crs) else _centre_lonlat(region_src, cfg, source)
+    crs = choose_model_crs(cfg.crs, *(centre or (0.0, 0.0)), file=source)
     region_abs = to_model(region_src, region_crs, crs, what="region", file=source)
     grid = make_grid(region_abs, crs, cfg.resolution, file=source)
     check_size(
@@ -100,4 +105,4 @@ def load_inputs(cfg: PrepareConfig, source: str | Path | None = None) -> Inputs:
         buildings = make_buildings(files, cfg.buildings, crs, origin[:2], region, warnings)
         set_levels(buildings, terrain, cfg.buildings)
     water = _water_outlines(cfg, crs, origin, region, source)
-    return Inputs(cfg, crs, origin, grid, region, terrain, buildings, water, (lon, lat), warnings)
+    return Inputs(cfg, crs, origin, grid, region, terrain, buildings, water, centre, warnings)

@@ -6,7 +6,7 @@ import numpy as np
 from pyproj import Transformer
 
 from tsunamisph import __version__ as _version
-from tsunamisph.gis.crs import crs_label
+from tsunamisph.gis.crs import crs_label, is_local
 from tsunamisph.model.particles import Boundary, Fluid
 from tsunamisph.prepare.inputs import Inputs
 
@@ -66,8 +66,11 @@ def make_report(
 ) -> dict:
     g = inp.grid
     lx, ly = g.length
-    to_ll = Transformer.from_crs(inp.crs, "EPSG:4326", always_xy=True)
-    lon, lat = to_ll.transform([g.x0, g.x0 + lx], [g.y0, g.y0 + ly])
+    lonlat_bbox = None  # the local frame is not on the Earth
+    if not is_local(inp.crs):
+        to_ll = Transformer.from_crs(inp.crs, "EPSG:4326", always_xy=True)
+        lon, lat = to_ll.transform([g.x0, g.x0 + lx], [g.y0, g.y0 + ly])
+        lonlat_bbox = [min(lon), min(lat), max(lon), max(lat)]
     counts = np.bincount(boundary.body, minlength=len(inp.buildings) + 1)
     body_list = bodies(inp)
     for entry in body_list:
@@ -84,7 +87,7 @@ def make_report(
         "extent": {
             "model": model_bounds,
             "crs_bbox": [g.x0, g.y0, g.x0 + lx, g.y0 + ly],
-            "lonlat_bbox": [min(lon), min(lat), max(lon), max(lat)],
+            "lonlat_bbox": lonlat_bbox,
             "region_area_m2": float(inp.region.area),
         },
         "terrain": {
