@@ -13,6 +13,12 @@ same merge and resampling onto the grid nodes, with no reprojection (GDAL is giv
 engineering CRS on both sides, which it does not transform). A file that states a CRS there,
 and every GSI or PLATEAU file (they always do), is refused.
 
+Raster edges: a pixel's value holds over its cell, so grid nodes between a raster's outermost
+pixel centres and its boundary are inside the data (a region that is the raster's whole extent,
+the usual laboratory case). GDAL's warper gives such nodes on the west and north sides values
+from the edge pixels but leaves those exactly on the east and south boundary empty; these take
+the value of the pixel they lie on (rasters in the model CRS only).
+
 No data (NaN after warping) is refused, filled by GDAL's inverse-distance ``fillnodata`` with a
 warning, or set to a constant, as configured; a region with no data at all is always an error.
 """
@@ -206,7 +212,42 @@ def _warp_group(group: list[_Raster], grid: Grid, resampling: str) -> np.ndarray
         dst_nodata=np.nan,
         resampling=getattr(GdalResampling, resampling),
     )
+    if crs.equals(grid.crs):
+        _outer_edge(dst, src, transform, group, grid)
     return dst
+
+
+def _outer_edge(dst: np.ndarray, src: np.ndarray, transform, group: list[_Raster], grid: Grid):
+    """Give empty grid nodes on a raster's outer edge the value of the pixel they lie on (in place).
+
+    A pixel's value holds over its cell, so a node between the outermost pixel centres and the
+    raster's boundary (within half a pixel of it) is inside the data. GDAL's warper leaves the
+    nodes exactly on the east and south boundary empty (it samples one past the last pixel).
+    Only for rasters in the grid's own CRS, where node and pixel coordinates compare directly;
+    ``src`` and ``transform`` are the merged rasters of the group.
+    """
+    rows, cols = np.nonzero(~np.isfinite(dst))
+    if rows.size == 0:
+        return
+    x = grid.x0 + cols * grid.res
+    y = grid.y0 + (grid.ny - rows) * grid.res  # dst is north-up
+    for r in group:
+        left, bottom, right, top = r.bounds
+        px, py = r.res
+        tol = 1e-9 * max(px, py)
+        inside = (x >= left - tol) & (x <= right + tol) & (y >= bottom - tol) & (y <= top + tol)
+        edge = (x < left + px / 2) | (x > right - px / 2) | (y < bottom + py / 2)
+        edge |= y > top - py / 2
+        sel = inside & edge & ~np.isfinite(dst[rows, cols])
+        if not sel.any():
+            continue
+        ncol, nrow = round((right - left) / px), round((top - bottom) / py)
+        ci = np.clip(np.floor((x[sel] - left) / px), 0, ncol - 1)
+        ri = np.clip(np.floor((top - y[sel]) / py), 0, nrow - 1)
+        xc, yc = left + (ci + 0.5) * px, top - (ri + 0.5) * py  # that pixel's centre
+        mc = np.floor((xc - transform.c) / abs(transform.a)).astype(np.int64)
+        mr = np.floor((transform.f - yc) / abs(transform.e)).astype(np.int64)
+        dst[rows[sel], cols[sel]] = src[mr, mc]
 
 
 def _tin_on_grid(tin: Tin, grid: Grid) -> np.ndarray:
