@@ -6,7 +6,8 @@ when that cube lies below the surface (``z + dx/2 <= surface``). The surface is
 ``surface_elevation``, or the ground plus ``depth`` for a block of uniform thickness.
 
 Clearance: a site is dropped when it is closer than ``clearance * dx`` to the terrain surface (exact
-distance, :func:`~tsunamisph.model.closest.closest_on_terrain`) or to any building prism. With the
+distance, :func:`~tsunamisph.model.closest.closest_on_terrain`), to any building prism or to the
+plane of a side wall (:mod:`side_walls`). With the
 default 0.5 on flat ground this is exactly "cubes above the ground": fluid and wall particles are
 one spacing apart across the wall.
 
@@ -29,7 +30,8 @@ from tsunamisph.gis.footprints import Building
 from tsunamisph.model.closest import closest_on_terrain
 from tsunamisph.model.lattice import Lattice, expand_columns
 from tsunamisph.model.particles import Fluid
-from tsunamisph.prepare.config import WaterBodyConfig, WaterConfig, WaterKind
+from tsunamisph.model.side_walls import side_wall_distance
+from tsunamisph.prepare.config import SideFace, WaterBodyConfig, WaterConfig, WaterKind
 
 
 def _building_clear(p: np.ndarray, buildings: list[Building], gap: float) -> np.ndarray:
@@ -67,6 +69,7 @@ def fill_body(
     lat: Lattice,
     buildings: list[Building],
     cfg: WaterConfig,
+    side_walls: list[SideFace],
 ) -> tuple[Fluid, dict]:
     """Water particles of one body, and a report entry (counts, velocity, heights)."""
     dx = lat.dx
@@ -91,6 +94,7 @@ def fill_body(
         below = p[near, 2] < f[col][near]
         ok[near] = (np.linalg.norm(q - p[near], axis=1) >= gap) & ~below
     ok &= _building_clear(p, buildings, gap)
+    ok &= side_wall_distance(p, side_walls, lat) >= gap - 1e-9 * dx  # 0.5 dx is exactly gap
     owner = lat.owner[jj[col], ii[col]]
     tops = np.array([-np.inf] + [b.top for b in sorted(buildings, key=lambda b: b.body)])
     ok &= ~((owner > 0) & (p[:, 2] <= tops[owner]))
@@ -116,11 +120,12 @@ def fill_water(
     lat: Lattice,
     buildings: list[Building],
     cfg: WaterConfig,
+    side_walls: list[SideFace] | None = None,
 ) -> tuple[Fluid, list[dict]]:
     """All water bodies; a lattice site taken by an earlier body is not filled again."""
     parts, infos, taken = [], [], np.empty(0, np.int64)
     for index, (body, outline) in enumerate(bodies):
-        fl, info = fill_body(body, index, outline, terrain, lat, buildings, cfg)
+        fl, info = fill_body(body, index, outline, terrain, lat, buildings, cfg, side_walls or [])
         key = np.round(fl.position / lat.dx - 0.5).astype(np.int64)
         lin = (key[:, 2] * (lat.ny + 1) + key[:, 1]) * (lat.nx + 1) + key[:, 0]
         fresh = ~np.isin(lin, taken)

@@ -68,12 +68,16 @@ def expand_columns(k0: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return col, k
 
 
+def lattice_shape(length: tuple[float, float], dx: float) -> tuple[int, int]:
+    """Columns ``(nx, ny)`` of the lattice over a grid of ``length`` (m): whole cells of ``dx``."""
+    return int(math.floor(length[0] / dx + 1e-9)), int(math.floor(length[1] / dx + 1e-9))
+
+
 def make_lattice(
     region: Polygon, length: tuple[float, float], dx: float, buildings: list[Building]
 ) -> Lattice:
     """The lattice over the grid extent, its region mask and the column owners."""
-    nx = int(math.floor(length[0] / dx + 1e-9))
-    ny = int(math.floor(length[1] / dx + 1e-9))
+    nx, ny = lattice_shape(length, dx)
     jj, ii = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
     x, y = (ii + 0.5) * dx, (jj + 0.5) * dx
     inside = shapely.contains_xy(region, x, y)

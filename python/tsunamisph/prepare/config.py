@@ -91,6 +91,15 @@ class WaterKind(StrEnum):
     still = "still"
 
 
+class SideFace(StrEnum):
+    """A side of the region's bounding box (model axes)."""
+
+    x_min = "x_min"
+    x_max = "x_max"
+    y_min = "y_min"
+    y_max = "y_max"
+
+
 # --- tables ------------------------------------------------------------------------------------
 
 
@@ -210,7 +219,7 @@ class BuildingsConfig(_Strict):
 
 
 class BoundaryConfig(_Strict):
-    """Wall (boundary) particles."""
+    """Wall (boundary) particles: terrain, buildings and the side walls of a tank."""
 
     layers: int = Field(
         3,
@@ -223,6 +232,27 @@ class BoundaryConfig(_Strict):
         BuildingFill.shell,
         description="`shell`: `layers` layers inside walls and roof; `solid`: the whole building.",
     )
+    side_walls: list[SideFace] = Field(
+        default_factory=list,
+        description="Sides of the region's bounding box closed by a vertical wall (a wave "
+        'tank), e.g. `["y_min", "y_max"]`; `layers` layers outside the region, from below '
+        "the terrain up to `side_wall_top`. The region must fill its bounding box.",
+    )
+    side_wall_top: float | None = Field(
+        None,
+        description="Elevation of the top of the side walls (m, vertical datum of the DEM); "
+        "needed with `side_walls`, above the ground along every chosen side.",
+    )
+
+    @model_validator(mode="after")
+    def _walls(self) -> BoundaryConfig:
+        if len(set(self.side_walls)) != len(self.side_walls):
+            raise ValueError("side_walls names a side twice")
+        if self.side_walls and self.side_wall_top is None:
+            raise ValueError("side_walls need side_wall_top (m)")
+        if self.side_wall_top is not None and not self.side_walls:
+            raise ValueError("side_wall_top is given but side_walls is empty")
+        return self
 
 
 class WaterBodyConfig(_Strict):

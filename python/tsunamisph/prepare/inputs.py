@@ -21,6 +21,7 @@ from tsunamisph.gis.crs import choose_model_crs, is_local, lonlat_of, parse_crs
 from tsunamisph.gis.dem import Terrain, read_terrain
 from tsunamisph.gis.footprints import Building, make_buildings
 from tsunamisph.gis.region import Grid, make_grid, shape_polygon, to_model
+from tsunamisph.model.side_walls import check_side_walls
 from tsunamisph.prepare.budget import check_size
 from tsunamisph.prepare.config import PrepareConfig, WaterBodyConfig
 
@@ -104,5 +105,6 @@ def load_inputs(cfg: PrepareConfig, source: str | Path | None = None) -> Inputs:
         files = read_footprints(cfg.buildings)
         buildings = make_buildings(files, cfg.buildings, crs, origin[:2], region, warnings)
         set_levels(buildings, terrain, cfg.buildings)
+    check_side_walls(cfg.boundary, region, terrain, cfg.spacing, source)
     water = _water_outlines(cfg, crs, origin, region, source)
     return Inputs(cfg, crs, origin, grid, region, terrain, buildings, water, centre, warnings)

@@ -4,7 +4,7 @@
    with :class:`~tsunamisph.errors.InputError`, before any long computation and before anything
    is written;
 2. ``geometry``: terrain and building meshes and their checks;
-3. ``model``: terrain, building and water particles on one lattice;
+3. ``model``: terrain, building, side wall and water particles on one lattice;
 4. write everything into a temporary sibling of ``out`` and rename it into place.
 """
 
@@ -19,6 +19,7 @@ from tsunamisph.model.building_fill import fill_buildings
 from tsunamisph.model.fluid_fill import fill_water
 from tsunamisph.model.lattice import make_lattice
 from tsunamisph.model.particles import Boundary
+from tsunamisph.model.side_walls import fill_side_walls
 from tsunamisph.model.terrain_fill import fill_terrain
 from tsunamisph.model.writer import write_land_grid, write_model
 from tsunamisph.prepare.config import PrepareConfig, load_config
@@ -62,9 +63,15 @@ def prepare(
             building_p = fill_buildings(
                 inp.buildings, inp.terrain, lat, layers, config.boundary.building_fill, advance
             )
-        boundary = Boundary.concat([terrain_p, building_p])
+        walls = Boundary.empty()
+        if config.boundary.side_walls:
+            with steps.step("side wall particles"):
+                walls = fill_side_walls(config.boundary, inp.terrain, lat, len(inp.buildings) + 1)
+        boundary = Boundary.concat([terrain_p, building_p, walls])
         with steps.step("water particles"):
-            fluid, water_info = fill_water(inp.water, inp.terrain, lat, inp.buildings, config.water)
+            fluid, water_info = fill_water(
+                inp.water, inp.terrain, lat, inp.buildings, config.water, config.boundary.side_walls
+            )
         if not inp.water:
             inp.warnings.append("no water body configured: the model has no fluid particles")
         with atomic_folder(out) as tmp, steps.step("write outputs"):

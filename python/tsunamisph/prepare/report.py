@@ -8,6 +8,7 @@ from pyproj import Transformer
 from tsunamisph import __version__ as _version
 from tsunamisph.gis.crs import crs_label, is_local
 from tsunamisph.model.particles import Boundary, Fluid
+from tsunamisph.model.side_walls import side_wall_bodies
 from tsunamisph.prepare.inputs import Inputs
 
 
@@ -26,20 +27,21 @@ def bodies(inp: Inputs) -> list[dict]:
                 "source_id": b.source_id,
             }
         )
-    return out
+    sides = inp.config.boundary.side_walls
+    return out + side_wall_bodies(sides, len(inp.buildings) + 1)
 
 
 def bounds(boundary: Boundary, fluid: Fluid, inp: Inputs) -> list[list[float]]:
-    pts = [a for a in (boundary.position, fluid.position) if len(a)]
+    """The box of the terrain grid and of every particle (side walls stand outside the grid)."""
     lx, ly = inp.grid.length
     zs = inp.terrain.z
+    lo = np.array([0.0, 0.0, zs.min()])
+    hi = np.array([lx, ly, zs.max()])
+    pts = [a for a in (boundary.position, fluid.position) if len(a)]
     if pts:
         allp = np.vstack(pts)
-        lo, hi = allp.min(axis=0), allp.max(axis=0)
-        zmin, zmax = float(min(lo[2], zs.min())), float(max(hi[2], zs.max()))
-    else:
-        zmin, zmax = float(zs.min()), float(zs.max())
-    return [[0.0, 0.0, zmin], [float(lx), float(ly), zmax]]
+        lo, hi = np.minimum(lo, allp.min(axis=0)), np.maximum(hi, allp.max(axis=0))
+    return [[float(v) for v in lo], [float(v) for v in hi]]
 
 
 def duplicate_sites(boundary: Boundary, fluid: Fluid, dx: float) -> int:
@@ -71,8 +73,9 @@ def make_report(
         to_ll = Transformer.from_crs(inp.crs, "EPSG:4326", always_xy=True)
         lon, lat = to_ll.transform([g.x0, g.x0 + lx], [g.y0, g.y0 + ly])
         lonlat_bbox = [min(lon), min(lat), max(lon), max(lat)]
-    counts = np.bincount(boundary.body, minlength=len(inp.buildings) + 1)
     body_list = bodies(inp)
+    counts = np.bincount(boundary.body, minlength=len(body_list))
+    nb = len(inp.buildings)
     for entry in body_list:
         entry["particles"] = int(counts[entry["id"]])
     dx = inp.config.spacing
@@ -100,7 +103,8 @@ def make_report(
         "particles": {
             "boundary": len(boundary),
             "terrain": int(counts[0]),
-            "buildings": int(counts[1:].sum()),
+            "buildings": int(counts[1 : nb + 1].sum()),
+            "side_walls": int(counts[nb + 1 :].sum()),
             "fluid": len(fluid),
             "total": len(boundary) + len(fluid),
             "duplicate_sites": duplicate_sites(boundary, fluid, dx),
