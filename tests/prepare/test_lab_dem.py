@@ -7,11 +7,12 @@ cells of 0.014 m from (0, 0), elevation z = -0.1 + 0.5 x + 0.1 y (negative offsh
 from __future__ import annotations
 
 import json
+import tomllib
 
 import numpy as np
 import pytest
 import rasterio
-from prepare_helpers import run, shared_data
+from prepare_helpers import REPO, run, shared_data
 
 from tsunamisph.errors import InputError
 from tsunamisph.prepare.pipeline import prepare
@@ -156,6 +157,26 @@ def test_side_walls_widen_with_the_water_clearance(tmp_path):
     assert fl[:, 1].min() == pytest.approx(1.5 * H) and fl[:, 1].max() == pytest.approx(Y - 1.5 * H)
 
 
+def test_lab_buildings_are_read_in_the_same_metres(tmp_path, load):
+    ring = tmp_path / "block.csv"  # a 6 cm x 6 cm block, no CRS (buildings.crs is local)
+    ring.write_text("x,y\n0.30,0.10\n0.36,0.10\n0.36,0.16\n0.30,0.16\n")
+    buildings = {"files": [str(ring)], "default_height": 0.05, "min_area": 0.0}
+    buildings["burial_depth"] = 0.05
+    cfg = lab_config(write_lab_asc(tmp_path / "lab.asc"), buildings=buildings)
+    report = run(cfg, tmp_path / "out")
+    doc, b, _ = load(tmp_path / "out")
+    block = [e for e in doc["bodies"] if e["kind"] == "building"]
+    assert len(block) == 1 and report["particles"]["buildings"] > 0
+    gj = json.loads((tmp_path / "out" / "model" / "buildings.geojson").read_text())
+    assert gj["crs"]["properties"]["name"] == "local"
+    xy = np.array(gj["features"][0]["geometry"]["coordinates"][0])
+    assert xy[:, 0].min() == pytest.approx(0.30) and xy[:, 0].max() == pytest.approx(0.36)
+    assert xy[:, 1].min() == pytest.approx(0.10) and xy[:, 1].max() == pytest.approx(0.16)
+    q = b.surface_point[b.body == block[0]["id"]]
+    assert q[:, 0].min() >= 0.30 - 1e-9 and q[:, 0].max() <= 0.36 + 1e-9
+    assert block[0]["ground"] == pytest.approx(lab_z(0.30, 0.10), abs=1e-6)  # min under it
+
+
 def _fails(cfg_path, tmp_path):
     out = tmp_path / "out"
     with pytest.raises(InputError) as exc:
@@ -257,38 +278,46 @@ def test_bad_side_walls(tmp_path, boundary, region, field, match):
 
 
 def test_monai_valley_bathymetry(tmp_path, load):
-    """The Monai Valley benchmark bathymetry (ESRI ASCII grid, no .prj), DEM only, coarse."""
+    """cases/prepare_monai.toml (the Monai Valley benchmark bathymetry, an ESRI ASCII grid
+    without .prj) at a coarse spacing, without the preview."""
     asc = shared_data() / "sites" / "monai_valley" / "Benchmark_2_Bathymetry.asc"
     if not asc.is_file():
         pytest.skip(f"Monai Valley bathymetry not found at {asc} (set TSUNAMISPH_SHARED_DATA)")
-    dx = 0.05
     with rasterio.open(asc) as ds:
-        assert ds.crs is None and (ds.width, ds.height) == (393, 244)
+        assert ds.crs is None and (ds.width, ds.height) == (393, 244) and ds.res == (H, H)
         left, bottom, right, top = ds.bounds
         dem = ds.read(1)
     assert (left, bottom) == (0.0, 0.0)
     assert right == pytest.approx(5.502) and top == pytest.approx(3.416)
-    cfg = {
-        "spacing": dx,
-        "crs": "local",
-        "region": {"crs": "local", "bbox": [left, bottom, right, top]},
-        "terrain": {"files": [str(asc)]},
-        "water": {"bodies": [{"kind": "still", "surface_elevation": 0.0}]},
-        "output": {"preview": False, "building_files": False},
-    }
-    report = run(cfg, tmp_path / "out")
+    case = REPO / "cases" / "prepare_monai.toml"
+    data = tomllib.loads(case.read_text())
+    assert data["region"]["bbox"] == [left, bottom, pytest.approx(right), pytest.approx(top)]
+    dx = 0.05
+    data["spacing"] = dx
+    data["output"] = {"preview": False, "building_files": False}
+    report = run(data, tmp_path / "out", base=case.parent)
     doc, b, fl = load(tmp_path / "out")
     assert doc["crs"] == "local" and doc["origin"] == [0.0, 0.0, 0.0]
-    (x0, y0, z0), (x1, y1, z1) = report["extent"]["model"]
+    assert asc.samefile(report["terrain"]["sources"][0])
+    assert report["warnings"] == []
+    # the model's terrain grid is the raster's extent, within a spacing
+    x0, y0, x1, y1 = report["extent"]["crs_bbox"]
     assert (x0, y0) == (0.0, 0.0)
     assert right - dx < x1 <= right and top - dx < y1 <= top
-    assert report["warnings"] == []
-    ground = np.load(tmp_path / "out" / "model" / "ground.npy")
-    assert dem.min() - 1e-6 <= ground.min() and ground.max() <= dem.max() + 1e-6
     grid = json.loads((tmp_path / "out" / "model" / "land_grid.json").read_text())
     assert grid["origin"] == [-dx / 2, -dx / 2] and (grid["nx"], grid["ny"]) == (111, 69)
-    allp = np.vstack([b.position, fl.position])
-    assert allp[:, 0].min() > 0 and allp[:, 0].max() < right
-    assert allp[:, 1].min() > 0 and allp[:, 1].max() < top
+    ground = np.load(tmp_path / "out" / "model" / "ground.npy")
+    assert dem.min() - 1e-6 <= ground.min() and ground.max() <= dem.max() + 1e-6
+    # terrain and water inside it; the side walls outside x_max, y_min and y_max only
+    walls = np.isin(b.body, [e["id"] for e in doc["bodies"] if e["kind"] == "side_wall"])
+    inner = np.vstack([b.position[~walls], fl.position])
+    assert inner[:, 0].min() > 0 and inner[:, 0].max() < x1
+    assert inner[:, 1].min() > 0 and inner[:, 1].max() < y1
+    (mx0, my0, _), (mx1, my1, _) = report["extent"]["model"]
+    layers = doc["layers"]
+    assert mx0 == 0.0 and mx1 == pytest.approx(x1 + (layers - 0.5) * dx)
+    assert my0 == pytest.approx(-(layers - 0.5) * dx) and my1 == pytest.approx(
+        y1 + (layers - 0.5) * dx
+    )
     assert len(fl) > 1000 and (fl.position[:, 2] + dx / 2 <= 1e-12).all()
     assert report["particles"]["duplicate_sites"] == 0

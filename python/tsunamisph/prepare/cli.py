@@ -33,10 +33,12 @@ def main(args: argparse.Namespace) -> int:
     report = prepare(args.config, args.out, overwrite=args.overwrite, progress=not args.quiet)
     console = Console(stderr=True)
     n = report["particles"]
+    buildings = sum(b["kind"] == "building" for b in report["bodies"])
+    walls = f", {n['side_walls']:,} side walls" if n["side_walls"] else ""
     console.print(
         f"prepared {args.out}: {n['boundary']:,} boundary particles ({n['terrain']:,} terrain, "
-        f"{n['buildings']:,} buildings), {n['fluid']:,} water particles, "
-        f"{len(report['bodies']) - 1} buildings, {report['crs']}, dx = {report['spacing']} m",
+        f"{n['buildings']:,} buildings{walls}), {n['fluid']:,} water particles, "
+        f"{buildings} buildings, {report['crs']}, dx = {report['spacing']} m",
         highlight=False,
     )
     for w in report["warnings"]:
