@@ -14,11 +14,18 @@
 //!      neighbours, not at x_v; over a support cut by the floor that is off by about
 //!      grad p . (x_centroid - x_v) (~ -0.7 rho0 g dx), and at the free surface it cannot go
 //!      below 0 where the hydrostatic line does. Both put the still-water equilibrium off the
-//!      lattice (docs/validation.md, "Where the still-water noise starts"); with the shift the
-//!      wall pressures of still water are the hydrostatic line itself (unit test below);
+//!      lattice (docs/validation/still-water.md); with the shift the wall pressures of still
+//!      water are the hydrostatic line itself (unit test below).
+//!      The shift along the wall (the part of g tangential to it) is the pressure gradient of
+//!      water standing around the marker; it is applied only where the marker reaches the bulk
+//!      of the water ([`BULK_SHARE`]). Water one or two particles thick (a drop, a film, a
+//!      splash sheet) has no such gradient, and with the shift its wall pressures would grow
+//!      hydrostatically along the wall and hold it up against gravity: a lone particle on a
+//!      slope did not slide, a drop beside a wall fell at 0.86 g (tests/lone_water.rs). The
+//!      normal part, the Neumann condition's, stays everywhere;
 //! 3. velocity: no-slip u_d = 2 u_w - u_v; slip: u_d = u_v - 2 ((u_v - u_w) . n) n;
 //! 4. pressure (non-homogeneous Neumann dp/dn = rho (g - a_w) . n):
-//!    p_d = p_v + rho0 (g - a_w) . (x_d - x_v).
+//!    p_d = p_v + rho0 (g - a_w) . (x_d - x_v) (x_d - x_v is along n).
 //!
 //! "Fluid" above means every moving particle ([`Kind::moves`]): water and inflow buffer
 //! particles (an inlet's buffer stands on walls too).
@@ -50,12 +57,63 @@ pub struct Markers {
     /// stored in single precision (relative rounding 6e-8, far below the PPE tolerance; 14 B
     /// per particle less at 1M, docs/performance.md).
     pub w: Vec<f32>,
+    /// Per wall row: its marker reaches the bulk of the water (some fluid neighbour j of the
+    /// marker has a fluid kernel sum sum_k V_k W_jk of at least [`BULK_SHARE`]); only then
+    /// does the marker pressure carry gravity along the wall ([`Markers::pressure_offset`]).
+    pub bulk: Vec<bool>,
 }
+
+/// Fluid kernel sum sum_k V_k W_jk (fluid neighbours and j itself, walls not counted) at which
+/// a fluid particle is in the bulk of the water: 1 inside, about 0.76 next to a wall or in the
+/// top row of the water, 0.56 in a blob of 2 x 2 particles, 0.96 at the centre of a 3 x 3 blob
+/// (cubic spline, h = 1.3 dx, 2D lattice). Water one or two particles thick (a drop, a film, a
+/// splash sheet) has none.
+pub const BULK_SHARE: f64 = 0.9;
 
 /// Marker position x_v = 2 x_w - x_d of wall particle d.
 #[inline]
 pub fn marker_position(parts: &Particles, d: usize) -> Vec3 {
     2.0 * parts.wall_point[d] - parts.pos[d]
+}
+
+/// [`Markers::bulk`] of every row of the marker lists `nl` (weights `w`): the fluid kernel sum
+/// of each fluid particle that some marker reads, then whether a wet marker reads one with at
+/// least [`BULK_SHARE`].
+fn bulk_rows(
+    parts: &Particles,
+    fluid_nl: &NeighbourList,
+    kernel: &Kernel,
+    nl: &NeighbourList,
+    w: &[f32],
+) -> Vec<bool> {
+    let n = parts.len();
+    let read: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
+    nl.idx
+        .par_iter()
+        .for_each(|&j| read[j as usize].store(true, Ordering::Relaxed));
+    let in_bulk: Vec<bool> = (0..n)
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|j| {
+            if !read[j].load(Ordering::Relaxed) {
+                return false;
+            }
+            let xj = parts.pos[j];
+            let mut s = parts.mass[j] / parts.rho[j] * kernel.w(0.0);
+            for &k in fluid_nl.of(j) {
+                let k = k as usize;
+                if parts.kind[k].moves() {
+                    s += parts.mass[k] / parts.rho[k] * kernel.w((xj - parts.pos[k]).length());
+                }
+            }
+            s >= BULK_SHARE
+        })
+        .collect();
+    (0..n)
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|d| (nl.off[d]..nl.off[d + 1]).any(|k| w[k] != 0.0 && in_bulk[nl.idx[k] as usize]))
+        .collect()
 }
 
 impl Markers {
@@ -122,8 +180,9 @@ impl Markers {
             }
             raw.iter_mut().for_each(|v| *v /= s_f);
         });
-        let w = w.into_par_iter().map(|v| v as f32).collect();
-        Markers { nl, w }
+        let w: Vec<f32> = w.into_par_iter().map(|v| v as f32).collect();
+        let bulk = bulk_rows(parts, fluid_nl, kernel, &nl, &w);
+        Markers { nl, w, bulk }
     }
 
     /// Marker velocity u_v = sum_j w_dj u_j of wall row d (0 for a dry marker).
@@ -177,22 +236,34 @@ impl Markers {
 
     /// The known part of wall row d's pressure, p_d - sum_j w_dj p_j: the hydrostatic shift of
     /// the marker value plus the Neumann step from the marker to the wall particle (a_w = 0:
-    /// fixed walls),
-    /// rho0 g . (sum_j w_dj (x_v - x_j)) + rho0 g . (x_d - x_v) = rho0 g . (x_d - sum_j w_dj x_j)
-    /// (the weights of a wet marker sum to 1); 0 for a dry marker.
+    /// fixed walls). With g = g_n n + g_t (normal and tangential to the wall at d) and
+    /// x_d - x_v along n,
+    /// rho0 g . (sum_j w_dj (x_v - x_j)) + rho0 g . (x_d - x_v)
+    ///   = rho0 [g_n n . sum_j w_dj (x_d - x_j) + g_t . sum_j w_dj (x_d - x_j)]
+    /// (the weights of a wet marker sum to 1), the tangential term only where the marker reaches
+    /// the bulk ([`Markers::bulk`], module doc); 0 for a dry marker.
     pub fn pressure_offset(&self, parts: &Particles, d: usize, rho0: f64, gravity: Vec3) -> f64 {
         if !self.is_wet(d) {
             return 0.0;
         }
-        let mut centroid = Vec3::ZERO;
+        let n = parts.normal[d];
+        let g_n = gravity.dot(n);
+        let g_t = gravity - g_n * n;
+        let x_d = parts.pos[d];
+        // Sums of w_dj (x_d - x_j), not x_d - sum w_dj x_j: the weights are single precision
+        // and do not sum to 1 exactly, and the offset must not depend on where the origin is.
+        let (mut normal, mut tangential) = (0.0, 0.0);
         for k in self.nl.off[d]..self.nl.off[d + 1] {
-            centroid += parts.pos[self.nl.idx[k] as usize] * self.w[k] as f64;
+            let w = self.w[k] as f64;
+            let r = x_d - parts.pos[self.nl.idx[k] as usize];
+            normal += w * n.dot(r);
+            tangential += w * g_t.dot(r);
         }
-        rho0 * gravity.dot(parts.pos[d] - centroid)
+        rho0 * (g_n * normal + if self.bulk[d] { tangential } else { 0.0 })
     }
 
     pub fn bytes(&self) -> usize {
-        self.nl.bytes() + self.w.capacity() * 4
+        self.nl.bytes() + self.w.capacity() * 4 + self.bulk.capacity()
     }
 }
 

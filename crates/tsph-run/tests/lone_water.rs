@@ -1,0 +1,104 @@
+//! Water alone on a wall is not held up by it: a single particle on a frictionless slope slides
+//! down at g sin(beta), a blob of 2 x 2 particles beside a vertical wall falls at g. (A blob on
+//! a slope spreads as it slides, a small dam break of its own, so its mean velocity is not the
+//! frictionless block's.) The walls' ghost pressure
+//! carries gravity hydrostatically only where a marker reaches the bulk of the water
+//! (boundary.rs `pressure_offset`); otherwise its gradient along the wall would cancel the
+//! weight of the water along the wall too.
+mod common;
+
+use tsph_run::validate;
+
+const G: f64 = 9.81;
+
+/// Run `text` (a 2D case) to its end; the mean fluid velocity (x, z) at the end.
+fn mean_velocity_at_end(text: &str, tag: &str) -> (f64, f64, usize) {
+    let case = validate::parse_case(text, "lone_water.toml").unwrap_or_else(|e| panic!("{e}"));
+    let dir = common::tmpdir(tag);
+    let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let snaps = common::snapshots(&dir);
+    let last = tsph_io::vtu::read_snapshot_arrays(snaps.last().unwrap()).unwrap();
+    let (mut u, mut w, mut n) = (0.0, 0.0, 0);
+    for (v, k) in last.velocity.iter().zip(&last.kind) {
+        if *k == 0 {
+            u += v[0];
+            w += v[2];
+            n += 1;
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    (u / n as f64, w / n as f64, n)
+}
+
+const HEAD: &str = r#"
+name = "lone_water"
+dimension = 2
+spacing = 0.02
+end_time = 0.2
+output_interval = 0.1
+
+[numerics]
+wall_velocity = "slip"
+"#;
+
+#[test]
+fn a_lone_particle_slides_down_a_frictionless_slope() {
+    // Slope 1:5 falling towards +x; one particle resting on it at x = 0.29.
+    let text = format!(
+        "{HEAD}
+[tank]
+min = [0.0, -0.1]
+max = [1.0, 0.4]
+walls = [\"x_min\", \"x_max\"]
+
+[bed]
+points = [[0.0, 0.2], [1.0, 0.0]]
+
+[[fluid]]
+name = \"blob\"
+min = [0.28, 0.145]
+max = [0.30, 0.165]
+"
+    );
+    let (u, w, n) = mean_velocity_at_end(&text, "lone-slope");
+    assert_eq!(n, 1, "{n} fluid particles");
+    // Along the slope (down = (5, -1) / sqrt(26)): g sin(beta) t, sin(beta) = 1 / sqrt(26).
+    let along = (5.0 * u - w) / 26f64.sqrt();
+    let expected = G / 26f64.sqrt() * 0.2;
+    eprintln!("{n} particles: speed along the slope {along:.4} m/s, frictionless {expected:.4}");
+    assert!(
+        (along - expected).abs() < 0.05 * expected,
+        "speed along the slope {along} m/s, frictionless {expected} m/s"
+    );
+}
+
+#[test]
+fn a_small_blob_beside_a_vertical_wall_falls_freely() {
+    // A 2 x 2 blob touching the x_min wall, 0.4 m above the floor: free fall for 0.2 s
+    // (0.2 m), the floor is not reached.
+    let text = format!(
+        "{HEAD}
+[tank]
+min = [0.0, 0.0]
+max = [0.5, 0.8]
+walls = [\"x_min\", \"x_max\", \"z_min\"]
+
+[[fluid]]
+name = \"blob\"
+min = [0.0, 0.4]
+max = [0.04, 0.44]
+"
+    );
+    let (u, w, n) = mean_velocity_at_end(&text, "lone-wall");
+    assert_eq!(n, 4, "{n} fluid particles");
+    eprintln!(
+        "{n} particles: u {u:.4} m/s, w {w:.4} m/s, free fall {:.4}",
+        -G * 0.2
+    );
+    assert!(
+        (w + G * 0.2).abs() < 0.05 * G * 0.2,
+        "vertical speed {w} m/s, free fall {} m/s",
+        -G * 0.2
+    );
+}
