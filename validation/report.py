@@ -181,6 +181,79 @@ def spheric_dt(m: dict) -> str:
     return "\n".join(rows)
 
 
+def spheric_convergence(m: dict) -> str:
+    items = ("peak_mean_1ms", "peak_mean_10ms", "impulse")
+    rows = [
+        "| dx (m) | H / dx | fluid | steps to 0.7 s | median dt at the impact (s) | u_max (m/s) | "
+        "probe | arrival sim / exp (s) | peak of 1 ms means (Pa) | peak of 10 ms means (Pa) | "
+        "impulse (Pa s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    runs = [r for k, r in m.items() if k.startswith("dx") and isinstance(r, dict)]
+    for r in runs:
+        for name, c in r["probes"].items():
+            acc = c.get("acceptance", {})
+
+            def cell(item: str, acc=acc) -> str:
+                a = acc.get(item)
+                if a is None:
+                    return "n/a"
+                return f"{a['sim']:.0f} / {a['exp']:.0f} ({100 * a['rel']:+.0f} %)"
+
+            rows.append(
+                f"| {r['dx']} | {0.55 / r['dx']:.1f} | {r['n_fluid']:,} | {r['steps']} | "
+                f"{r['dt_median_impact']:.2e} | {r['u_max']:.2f} | {name} | "
+                f"{c['arrival_sim']:.3f} / {c['arrival_exp']:.3f} | "
+                + " | ".join(cell(k) for k in items)
+                + " |"
+            )
+    rows += [
+        "",
+        "Error against the experiment over the runs of each nominal spacing: mean (smallest, "
+        "largest); acceptance +-30 % (peaks), +-20 % (impulse), on the mean:",
+        "",
+        "| nominal dx (m) | runs | probe | peak of 1 ms means | peak of 10 ms means | impulse |",
+        "|---|---|---|---|---|---|",
+    ]
+    bands = {"peak_mean_1ms": 0.3, "peak_mean_10ms": 0.3, "impulse": 0.2}
+    for k, e in m.items():
+        if not (k.startswith("ensemble") and isinstance(e, dict)):
+            continue
+        for name, it in e["probes"].items():
+
+            def ens(item: str, it=it) -> str:
+                v = it[item]
+                ok = "PASS" if abs(v["mean"]) <= bands[item] else "FAIL"
+                return (
+                    f"{100 * v['mean']:+.0f} % ({100 * v['min']:+.0f}, {100 * v['max']:+.0f}): {ok}"
+                )
+
+            rows.append(
+                f"| {e['nominal']} | {len(e['spacings'])} | {name} | "
+                + " | ".join(ens(i) for i in items)
+                + " |"
+            )
+    return "\n".join(rows)
+
+
+def solitary_runup(m: dict) -> str:
+    rows = [
+        "| H / d | H / dx | dx (m) | fluid | status | R / d | non-breaking law R / d | "
+        "R at x (m) | abs volume drift max | u_max (m/s) | steps | wall clock (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    runs = [r for k, r in m.items() if k.startswith("H") and isinstance(r, dict)]
+    for r in sorted(runs, key=lambda r: (r["H_over_d"], r["per_height"])):
+        at = r.get("max_runup_at") or [float("nan")]
+        rows.append(
+            f"| {r['H_over_d']} | {r['per_height']} | {r['dx']:.4g} | {r['n_fluid']:,} | "
+            f"{r['status']} | {r['R_over_d']:.3f} | {r['R_over_d_law']:.2f} | {at[0]:.3f} | "
+            f"{100 * r['volume_drift_maxabs']:.2f} % | {r['u_max']:.2f} | {r['steps']} | "
+            f"{r['wall_clock_s']:.0f} |"
+        )
+    return "\n".join(rows)
+
+
 def alpha(m: dict) -> str:
     rows = [
         "| alpha | still water: volume drift final / max abs | floor p std (Pa) | floor p error | "
@@ -533,7 +606,19 @@ SECTIONS = {
         Section(
             "spheric_test2_dt", VAL + "spheric-test2.md", _metrics("spheric_test2_dt"), spheric_dt
         ),
+        Section(
+            "spheric_test2_convergence",
+            VAL + "spheric-test2.md",
+            _metrics("spheric_test2_convergence"),
+            spheric_convergence,
+        ),
         Section("alpha", VAL + "alpha.md", _metrics("alpha"), alpha),
+        Section(
+            "solitary_runup",
+            VAL + "solitary-runup.md",
+            _metrics("solitary_runup"),
+            solitary_runup,
+        ),
         Section(
             "ppe_tolerance", VAL + "ppe-tolerance.md", _metrics("ppe_tolerance"), ppe_tolerance
         ),

@@ -463,6 +463,91 @@ def dt_study() -> dict:
     return metrics
 
 
+#: The impact study (``convergence``): nominal spacing (m) -> the spacings run for it. At the two
+#: spacings of the acceptance table three runs 1 % apart: the peak of a violent impact depends
+#: on where the particles happen to be when the front arrives, and runs that differ only in
+#: that scatter by tens of percent (docs/validation/spheric-test2.md); finer, one run each.
+CONVERGENCE_RUNS = {
+    0.055: (0.0545, 0.055, 0.0555),
+    0.04: (0.0396, 0.04, 0.0404),
+    0.03: (0.03,),
+    0.02: (0.02,),
+}
+CONVERGENCE_END = 0.7
+#: The impact items of ``acceptance``.
+IMPACT_ITEMS = ("peak_mean_1ms", "peak_mean_10ms", "impulse")
+
+
+def convergence(runs: dict = CONVERGENCE_RUNS) -> dict:
+    """The first impact on the box at refining spacings, to ``CONVERGENCE_END`` s with the
+    default numerics (``python -m validation.spheric_test2 --convergence``; results in
+    validation/results/spheric_test2_convergence/): for every run P1 and P3 arrival, peaks of
+    1 ms and 10 ms means and impulse (``impact``), and the median time step over the impact
+    window; for every nominal spacing the mean, smallest and largest relative error of each
+    item over its runs (``ensemble``). Tells a resolution error (the figures move towards the
+    experiment as dx shrinks) from an error of the method (they do not), and the scatter of
+    single runs from a bias."""
+    exp = load_experiment()
+    metrics = {}
+    for nominal, spacings in runs.items():
+        rel: dict[str, dict[str, list[float]]] = {
+            n: {k: [] for k in IMPACT_ITEMS} for n in ("P1", "P3")
+        }
+        for dx in spacings:
+            run_dir = RESULTS / "spheric_test2_convergence" / f"dx{dx}"
+            summary = run_case(
+                CASES / "spheric_test2.toml",
+                run_dir,
+                spacing=dx,
+                t_end=CONVERGENCE_END,
+                stall_dt=0.2 * dx / (STALL_U * math.sqrt(G * 0.55)),
+            )
+            pr = read_csv(run_dir / "probes.csv")
+            st = read_csv(run_dir / "steps.csv")
+            near = (st["time"] > 0.35) & (st["time"] < 0.55)
+            m = {
+                "dx": dx,
+                "nominal": nominal,
+                "status": summary["status"],
+                "t_reached": float(pr["time"][-1]),
+                "n_fluid": summary["n_fluid"],
+                "steps": summary["steps"],
+                "wall_clock_s": summary["wall_clock_seconds"],
+                "u_max": float(np.max(st["u_max"])),
+                "dt_median_impact": float(np.median(st["dt"][near])) if near.any() else math.nan,
+                "probes": {},
+            }
+            for name in ("P1", "P3"):
+                c = compare_probe(pr, exp, name, CONVERGENCE_END)
+                acc = acceptance(c) if "impulse_sim" in c else {}
+                c["acceptance"] = acc
+                m["probes"][name] = c
+                for k in IMPACT_ITEMS:
+                    rel[name][k].append(acc[k]["rel"] if k in acc else math.nan)
+                print(
+                    f"SPHERIC 2 impact study dx={dx} {name}: arrival {c['arrival_sim']:.3f} s "
+                    f"(exp {c['arrival_exp']:.3f}); "
+                    + "; ".join(
+                        f"{k} {a['sim']:.0f} ({100 * a['rel']:+.0f} %)" for k, a in acc.items()
+                    ),
+                    flush=True,
+                )
+            metrics[f"dx{dx}"] = m
+        metrics[f"ensemble{nominal}"] = {
+            "nominal": nominal,
+            "spacings": list(spacings),
+            "probes": {
+                name: {
+                    k: {"mean": float(np.mean(v)), "min": float(np.min(v)), "max": float(np.max(v))}
+                    for k, v in items.items()
+                }
+                for name, items in rel.items()
+            },
+        }
+    save_metrics("spheric_test2_convergence", metrics)
+    return metrics
+
+
 if __name__ == "__main__":
     import argparse
 
@@ -472,8 +557,15 @@ if __name__ == "__main__":
     ap.add_argument(
         "--dt-study", action="store_true", help="dx = 0.04 m with the default and half dt"
     )
+    ap.add_argument(
+        "--convergence",
+        action="store_true",
+        help="the first impact at refining spacings, three runs 1 %% apart at 0.055 and 0.04 m",
+    )
     a = ap.parse_args()
-    if a.dt_study:
+    if a.convergence:
+        convergence()
+    elif a.dt_study:
         dt_study()
     else:
         main(quick=a.quick, lid=a.lid)
