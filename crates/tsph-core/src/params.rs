@@ -84,7 +84,7 @@ impl SolverParams {
     /// div r < 1.5 (2D) / 2.4 (3D) (Lee et al. 2008) because at a wall that rises above the
     /// water the wall particles fill the support: on the initial lattice of the 2D still-water
     /// tank the top-row particle at the wall has div r = 1.60 (not flagged) but
-    /// rho/rho0 = 0.82, while the second row has rho/rho0 = 0.99 (docs/validation.md).
+    /// rho/rho0 = 0.82, while the second row has rho/rho0 = 0.99 (measured on that lattice).
     pub const DEFAULT_FREE_SURFACE_DENSITY: f64 = 0.95;
 
     /// Default relative residual of the PPE solve: at 1e-5 the still tanks and SPHERIC test 2

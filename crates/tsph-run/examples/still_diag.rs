@@ -17,7 +17,7 @@
 //! the alpha term sees their truncated-support density deficit as a compression error).
 //!
 //! With `DUMP=DIR` every report also writes `DIR/f_<t>.txt` (x y z u v w p of the fluid), for
-//! pictures of where the noise is (docs/validation.md, still water).
+//! pictures of where the noise is (docs/validation/still-water.md).
 use std::collections::HashMap;
 use tsph_core::particles::Kind;
 use tsph_core::step::Solver;
