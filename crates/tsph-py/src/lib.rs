@@ -26,11 +26,27 @@ fn case_err(e: CaseError) -> PyErr {
 }
 
 /// Parse and check a case file (with the command-line overrides); returns the case as JSON.
+/// `prepared`: the folder its `[model] prepare` configuration was prepared into.
+#[pyfunction]
+#[pyo3(signature = (path, spacing=None, t_end=None, prepared=None))]
+fn load_case(
+    path: &str,
+    spacing: Option<f64>,
+    t_end: Option<f64>,
+    prepared: Option<&str>,
+) -> PyResult<String> {
+    let mut case =
+        validate::load_case_prepared(Path::new(path), prepared.map(Path::new)).map_err(case_err)?;
+    validate::apply_overrides(&mut case, path, spacing, t_end).map_err(case_err)?;
+    serde_json::to_string(&case).map_err(|e| RunFailure::new_err(e.to_string()))
+}
+
+/// The checks of a case file that need no model (before its `[model] prepare` is prepared),
+/// with the command-line overrides; returns the case as JSON, `[model]` paths absolute.
 #[pyfunction]
 #[pyo3(signature = (path, spacing=None, t_end=None))]
-fn load_case(path: &str, spacing: Option<f64>, t_end: Option<f64>) -> PyResult<String> {
-    let mut case = validate::load_case(Path::new(path)).map_err(case_err)?;
-    validate::apply_overrides(&mut case, path, spacing, t_end).map_err(case_err)?;
+fn check_settings(path: &str, spacing: Option<f64>, t_end: Option<f64>) -> PyResult<String> {
+    let case = validate::load_settings(Path::new(path), spacing, t_end).map_err(case_err)?;
     serde_json::to_string(&case).map_err(|e| RunFailure::new_err(e.to_string()))
 }
 
@@ -67,9 +83,10 @@ impl Progress for PyProgress {
     }
 }
 
-/// Run a case (or resume a run folder). Returns summary.json's content.
+/// Run a case (or resume a run folder). Returns summary.json's content. `prepared`: the folder
+/// the case's `[model] prepare` configuration was prepared into.
 #[pyfunction]
-#[pyo3(signature = (case_path, out_dir, resume=false, spacing=None, t_end=None, threads=None, progress=None))]
+#[pyo3(signature = (case_path, out_dir, resume=false, spacing=None, t_end=None, threads=None, progress=None, prepared=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_case(
     py: Python<'_>,
@@ -80,8 +97,10 @@ fn run_case(
     t_end: Option<f64>,
     threads: Option<usize>,
     progress: Option<PyObject>,
+    prepared: Option<&str>,
 ) -> PyResult<String> {
-    let mut case = validate::load_case(Path::new(case_path)).map_err(case_err)?;
+    let mut case = validate::load_case_prepared(Path::new(case_path), prepared.map(Path::new))
+        .map_err(case_err)?;
     validate::apply_overrides(&mut case, case_path, spacing, t_end).map_err(case_err)?;
     let mut prog = PyProgress { callback: progress };
     let out = out_dir.to_string();
@@ -101,6 +120,7 @@ fn run_case(
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_case, m)?)?;
+    m.add_function(wrap_pyfunction!(check_settings, m)?)?;
     m.add_function(wrap_pyfunction!(case_schema, m)?)?;
     m.add_function(wrap_pyfunction!(run_case, m)?)?;
     m.add("CaseFileError", m.py().get_type::<CaseFileError>())?;

@@ -373,8 +373,18 @@ pub struct Tank {
 #[serde(deny_unknown_fields)]
 pub struct ModelRef {
     /// The prepare output folder (the one holding `model/model.json`); a relative path is relative
-    /// to the case file's folder. Loading a case file stores it as an absolute path.
-    pub path: String,
+    /// to the case file's folder. Loading a case file stores it as an absolute path. Give
+    /// exactly one of `path` and `prepare`.
+    #[serde(default)]
+    pub path: Option<String>,
+    /// A `tsunamisph prepare` configuration (TOML) instead of a prepared folder; a relative path is
+    /// relative to the case file's folder. `tsunamisph run` prepares it into `<out>/prepare/`
+    /// first, and again only when the configuration, a file it names or the package version
+    /// changed (docs/case-reference-model.md, "Preparing from the case"); the run's `case.toml`
+    /// then names that folder as `path`. The solver alone does not prepare: a case that still
+    /// has `prepare` when it is loaded is refused.
+    #[serde(default)]
+    pub prepare: Option<String>,
     /// Take the model's water particles (`model/fluid/*.npy`, position and velocity) as fluid.
     #[serde(default = "yes")]
     pub fluid: bool,

@@ -363,7 +363,10 @@ impl Hazard {
         let Some(m) = &case.model else {
             return Ok(None);
         };
-        let dir = crate::model::resolve_dir(m, &case.name).join("model");
+        let Some(path) = m.path.as_deref() else {
+            return Err(crate::validate::unprepared(&case.name));
+        };
+        let dir = crate::model::resolve_dir(path, &case.name).join("model");
         let info_path = dir.join("model.json");
         let info: crate::model::ModelInfo = std::fs::read_to_string(&info_path)
             .ok()

@@ -6,7 +6,7 @@
 //! Every problem is one [`CaseError`] whose `file` is the offending model file and whose `field`
 //! names the key or the array row; nothing is run with a model that fails a check.
 
-use crate::case::{Case, ModelRef};
+use crate::case::Case;
 use crate::validate::CaseError;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -70,10 +70,10 @@ impl ModelData {
     }
 }
 
-/// The model folder of `m`: `m.path`, a relative path taken relative to the folder of
+/// The file or folder `path` of a `[model]` key, a relative path taken relative to the folder of
 /// `case_file` (the case file's path as given; "" or a bare name means the current folder).
-pub fn resolve_dir(m: &ModelRef, case_file: &str) -> PathBuf {
-    let p = Path::new(&m.path);
+pub fn resolve_dir(path: &str, case_file: &str) -> PathBuf {
+    let p = Path::new(path);
     if p.is_absolute() {
         return p.to_path_buf();
     }
@@ -190,7 +190,10 @@ fn same_rows(path: &Path, n: usize, expected: usize, of: &str) -> Result<(), Cas
 /// names the case in messages and anchors a relative `[model].path`.
 pub fn load(case: &Case, case_file: &str) -> Result<ModelData, CaseError> {
     let m = case.model.as_ref().expect("case has a [model]");
-    let dir = resolve_dir(m, case_file);
+    let Some(path) = m.path.as_deref() else {
+        return Err(crate::validate::unprepared(case_file));
+    };
+    let dir = resolve_dir(path, case_file);
     if !dir.is_dir() {
         return Err(CaseError {
             file: case_file.into(),

@@ -97,6 +97,35 @@ pub(crate) const MAX_LEVEL_SAMPLES: f64 = 1e5;
 
 /// Parse and check a case file.
 pub fn load_case(path: &Path) -> Result<Case, CaseError> {
+    load_case_prepared(path, None)
+}
+
+/// Parse and check a case file whose `[model] prepare` configuration `tsunamisph run` has
+/// prepared into the folder `prepared` (ignored for a case without `prepare`).
+pub fn load_case_prepared(path: &Path, prepared: Option<&Path>) -> Result<Case, CaseError> {
+    let (text, file) = read_case_file(path)?;
+    parse_case_prepared(&text, &file, prepared)
+}
+
+/// The checks of a case file that need no model ([`check_settings`]: its keys and types, one of
+/// `[model] path` and `prepare`, the numbers), with the command-line overrides applied: what
+/// can be checked before its `prepare` configuration is prepared. Relative `[model]` paths
+/// come back absolute.
+pub fn load_settings(
+    path: &Path,
+    spacing: Option<f64>,
+    end_time: Option<f64>,
+) -> Result<Case, CaseError> {
+    let (text, file) = read_case_file(path)?;
+    let mut case = parse_schema(&text, &file)?;
+    resolve_model_path(&mut case, &file);
+    crate::inflow::resolve_paths(&mut case, &file);
+    override_values(&mut case, spacing, end_time);
+    check_settings(&case, &file).map_err(|e| after_overrides(e, spacing, end_time))?;
+    Ok(case)
+}
+
+fn read_case_file(path: &Path) -> Result<(String, String), CaseError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| {
         CaseError::new(
@@ -106,7 +135,7 @@ pub fn load_case(path: &Path) -> Result<Case, CaseError> {
             Some("check the path"),
         )
     })?;
-    parse_case(&text, &file)
+    Ok((text, file))
 }
 
 /// The 1-based line of byte offset `at` in `text`, and the dotted key written on that line
@@ -230,6 +259,27 @@ fn failing_probe(text: &str) -> Option<usize> {
 
 /// Parse and check case text (`file` names it in messages).
 pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
+    parse_case_prepared(text, file, None)
+}
+
+/// [`parse_case`] of a case whose `[model] prepare` was prepared into `prepared`
+/// ([`load_case_prepared`]).
+pub fn parse_case_prepared(
+    text: &str,
+    file: &str,
+    prepared: Option<&Path>,
+) -> Result<Case, CaseError> {
+    let mut case = parse_schema(text, file)?;
+    use_prepared(&mut case, file, prepared)?;
+    resolve_model_path(&mut case, file);
+    crate::inflow::resolve_paths(&mut case, file);
+    check_case(&case, file)?;
+    Ok(case)
+}
+
+/// The case text deserialised (keys, types, enumerations), with exactly one of `[model] path`
+/// and `prepare`.
+fn parse_schema(text: &str, file: &str) -> Result<Case, CaseError> {
     // A syntax error first (the text is not TOML at all), then a schema error (a key of the
     // wrong type, an unknown key or enum value): both name the key of the offending line.
     let syntax = text.parse::<toml::Table>().err();
@@ -259,20 +309,69 @@ pub fn parse_case(text: &str, file: &str) -> Result<Case, CaseError> {
             Some("see docs/case-reference.md for the keys and their types"),
         )
     })?;
-    let mut case = case;
-    resolve_model_path(&mut case, file);
-    crate::inflow::resolve_paths(&mut case, file);
-    check_case(&case, file)?;
+    if let Some(m) = &case.model {
+        match (&m.path, &m.prepare) {
+            (Some(_), Some(_)) => {
+                return Err(CaseError::new(
+                    file,
+                    "model",
+                    "gives both path (a prepared folder) and prepare (a prepare configuration)",
+                    Some("keep one of them"),
+                ))
+            }
+            (None, None) => {
+                return Err(CaseError::new(
+                    file,
+                    "model",
+                    "names no model: it needs path or prepare",
+                    Some(
+                        "give path = the folder written by `tsunamisph prepare`, or prepare = \
+                         its configuration file",
+                    ),
+                ))
+            }
+            _ => {}
+        }
+    }
     Ok(case)
 }
 
-/// Make `[model].path` absolute: a relative path is relative to the folder of the case file
-/// `file`. The stored case (run/case.toml) then finds the model from any folder (resume).
+/// The refusal of a case whose `[model] prepare` has not been prepared.
+pub(crate) fn unprepared(file: &str) -> CaseError {
+    CaseError::new(
+        file,
+        "model.prepare",
+        "names a prepare configuration, which the solver does not prepare",
+        Some("run the case with `tsunamisph run`, which prepares it"),
+    )
+}
+
+/// A `[model] prepare` becomes `path` = `prepared`, the folder it was prepared into; without
+/// `prepared` the case is refused ([`unprepared`]). A case with `path` is left as it is.
+fn use_prepared(case: &mut Case, file: &str, prepared: Option<&Path>) -> Result<(), CaseError> {
+    let Some(m) = case.model.as_mut() else {
+        return Ok(());
+    };
+    if m.prepare.is_none() {
+        return Ok(());
+    }
+    let dir = prepared.ok_or_else(|| unprepared(file))?;
+    let dir = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    m.path = Some(dir.display().to_string());
+    m.prepare = None;
+    Ok(())
+}
+
+/// Make `[model].path` (and `prepare`) absolute: a relative path is relative to the folder of the
+/// case file `file`. The stored case (run/case.toml) then finds the model from any folder
+/// (resume).
 pub fn resolve_model_path(case: &mut Case, file: &str) {
     if let Some(m) = case.model.as_mut() {
-        let dir = crate::model::resolve_dir(m, file);
-        let dir = dir.canonicalize().unwrap_or(dir);
-        m.path = dir.display().to_string();
+        for p in [&mut m.path, &mut m.prepare].into_iter().flatten() {
+            let dir = crate::model::resolve_dir(p, file);
+            let dir = dir.canonicalize().unwrap_or(dir);
+            *p = dir.display().to_string();
+        }
     }
 }
 
@@ -334,6 +433,13 @@ fn inside(p: &[f64], lo: &[f64], hi: &[f64]) -> bool {
 
 /// Semantic checks (types are already checked by serde).
 pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
+    check_settings(c, file)?;
+    check_against_model(c, file)
+}
+
+/// The semantic checks that need no model: dimension, the numbers of `[physics]`,
+/// `[numerics]`, the tank, a tank or a model.
+pub fn check_settings(c: &Case, file: &str) -> Result<(), CaseError> {
     let d = c.dimension;
     if d != 2 && d != 3 {
         return Err(CaseError::new(
@@ -412,6 +518,12 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
             Some("add a [tank] with min, max and walls, or a [model] with path"),
         ));
     }
+    Ok(())
+}
+
+/// The semantic checks of the rest of the case (after [`check_settings`]), on the model read.
+fn check_against_model(c: &Case, file: &str) -> Result<(), CaseError> {
+    let d = c.dimension;
     // The model: read and check every array now, so that nothing runs on a broken model.
     let model = match &c.model {
         Some(_) => Some(crate::model::load(c, file)?),
@@ -644,19 +756,26 @@ pub fn apply_overrides(
     spacing: Option<f64>,
     end_time: Option<f64>,
 ) -> Result<(), CaseError> {
+    override_values(case, spacing, end_time);
+    check_case(case, file).map_err(|e| after_overrides(e, spacing, end_time))
+}
+
+fn override_values(case: &mut Case, spacing: Option<f64>, end_time: Option<f64>) {
     if let Some(dx) = spacing {
         case.spacing = dx;
     }
     if let Some(t) = end_time {
         case.end_time = t;
     }
-    check_case(case, file).map_err(|mut e| {
-        if spacing.is_some() || end_time.is_some() {
-            e.message
-                .push_str(" (after the --spacing/--t-end overrides)");
-        }
-        e
-    })
+}
+
+/// `e` saying that the overrides were applied, if there were any.
+fn after_overrides(mut e: CaseError, spacing: Option<f64>, end_time: Option<f64>) -> CaseError {
+    if spacing.is_some() || end_time.is_some() {
+        e.message
+            .push_str(" (after the --spacing/--t-end overrides)");
+    }
+    e
 }
 
 #[cfg(test)]
@@ -775,6 +894,48 @@ mod tests {
         // A spacing of 1e-6 m would need ~1e15 B on any machine.
         let e = err(&format!("{HEAD}spacing = 1e-6\n{BODY}"));
         assert_eq!(e.field, "spacing", "{e}");
+    }
+
+    #[test]
+    fn a_model_names_a_folder_or_a_prepare_configuration_not_both() {
+        let case = |model: &str| format!("{HEAD}spacing = 0.05\n{BODY}\n[model]\n{model}");
+        let e = err(&case("path = \"prep\"\nprepare = \"prepare.toml\"\n"));
+        assert_eq!(e.field, "model", "{e}");
+        assert!(e.message.contains("both path"), "{e}");
+        let e = err(&case("fluid = false\n"));
+        assert_eq!(e.field, "model", "{e}");
+        assert!(e.message.contains("needs path or prepare"), "{e}");
+        // Not prepared: the solver refuses it and says who prepares it.
+        let e = err(&case("prepare = \"prepare.toml\"\n"));
+        assert_eq!(e.field, "model.prepare", "{e}");
+        assert!(e.fix.as_deref().unwrap().contains("tsunamisph run"), "{e}");
+    }
+
+    #[test]
+    fn settings_are_checked_before_the_model_is_prepared() {
+        let dir = std::env::temp_dir().join(format!("tsph-settings-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("case.toml");
+        let model = "[model]\nprepare = \"prepare.toml\"\n";
+        std::fs::write(&path, format!("{HEAD}spacing = 0.05\n{BODY}\n{model}")).unwrap();
+        // The prepare path comes back absolute, relative to the case file's folder.
+        let c = load_settings(&path, None, None).unwrap();
+        let m = c.model.as_ref().unwrap();
+        assert_eq!(
+            m.prepare.as_deref(),
+            Some(dir.join("prepare.toml").to_str().unwrap())
+        );
+        assert!(m.path.is_none());
+        // A bad number is found without the model, naming the override.
+        let e = load_settings(&path, Some(-1.0), None).unwrap_err();
+        assert_eq!(e.field, "spacing", "{e}");
+        assert!(e.message.contains("overrides"), "{e}");
+        // The prepared folder becomes the path, and `prepare` is gone from the case as run.
+        let prepared = dir.join("prepared");
+        let e = load_case_prepared(&path, Some(&prepared)).unwrap_err();
+        assert_eq!(e.field, "model.path", "{e}");
+        assert!(e.message.contains(prepared.to_str().unwrap()), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -119,7 +119,7 @@ fn model_walls_hold_still_water() {
     std::fs::write(&case_path, case_text(1.0)).unwrap();
     let case = validate::load_case(&case_path).unwrap_or_else(|e| panic!("{e}"));
     // The relative model path is stored absolute (the run folder's case.toml finds it).
-    let stored = case.model.as_ref().unwrap().path.clone();
+    let stored = case.model.as_ref().unwrap().path.clone().unwrap();
     assert!(Path::new(&stored).is_absolute(), "{stored}");
 
     let model = tsph_run::build::build(&case);

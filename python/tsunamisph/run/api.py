@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from tsunamisph.errors import InputError
+from tsunamisph.run.prepared import PreparedModel, ensure_prepared
 
 CaseSummary = dict[str, Any]
 ProgressCallback = Callable[[dict[str, Any]], bool | None]
@@ -29,19 +30,53 @@ def _case_error(exc: Exception) -> InputError:
     return InputError(message, file=file, field=field or None, fix=fix)
 
 
-def load_case(
-    path: str | Path, *, spacing: float | None = None, t_end: float | None = None
-) -> dict[str, Any]:
-    """Parse and check a case file, with the ``--spacing``/``--t-end`` overrides applied;
-    returns it as a dict (defaults filled in)."""
-    core = _core()
+def _existing(path: str | Path) -> Path:
     path = Path(path)
     if not path.is_file():
         raise InputError("the case file does not exist", file=path, fix="check the path")
+    return path
+
+
+def load_case(
+    path: str | Path,
+    *,
+    spacing: float | None = None,
+    t_end: float | None = None,
+    prepared: PreparedModel | None = None,
+) -> dict[str, Any]:
+    """Parse and check a case file, with the ``--spacing``/``--t-end`` overrides applied;
+    returns it as a dict (defaults filled in). A case whose ``[model]`` names a prepare
+    configuration needs ``prepared``, its model from :func:`prepare_case`."""
+    core = _core()
+    path = _existing(path)
+    folder = str(prepared.folder) if prepared is not None else None
     try:
-        return json.loads(core.load_case(str(path), spacing, t_end))
+        return json.loads(core.load_case(str(path), spacing, t_end, folder))
     except core.CaseFileError as exc:
         raise _case_error(exc) from None
+
+
+def prepare_case(
+    path: str | Path,
+    out: str | Path,
+    *,
+    spacing: float | None = None,
+    t_end: float | None = None,
+    progress: bool = False,
+) -> PreparedModel | None:
+    """The model of a case whose ``[model]`` names a prepare configuration, prepared into
+    ``out/prepare`` unless that folder already holds it (:mod:`tsunamisph.run.prepared`); None
+    for any other case. The case's own checks that need no model come first, so a bad case
+    stops before anything is prepared."""
+    core = _core()
+    path = _existing(path)
+    try:
+        settings = json.loads(core.check_settings(str(path), spacing, t_end))
+    except core.CaseFileError as exc:
+        raise _case_error(exc) from None
+    return ensure_prepared(
+        path, settings, Path(out), spacing_override=spacing is not None, progress=progress
+    )
 
 
 def check_resumable(out: Path) -> None:
@@ -64,9 +99,14 @@ def run(
     t_end: float | None = None,
     threads: int | None = None,
     progress: ProgressCallback | None = None,
+    prepared: PreparedModel | None = None,
 ) -> CaseSummary:
     """Run ``case`` into the folder ``out`` (or, with ``resume``, continue the run in ``out``
     from its last checkpoint, using the ``case.toml`` stored there).
+
+    A case whose ``[model]`` names a prepare configuration runs on ``prepared`` (from
+    :func:`prepare_case`), or, without it, on what :func:`prepare_case` gives here; a resumed run
+    keeps the model its ``case.toml`` names.
 
     ``progress`` is called after every step with a dict (time, end_time, step, dt,
     ppe_iterations, n_fluid, wall_seconds); returning False stops the run with a checkpoint.
@@ -93,8 +133,13 @@ def run(
             keep = progress(json.loads(text))
             return True if keep is None else bool(keep)
 
+    if not resume and prepared is None:
+        prepared = prepare_case(case_path, out, spacing=spacing, t_end=t_end)
+    folder = str(prepared.folder) if prepared is not None and not resume else None
     try:
-        text = core.run_case(str(case_path), str(out), resume, spacing, t_end, threads, callback)
+        text = core.run_case(
+            str(case_path), str(out), resume, spacing, t_end, threads, callback, folder
+        )
     except core.CaseFileError as exc:
         raise _case_error(exc) from None
     except core.RunFailure as exc:

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from tsunamisph.errors import InputError
-from tsunamisph.run.api import check_resumable, load_case, run
+from tsunamisph.run.api import check_resumable, load_case, prepare_case, run
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -26,6 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
+    prepared = None
     if args.resume is not None:
         out = args.resume
         check_resumable(out)
@@ -33,8 +34,15 @@ def main(args: argparse.Namespace) -> int:
         if args.case is None:
             raise InputError("no case file given", fix="tsunamisph run CASE.toml --out DIR")
         out = args.out or Path("out") / args.case.stem
-        # Check the case (and the overrides) before anything is shown or run.
-        load_case(args.case, spacing=args.spacing, t_end=args.t_end)
+        # Check the case (and the overrides) before anything is shown or run; a case that
+        # names its prepare configuration is checked as far as it can be without the model,
+        # then prepared into out/prepare (unless that already holds it), then checked in full.
+        prepared = prepare_case(
+            args.case, out, spacing=args.spacing, t_end=args.t_end, progress=True
+        )
+        if prepared is not None:
+            console.print(prepared.describe(), highlight=False, markup=False)
+        load_case(args.case, spacing=args.spacing, t_end=args.t_end, prepared=prepared)
 
     with Progress(
         TextColumn("[bold]run[/bold]"),
@@ -74,6 +82,7 @@ def main(args: argparse.Namespace) -> int:
             t_end=args.t_end,
             threads=args.threads,
             progress=progress,
+            prepared=prepared,
         )
     status = summary["status"]
     colour = {"completed": "green", "interrupted": "yellow"}.get(status, "red")
