@@ -239,3 +239,18 @@ def test_cli_refuses_a_missing_configuration_in_one_line(run_cli, tmp_path):
     assert r.returncode == 2, r.stderr
     assert "model.prepare" in r.stderr and "does not exist" in r.stderr
     assert "Traceback" not in r.stderr and not (tmp_path / "run").exists()
+
+
+def test_cli_runs_on_the_prepared_folder_and_posts_in_the_local_frame(run_cli, lab):
+    import rasterio
+
+    case, out = lab
+    first = prepare_case(case, out)
+    r = run_cli("run", case, "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert f"model {out / 'prepare'} (key {first.key[:12]})" in r.stderr
+    assert "not prepared again" in r.stderr and "completed" in r.stderr
+    # post ran at the end, on a model in the laboratory frame: rasters without a CRS.
+    with rasterio.open(out / "post" / "max_depth.tif") as ds:
+        assert ds.crs is None and ds.tags()["frame"].startswith("local metres")
+    assert "crs" not in json.loads((out / "post" / "buildings.geojson").read_text())

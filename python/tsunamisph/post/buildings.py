@@ -8,7 +8,8 @@ where and when, the raw single-particle single-step maxima, and the estimate
 (``fema_hydrostatic_kn``, ``fema_hydrodynamic_kn``, ``fema_impulsive_kn``, ``fema_force_kn`` of
 the most loaded face, its width, depth and momentum flux, and ``force_over_fema``).
 ``post/buildings.geojson``: the footprints of ``model/buildings.geojson`` (model CRS) with those
-attributes. Column meanings: docs/post.md, "Building loads"; layouts: docs/formats.md.
+attributes; a model in the laboratory frame gets no ``crs`` member but ``frame`` (plain metres).
+Column meanings: docs/post.md, "Building loads"; layouts: docs/formats.md.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from shapely.geometry import shape
 from tsunamisph.errors import InputError
 from tsunamisph.post.fema import BAND, building_estimate, face_loads
 from tsunamisph.post.maps import footprints
-from tsunamisph.post.runfolder import RunInputs
+from tsunamisph.post.runfolder import LOCAL_FRAME, RunInputs
 
 #: ``hazard/buildings.csv`` columns read (docs/formats.md), as written by the solver
 #: (crates/tsph-run/src/loads/building.rs).
@@ -185,12 +186,12 @@ def write_buildings(inp: RunInputs, out: Path) -> tuple[Path, Path, list[dict]]:
         r = by_name.get(props.get("name"), {})
         props.update({c: r.get(c) for c in COLUMNS})
         feats.append({"type": "Feature", "geometry": f["geometry"], "properties": props})
-    doc = {
-        "type": "FeatureCollection",
-        "name": "buildings",
-        "crs": {"type": "name", "properties": {"name": inp.crs}},
-        "features": feats,
-    }
+    doc: dict = {"type": "FeatureCollection", "name": "buildings"}
+    if inp.local:
+        doc["frame"] = LOCAL_FRAME
+    else:
+        doc["crs"] = {"type": "name", "properties": {"name": inp.crs}}
+    doc["features"] = feats
     gj = out / "buildings.geojson"
     tmp = gj.with_name(f".{gj.name}.tmp")
     tmp.write_text(json.dumps(doc) + "\n")

@@ -1,7 +1,8 @@
 """PNG maps of the hazard grids over the terrain: colour bar, building outlines and a scale bar
 (matplotlib).
 
-Axes are easting/northing of the model CRS (m). Under the hazard layer lies a grey hillshade of
+Axes are easting/northing of the model CRS (m), or x/y of the laboratory frame (m) for a local
+model. Under the hazard layer lies a grey hillshade of
 the run's ground grid (``RunInputs.ground``, the terrain under every land cell), so cells never
 wet (maximum depth at or below the arrival threshold) show the terrain; cells outside the data
 are left white.
@@ -80,6 +81,13 @@ def hillshade(ground: np.ndarray, cell: float) -> np.ndarray:
     return np.where(ok, shade, np.nan)
 
 
+def axis_labels(inp: RunInputs) -> tuple[str, str]:
+    """The x and y axis labels: the model CRS's easting/northing, or the local frame's x/y."""
+    if inp.local:
+        return "x (m, local frame)", "y (m, local frame)"
+    return f"easting ({inp.crs}) (m)", "northing (m)"
+
+
 def write_map(path: Path, inp: RunInputs, name: str, features: list[dict]) -> None:
     g = inp.land
     e0, n0, _ = inp.origin
@@ -124,8 +132,9 @@ def write_map(path: Path, inp: RunInputs, name: str, features: list[dict]) -> No
         cb = fig.colorbar(im, ax=ax, shrink=0.8)
         cb.set_label(f"{desc} ({unit})" if unit else desc)
     ax.set_title(f"{desc}" + (f" (> {inp.threshold:g} m)" if name == "inundated" else ""))
-    ax.set_xlabel(f"easting ({inp.crs}) (m)")
-    ax.set_ylabel("northing (m)")
+    xlabel, ylabel = axis_labels(inp)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")

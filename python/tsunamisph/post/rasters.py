@@ -3,6 +3,8 @@
 Georeferencing: model coordinates + the model.json origin = CRS coordinates; the rasters are
 north-up, pixel (row r, column i) is land cell (i, ny - 1 - r), so the transform is
 ``from_origin(ox + E0, oy + ny s + N0, s, s)`` with (ox, oy) the land grid's lower-left corner.
+A model in the laboratory frame (``crs = "local"``) gets rasters without a CRS, the same
+transform in its plain metres, and the tag ``frame`` = :data:`LOCAL_FRAME` saying so.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 import rasterio
 from rasterio.transform import from_origin
 
-from tsunamisph.post.runfolder import RunInputs
+from tsunamisph.post.runfolder import LOCAL_FRAME, RunInputs
 
 #: Band descriptions and units of the products.
 PRODUCTS = {
@@ -55,7 +57,7 @@ def write_geotiff(path: Path, inp: RunInputs, name: str, data: np.ndarray) -> No
         height=inp.land.ny,
         count=1,
         dtype="uint8" if is_u8 else "float32",
-        crs=inp.crs,
+        crs=None if inp.local else inp.crs,
         transform=transform(inp),
         nodata=NODATA_U8 if is_u8 else float("nan"),
         compress="deflate",
@@ -66,6 +68,8 @@ def write_geotiff(path: Path, inp: RunInputs, name: str, data: np.ndarray) -> No
         if unit:
             ds.set_band_unit(1, unit)
         ds.update_tags(threshold_m=str(inp.threshold))
+        if inp.local:
+            ds.update_tags(frame=LOCAL_FRAME)
     tmp.replace(path)
 
 

@@ -14,6 +14,11 @@ from tsunamisph.run.folder import read_case
 
 #: The hazard grids the solver writes to DIR/hazard/ ((ny, nx) float64, row j from the south).
 GRIDS = ("max_depth", "max_speed", "max_momentum_flux", "arrival_time")
+#: model.json ``crs`` of a model in the laboratory frame (``LOCAL`` of tsunamisph/gis/crs.py).
+LOCAL = "local"
+#: What the products of a local model say about their coordinates (GeoTIFF tag ``frame``,
+#: GeoJSON member ``frame``): they carry no CRS.
+LOCAL_FRAME = "local metres (laboratory frame, no CRS)"
 #: The single-step maxima beside the filtered ``max_depth`` and ``max_momentum_flux`` (read when
 #: present: a run of an older version has none).
 RAW_GRIDS = ("max_depth_raw", "max_momentum_flux_raw")
@@ -51,6 +56,11 @@ class RunInputs:
     @property
     def crs(self) -> str:
         return self.model["crs"]
+
+    @property
+    def local(self) -> bool:
+        """True for a model in the laboratory frame (``crs = "local"``): plain metres, no CRS."""
+        return str(self.crs).strip().lower() == LOCAL
 
     @property
     def origin(self) -> tuple[float, float, float]:
