@@ -254,3 +254,10 @@ def test_cli_runs_on_the_prepared_folder_and_posts_in_the_local_frame(run_cli, l
     with rasterio.open(out / "post" / "max_depth.tif") as ds:
         assert ds.crs is None and ds.tags()["frame"].startswith("local metres")
     assert "crs" not in json.loads((out / "post" / "buildings.geojson").read_text())
+
+
+def test_cli_refuses_a_bad_thread_count_before_preparing(run_cli, lab):
+    case, out = lab
+    r = run_cli("run", case, "--out", out, "--threads", "0")
+    assert r.returncode == 2 and "--threads: must be at least 1" in r.stderr, r.stderr
+    assert not out.exists()

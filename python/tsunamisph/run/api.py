@@ -90,6 +90,12 @@ def check_resumable(out: Path) -> None:
         )
 
 
+def check_threads(threads: int | None) -> None:
+    """Refuse a worker-thread count below 1."""
+    if threads is not None and threads < 1:
+        raise InputError("must be at least 1", field="--threads")
+
+
 def run(
     case: str | Path | None,
     out: str | Path,
@@ -123,8 +129,7 @@ def run(
         case_path = Path(case)
     if not case_path.is_file():
         raise InputError("the case file does not exist", file=case_path, fix="check the path")
-    if threads is not None and threads < 1:
-        raise InputError("must be at least 1", field="--threads")
+    check_threads(threads)
 
     callback = None
     if progress is not None:

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from tsunamisph.errors import InputError
-from tsunamisph.run.api import check_resumable, load_case, prepare_case, run
+from tsunamisph.run.api import check_resumable, check_threads, load_case, prepare_case, run
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -26,6 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     console = Console(stderr=True)
+    check_threads(args.threads)
     prepared = None
     if args.resume is not None:
         out = args.resume
