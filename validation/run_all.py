@@ -12,7 +12,15 @@ import importlib
 import time
 import traceback
 
-CHECKS = ["still_water", "dam_break_2d", "spheric_test2", "alpha", "violent_2d", "demo_long"]
+CHECKS = [
+    "still_water",
+    "dam_break_2d",
+    "spheric_test2",
+    "alpha",
+    "violent_2d",
+    "demo_long",
+    "solitary_runup",
+]
 
 
 def main(argv: list[str] | None = None) -> int:
