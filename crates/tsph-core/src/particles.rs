@@ -20,7 +20,8 @@ pub enum Kind {
     /// Inflow buffer particle (outside an inlet face): a fluid row of the neighbour sums and of
     /// the PPE, but kinematically prescribed: the step keeps the velocity it was given (the
     /// inflow boundary sets it to u(t) before each step) and moves it with that velocity. It
-    /// becomes `Fluid` when it crosses the inlet face (tsph-run inflow.rs, docs/boundaries.md).
+    /// becomes `Fluid` when it crosses the inlet face (tsph-run inflow/, docs/boundaries.md); a
+    /// fluid particle that leaves through the face of a withdrawing inlet becomes `Inflow`.
     Inflow = 2,
 }
 

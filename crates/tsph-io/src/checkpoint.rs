@@ -27,8 +27,9 @@ pub const MAGIC: &[u8; 8] = b"TSPHCKPT";
 /// (`Particles::p_rate`); 3: the run's checkpoint also holds the kept multigrid
 /// hierarchy; 4: the hazard state holds the building-load patches and the time
 /// windows of the filtered loads and inundation depth; 5: the run state holds the maximum
-/// run-up on a bed. Older files cannot be resumed by this build.
-pub const VERSION: u32 = 5;
+/// run-up on a bed; 6: the open-boundary counters hold the particles withdrawn per inlet.
+/// Older files cannot be resumed by this build.
+pub const VERSION: u32 = 6;
 /// Bytes before the payload: magic, version, length.
 const HEADER: u64 = 8 + 4 + 8;
 /// Bytes after the payload: the CRC.

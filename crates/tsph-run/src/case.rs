@@ -63,7 +63,7 @@ pub struct Case {
     #[serde(default)]
     pub evacuation_site: Vec<EvacuationSite>,
     /// Inflow boundaries: water injected through an open tank face with a prescribed level and
-    /// velocity (docs/boundaries.md).
+    /// velocity, the velocity given or derived from the level (docs/boundaries.md).
     #[serde(default)]
     pub inlet: Vec<Inlet>,
     /// Outflow boundaries: open tank faces where water leaves; counted per outlet in summary.json.
@@ -73,7 +73,8 @@ pub struct Case {
     /// (docs/boundaries.md, "Wave tanks").
     #[serde(default)]
     pub bed: Option<Bed>,
-    /// Still water filling the tank up to a level, over the bed or the tank bottom.
+    /// Still water filling the tank up to a level, over the bed or the tank bottom; with a
+    /// `[model]` only the still-water level (the datum of gauges and long-wave inlets).
     #[serde(default)]
     pub still_water: Option<StillWater>,
     /// A solitary wave on the still water at t = 0.
@@ -82,9 +83,11 @@ pub struct Case {
 }
 
 /// An inflow boundary on an open side face of the tank (docs/boundaries.md). A buffer of wall-
-/// thickness particle layers outside the face moves into the domain with the prescribed normal
-/// velocity u(t); the lattice rows of the buffer whose centre lies below eta(t) are filled.
-/// Give either `hydrograph` or both `eta` and `u`.
+/// thickness particle layers outside the face moves with the prescribed normal velocity u(t)
+/// (into the domain; out of it only for a long-wave inlet below the still level); the lattice
+/// rows of the buffer whose centre lies below eta(t) are filled.
+/// Give either `hydrograph` or `eta`, and u as a hydrograph column, as `u`, or derived from
+/// eta by `velocity = "long_wave"`.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Inlet {
@@ -100,17 +103,53 @@ pub struct Inlet {
     /// Upper corner of the inlet's part of the face (m), as `min`. Default: the tank's upper corner.
     #[serde(default)]
     pub max: Option<Vec<f64>>,
-    /// Time-series CSV with columns `time` (s), `eta` (m, water-surface elevation z) and `u`
-    /// (m/s, velocity normal to the face, into the domain), linearly interpolated; a relative path
-    /// is relative to the case file's folder (stored absolute once loaded).
+    /// Time-series file with `time` (s), `eta` (m, water-surface elevation z) and `u` (m/s,
+    /// velocity normal to the face, into the domain; not with `velocity = "long_wave"`), laid
+    /// out as `format` says, linearly interpolated; a relative path is relative to the case
+    /// file's folder (stored absolute once loaded).
     #[serde(default)]
     pub hydrograph: Option<String>,
+    /// Layout of the hydrograph file (default "csv").
+    #[serde(default)]
+    pub format: Option<HydrographFormat>,
     /// Constant water-surface elevation z (m), instead of a hydrograph.
     #[serde(default)]
     pub eta: Option<f64>,
-    /// Constant velocity normal to the face, into the domain (m/s), instead of a hydrograph.
+    /// Constant velocity normal to the face, into the domain (m/s), instead of a hydrograph
+    /// (not with `velocity = "long_wave"`).
     #[serde(default)]
     pub u: Option<f64>,
+    /// How u is obtained: absent, it is given (the hydrograph's `u` column or the constant `u`);
+    /// "long_wave" derives it from eta (docs/boundaries.md, "Incident wave from eta alone").
+    #[serde(default)]
+    pub velocity: Option<InletVelocity>,
+}
+
+/// A rule deriving an inlet's normal velocity from its water level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum InletVelocity {
+    /// The linear long-wave relation u(t) = (eta(t) - level) sqrt(g / h) (a progressive long
+    /// wave carries the discharge h u = c (eta - level), c = sqrt(g h): Dean & Dalrymple 1991,
+    /// shallow-water limit of linear theory), level = `[still_water] level`, h = level - the
+    /// inlet's floor; negative below the still level, where the inlet withdraws water. Needs
+    /// `[still_water]`. After the hydrograph's last time its last eta, and so its last u, hold.
+    LongWave,
+}
+
+/// The layout of an inlet's hydrograph file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HydrographFormat {
+    /// Comma-separated, a header naming the columns `time`, `eta` and `u` (no `u` with
+    /// `velocity = "long_wave"`); other columns ignored, `#` lines and blank lines skipped.
+    #[default]
+    Csv,
+    /// Two whitespace-separated columns, time (s) and eta (m), one row per line; blank lines,
+    /// `#` lines and the lines before the first row that do not start with a number (a header
+    /// such as `time(s)  water surface(m)`) are skipped: the incident-wave files of the NTHMP
+    /// benchmarks. Has no u: only with `velocity = "long_wave"`.
+    TimeEta,
 }
 
 /// An outflow boundary: fluid particles that cross this open tank face are removed and counted
@@ -475,16 +514,18 @@ pub enum Probe {
     /// columns `<name>_u`, `<name>_v`, `<name>_w`.
     Velocity(VelocityProbe),
     /// Surface elevation eta (m) relative to the still-water level at a horizontal position,
-    /// read on the vertical line from the bottom (`[bed]` or tank bottom) to the tank top; over a
-    /// dry bottom it reads the bottom's elevation above still water, z_b - level (docs/formats.md):
-    /// probes.csv column `<name>`. Needs `[still_water]`.
+    /// read on the vertical line from the bottom (`[bed]`, tank bottom, or a model's ground) to
+    /// the top of the domain; over a dry bottom it reads the bottom's elevation above still
+    /// water, z_b - level (docs/formats.md): probes.csv column `<name>`. Needs `[still_water]`.
     SurfaceElevation(SurfaceElevationProbe),
 }
 
-/// A surface-elevation gauge: the level of a vertical line from the bottom (the `[bed]`, else
-/// the tank bottom) up to the tank top, minus the still-water level. Over a dry bottom it reads
-/// the bottom's elevation above still water, z_b - level (eta = z_b + depth - level, depth 0;
-/// docs/formats.md).
+/// A surface-elevation gauge: the level of a vertical line from the bottom up to the tank top,
+/// minus the still-water level. The bottom is the `[bed]`, else the tank bottom; on a `[model]`
+/// it is the model's ground (`model/ground.npy` on its land grid) in the cell holding the gauge,
+/// and the line ends at the tank top, else at the top of the model's domain box. Over a dry
+/// bottom it reads the bottom's elevation above still water, z_b - level (eta = z_b + depth -
+/// level, depth 0; docs/formats.md).
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SurfaceElevationProbe {

@@ -79,6 +79,19 @@ pub struct LandGrid {
     pub ny: usize,
 }
 
+impl LandGrid {
+    /// Row-major index (row j from the south) of the cell holding (x, y); None off the grid.
+    pub fn cell_of(&self, x: f64, y: f64) -> Option<usize> {
+        let s = self.cell_size;
+        let i = ((x - self.origin[0]) / s).floor();
+        let j = ((y - self.origin[1]) / s).floor();
+        if i < 0.0 || j < 0.0 || i >= self.nx as f64 || j >= self.ny as f64 {
+            return None;
+        }
+        Some(j as usize * self.nx + i as usize)
+    }
+}
+
 /// Maxima on the land grid, row-major (ny, nx), row j from the south.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HazardGrid {
@@ -177,13 +190,7 @@ impl HazardGrid {
 
     /// The ground elevation of the cell holding (x, y) (m); NaN outside the grid or the data.
     pub fn ground_at(&self, x: f64, y: f64) -> f64 {
-        let s = self.grid.cell_size;
-        let i = ((x - self.grid.origin[0]) / s).floor();
-        let j = ((y - self.grid.origin[1]) / s).floor();
-        if i < 0.0 || j < 0.0 || i >= self.grid.nx as f64 || j >= self.grid.ny as f64 {
-            return f64::NAN;
-        }
-        self.ground[j as usize * self.grid.nx + i as usize]
+        self.grid.cell_of(x, y).map_or(f64::NAN, |c| self.ground[c])
     }
 
     /// Cell index range [a, b) along one axis whose centres c satisfy x - dx/2 <= c < x + dx/2.

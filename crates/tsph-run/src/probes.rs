@@ -2,7 +2,7 @@
 
 use crate::build::{vec3, Model};
 use crate::case::{Case, Probe};
-use crate::wave_tank::Bottom;
+use crate::wave_tank::gauge::GaugeFrame;
 use tsph_core::particles::Particles;
 use tsph_core::probes;
 use tsph_core::step::Solver;
@@ -11,7 +11,8 @@ use tsph_core::Vec3;
 enum Resolved {
     Pressure(Vec3),
     Level(probes::LevelLine),
-    /// A level line from the bottom to the tank top, read relative to the still-water level.
+    /// A level line from the bottom to the top of the domain (crate::wave_tank::gauge), read
+    /// relative to the still-water level.
     SurfaceElevation(probes::LevelLine, f64),
     Force(i32),
     Velocity(Vec3),
@@ -27,6 +28,20 @@ impl ProbeSet {
     pub fn new(case: &Case, model: &Model) -> ProbeSet {
         let mut probes = Vec::new();
         let mut columns = Vec::new();
+        let gauges = case
+            .probe
+            .iter()
+            .any(|p| matches!(p, Probe::SurfaceElevation(_)));
+        let frame = gauges.then(|| {
+            let dir = case
+                .model
+                .as_ref()
+                .and_then(|m| m.path.as_deref())
+                .map(|p| crate::model::resolve_dir(p, &case.name).join("model"));
+            GaugeFrame::of(case, dir.as_deref(), model.domain.1.z)
+                .unwrap_or_else(|e| panic!("the case's gauges: {e}"))
+                .expect("validated: still water")
+        });
         for p in &case.probe {
             match p {
                 Probe::Pressure(pp) => {
@@ -43,18 +58,16 @@ impl ProbeSet {
                     columns.push(lp.name.clone());
                 }
                 Probe::SurfaceElevation(sp) => {
-                    let bottom = Bottom::of(case).expect("validated: a tank");
-                    let tank = case.tank.as_ref().expect("validated: a tank");
+                    let frame = frame.as_ref().expect("a gauge");
                     let x = sp.position[0];
                     let y = sp.position.get(1).copied().unwrap_or(0.0);
                     let line = probes::LevelLine {
-                        bottom: Vec3::new(x, y, bottom.height(x)),
-                        top: *tank.max.last().expect("a vector"),
+                        bottom: Vec3::new(x, y, frame.bottom(x, y)),
+                        top: frame.top,
                         dz: 0.25 * case.spacing,
                         reading: sp.reading,
                     };
-                    let level = case.still_water.as_ref().expect("validated").level;
-                    probes.push(Resolved::SurfaceElevation(line, level));
+                    probes.push(Resolved::SurfaceElevation(line, frame.level));
                     columns.push(sp.name.clone());
                 }
                 Probe::Velocity(vp) => {

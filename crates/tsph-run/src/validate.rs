@@ -58,7 +58,7 @@ fn fits_in_memory(
     let layers = (2.0 * c.numerics.h_over_dx).ceil();
     let mut fluid: f64 = c.fluid.iter().map(|f| cells(&f.min, &f.max, 0.0)).sum();
     let mut walls = cells(&t.min, &t.max, layers) - cells(&t.min, &t.max, 0.0);
-    if let Some(sw) = &c.still_water {
+    if let Some(sw) = c.still_water.as_ref().filter(|_| c.model.is_none()) {
         // The still water as a block from the tank bottom to the level, plus a solitary wave's
         // height (an upper bound).
         let surface = crate::wave_tank::highest_surface(c).unwrap_or(sw.level);
@@ -438,7 +438,7 @@ pub fn check_case(c: &Case, file: &str) -> Result<(), CaseError> {
 }
 
 /// The semantic checks that need no model: dimension, the numbers of `[physics]`,
-/// `[numerics]`, the tank, a tank or a model.
+/// `[numerics]`, the tank, a tank or a model, the inlets and outlets (crate::inflow::check).
 pub fn check_settings(c: &Case, file: &str) -> Result<(), CaseError> {
     let d = c.dimension;
     if d != 2 && d != 3 {
@@ -518,7 +518,8 @@ pub fn check_settings(c: &Case, file: &str) -> Result<(), CaseError> {
             Some("add a [tank] with min, max and walls, or a [model] with path"),
         ));
     }
-    Ok(())
+    // The inlets and their hydrographs need no model: checked before a model is prepared.
+    crate::inflow::check(c, file)
 }
 
 /// The semantic checks of the rest of the case (after [`check_settings`]), on the model read.
@@ -580,7 +581,8 @@ fn check_against_model(c: &Case, file: &str) -> Result<(), CaseError> {
     }
     let body_names = crate::build::body_names(c, model.as_ref());
     crate::wave_tank::check::check(c, file)?;
-    let no_water = c.fluid.is_empty() && c.still_water.is_none();
+    // With a model, [still_water] only gives the level: it is water only in a tank case.
+    let no_water = c.fluid.is_empty() && (c.still_water.is_none() || model.is_some());
     if no_water && !has_model_water && c.inlet.is_empty() {
         return Err(CaseError::new(
             file,
@@ -658,6 +660,17 @@ fn check_against_model(c: &Case, file: &str) -> Result<(), CaseError> {
             }
         }
     }
+    let gauges = c
+        .probe
+        .iter()
+        .any(|p| matches!(p, Probe::SurfaceElevation(_)));
+    let frame = match gauges {
+        true => {
+            let dir = model.as_ref().map(|m| m.dir.join("model"));
+            crate::wave_tank::gauge::GaugeFrame::of(c, dir.as_deref(), rhi[d - 1])?
+        }
+        false => None,
+    };
     let mut names: Vec<&str> = Vec::new();
     for (k, p) in c.probe.iter().enumerate() {
         let field = format!("probe[{k}] ({})", p.name());
@@ -727,6 +740,8 @@ fn check_against_model(c: &Case, file: &str) -> Result<(), CaseError> {
                     file,
                     &field,
                     sp,
+                    frame.as_ref(),
+                    (&rlo, &rhi),
                     MAX_LEVEL_SAMPLES,
                 )?;
             }
@@ -743,7 +758,6 @@ fn check_against_model(c: &Case, file: &str) -> Result<(), CaseError> {
         }
     }
     crate::sites::check_sites(c, file, model.as_ref())?;
-    crate::inflow::check(c, file)?;
     crate::wave_tank::check::check_inlets(c, file)?;
     crate::loads::check(c, file)?;
     Ok(())

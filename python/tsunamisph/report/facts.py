@@ -107,6 +107,7 @@ def run_facts(run: RunFolder) -> list[Fact]:
             Fact(
                 "mass balance (particles)",
                 f"{count(mb.get('initial', 0))} initial + {count(mb.get('injected', 0))} injected"
+                f" - {count(mb.get('withdrawn', 0))} withdrawn through inlets"
                 f" - {count(mb.get('removed_outlets', 0))} through outlets"
                 f" - {count(mb.get('removed_lost', 0))} lost = {count(mb.get('present', 0))} "
                 f"present (error {mb.get('balance_error', 0)})",

@@ -2,6 +2,7 @@
 //! the key and the fix (as crate::validate).
 
 use super::bed::Profile;
+use super::gauge::GaugeFrame;
 use super::{solitary_wave, Bottom};
 use crate::build::vec3;
 use crate::case::{Case, Face, SurfaceElevationProbe};
@@ -22,11 +23,11 @@ const TAIL: f64 = 0.01;
 /// The largest solitary wave, H / d (McCowan 1894).
 const MAX_H_OVER_D: f64 = 0.78;
 
-/// `[bed]`, `[still_water]` and `[solitary_wave]` of a case whose `[tank]` is checked.
+/// `[bed]`, `[still_water]` and `[solitary_wave]` of a case whose `[tank]` is checked. With a
+/// `[model]`, `[still_water]` only gives the level (nothing is filled).
 pub fn check(c: &Case, file: &str) -> Result<(), CaseError> {
     let needs_tank = [
         ("bed", c.bed.is_some()),
-        ("still_water", c.still_water.is_some()),
         ("solitary_wave", c.solitary_wave.is_some()),
     ];
     for (key, present) in needs_tank {
@@ -43,8 +44,18 @@ pub fn check(c: &Case, file: &str) -> Result<(), CaseError> {
     if let Some(b) = &c.bed {
         check_bed(c, &b.points, file)?;
     }
-    if let Some(sw) = &c.still_water {
-        check_still_water(c, sw.level, file)?;
+    match &c.still_water {
+        Some(sw) if c.model.is_some() && !sw.level.is_finite() => {
+            return Err(err(
+                file,
+                "still_water.level",
+                format!("is {}: it must be a finite elevation z (m)", sw.level),
+                "give the still-water level of the model's water (m, model coordinates)",
+            ));
+        }
+        Some(_) if c.model.is_some() => {}
+        Some(sw) => check_still_water(c, sw.level, file)?,
+        None => {}
     }
     if c.solitary_wave.is_some() {
         check_solitary(c, file)?;
@@ -283,20 +294,23 @@ pub fn check_inlets(c: &Case, file: &str) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// A `surface_elevation` probe (`field` names it): a horizontal position inside the tank, in a
-/// case with still water.
+/// A `surface_elevation` probe (`field` names it): a horizontal position inside `region` (the
+/// tank, else the model's domain box: its lower and upper corner, m) over a known bottom, in a
+/// case with still water (`frame`, [`super::gauge::GaugeFrame::of`]).
 pub fn check_surface_probe(
     c: &Case,
     file: &str,
     field: &str,
     p: &SurfaceElevationProbe,
+    frame: Option<&GaugeFrame>,
+    region: (&[f64], &[f64]),
     max_samples: f64,
 ) -> Result<(), CaseError> {
-    let (Some(t), Some(_)) = (c.tank.as_ref(), c.still_water.as_ref()) else {
+    let Some(frame) = frame else {
         return Err(err(
             file,
             field,
-            "reads eta relative to still water: the case needs a [tank] and [still_water]",
+            "reads eta relative to still water: the case needs [still_water]",
             "add [still_water] level = <z of the still water, m>",
         ));
     };
@@ -313,33 +327,59 @@ pub fn check_surface_probe(
             &format!("write it as {form} (finite, m)"),
         ));
     }
+    let (lo, hi) = region;
+    let what = if c.tank.is_some() {
+        "the tank"
+    } else {
+        "the model's domain"
+    };
     let horizontal = [0, 1].iter().take(d - 1);
     for (k, &a) in horizontal.enumerate() {
-        if p.position[k] < t.min[a] || p.position[k] > t.max[a] {
+        if p.position[k] < lo[a] || p.position[k] > hi[a] {
             return Err(err(
                 file,
                 format!("{field}.position"),
-                format!("{:?} is outside the tank", p.position),
+                format!("{:?} is outside {what}", p.position),
                 &format!(
-                    "place it within {:?}..{:?} (the tank without its z)",
-                    &t.min[..d - 1],
-                    &t.max[..d - 1]
+                    "place it within {:?}..{:?} ({what} without its z)",
+                    &lo[..d - 1],
+                    &hi[..d - 1]
                 ),
             ));
         }
     }
-    let bottom = Bottom::of(c).expect("a tank").height(p.position[0]);
-    let top = *t.max.last().expect("a vector");
+    let (x, y) = (p.position[0], p.position.get(1).copied().unwrap_or(0.0));
+    let bottom = frame.bottom(x, y);
+    if bottom.is_nan() {
+        return Err(err(
+            file,
+            format!("{field}.position"),
+            format!(
+                "{:?} has no ground: the model's land grid (model/ground.npy) holds no data there",
+                p.position
+            ),
+            "place the gauge over the model's terrain",
+        ));
+    }
+    let top = frame.top;
     let samples = (top - bottom) / (0.25 * c.spacing);
     if samples > max_samples {
         return Err(err(
             file,
             field,
             format!(
-                "its line from the bottom (z = {bottom}) to the tank top (z = {top}) would take \
+                "its line from the bottom (z = {bottom}) to the top (z = {top}) would take \
                  {samples:.3e} samples of dx/4 per step (at most {max_samples:.0e})"
             ),
             "use a level probe with a shorter line, or a coarser spacing",
+        ));
+    }
+    if samples <= 0.0 {
+        return Err(err(
+            file,
+            format!("{field}.position"),
+            format!("the bottom there (z = {bottom}) is not below the top of the line (z = {top})"),
+            "place the gauge where the ground lies below the tank top",
         ));
     }
     Ok(())

@@ -18,8 +18,10 @@ pub struct Bed {
 }
 
 /// Still water at t = 0: every lattice site of the tank at or below `level` and above the bed
-/// (`[bed]`, else the tank bottom) is water, at rest, with hydrostatic pressure. `level` is also the datum of `surface_elevation` probes and of the run-up in
-/// summary.json.
+/// (`[bed]`, else the tank bottom) is water, at rest, with hydrostatic pressure. `level` is also
+/// the datum of `surface_elevation` probes, of long-wave inlets and of the run-up in
+/// summary.json. With a `[model]` nothing is filled (the model brings its water): the section
+/// only gives that datum.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StillWater {

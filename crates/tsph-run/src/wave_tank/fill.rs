@@ -20,8 +20,12 @@ pub struct WaterSite {
 }
 
 /// The box whose lattice sites are the candidates (m): the tank in x and y, from its bottom
-/// up to the highest surface (level + H).
+/// up to the highest surface (level + H). None without still water, and with a `[model]` (its
+/// `[still_water]` only gives the level).
 pub fn candidate_box(case: &Case) -> Option<(Vec3, Vec3)> {
+    if case.model.is_some() {
+        return None;
+    }
     let t = case.tank.as_ref()?;
     let top = highest_surface(case)?;
     let (mut lo, mut hi) = (vec3(&t.min), vec3(&t.max));

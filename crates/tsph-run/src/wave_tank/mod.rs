@@ -1,12 +1,14 @@
 //! Wave-tank tools (docs/boundaries.md, "Wave tanks"): a bed from a profile (`[bed]`), still
 //! water over it (`[still_water]`), a solitary wave in the initial condition
-//! (`[solitary_wave]`), surface-elevation gauges relative to still water and the maximum
-//! run-up on the bed (summary.json).
+//! (`[solitary_wave]`), surface-elevation gauges relative to still water (also on a prepared
+//! model, where `[still_water]` only gives the level) and the maximum run-up on the bed
+//! (summary.json).
 
 pub mod bed;
 pub mod check;
 pub mod config;
 pub mod fill;
+pub mod gauge;
 pub mod runup;
 pub mod solitary;
 
