@@ -4,7 +4,8 @@ Runs cases/dam_break_2d.toml at dx = L/20 (L = 0.146 m) for 0.2 s (T = t sqrt(2g
 tank lengthened to 6L (as validation/dam_break_2d.py does) and compares the front Z/L at the
 Koshizuka & Oka (1996) point T = 1.935, Z/L = 2.241 (../shared/data/dambreak/ko_data_pysph.txt).
 Tolerance: |Z_sim - Z_exp| / Z_exp <= 25 %. The known bias is that the front runs ahead
-(docs/validation/dam-break-2d.md: +9.5 to +13.5 % at this spacing). Runs in about 10-20 s on 2 cores.
+(docs/validation/dam-break-2d.md: +9.5 to +13.5 % at this spacing). Runs in about 10-20 s on 2
+cores.
 """
 
 from __future__ import annotations
