@@ -8,7 +8,7 @@
 //! limit of linear wave theory, Dean & Dalrymple 1991, Water Wave Mechanics for Engineers and
 //! Scientists), so
 //!
-//!     u(t) = (eta(t) - level) sqrt(g / h),   h = level - floor,
+//!   u(t) = (eta(t) - level) sqrt(g / h),   h = level - floor,
 //!
 //! level the still-water level (`[still_water] level`), floor the inlet's floor (its `min` z,
 //! else the tank bottom). u is linear in eta, so deriving it per row and interpolating u
