@@ -7,7 +7,6 @@
 pub mod boundary;
 pub mod diagnostics;
 pub mod dim;
-pub mod free_surface;
 pub mod kernel;
 pub mod linalg;
 pub mod multigrid;

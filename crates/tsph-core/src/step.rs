@@ -2,8 +2,7 @@
 //! ../shared/docs/method.md):
 //!
 //! 1. sort particles by cell (Morton order), rebuild cells and fluid neighbour lists;
-//! 2. summation density rho^n, free-surface flags from rho^n / rho0 and, beside walls, from the
-//!    fluid's renormalisation tensor (a sheet one particle thick, free_surface.rs);
+//! 2. summation density rho^n, free-surface flags from rho^n / rho0;
 //! 3. virtual markers of the active walls; wall velocities mirrored from u^n;
 //! 4. predictor  u*_i = u^n_i + dt (nu <lap u^n>_i + g);
 //! 5. wall velocities mirrored from u* - dt g (normal part only: the slip mirror), plus dt g;
@@ -264,21 +263,6 @@ fn set_density_and_surface(
             }
             *s = k == Kind::Fluid && *r < thr;
         });
-    // Next to a wall the density test counts the wall particles as water: a sheet one particle
-    // thick sliding along a wall passes it with fluid on one plane only. The fluid's own
-    // renormalisation tensor tells it (free_surface.rs).
-    let sheet: Vec<usize> = (0..parts.len())
-        .into_par_iter()
-        .with_min_len(1024)
-        .filter(|&i| {
-            parts.kind[i] == Kind::Fluid
-                && !parts.surface[i]
-                && crate::free_surface::is_sheet_beside_wall(parts, nb.fluid.of(i), i, params)
-        })
-        .collect();
-    for i in sheet {
-        parts.surface[i] = true;
-    }
     // Inflow buffer: surface = no moving particle directly above in the same lattice column
     // (horizontal offset < dx/2, 0 < dz < 1.5 dx). Buffer particles move horizontally on the
     // lattice rows, so this finds the top particle of each column.
