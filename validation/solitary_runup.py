@@ -90,7 +90,6 @@ def edits(h_over_d: float) -> dict:
         "tank": {"min": [-LAND * X0, tank["min"][1]], "max": [x_end, (LAND + 1) * D]},
         "bed": {"points": [[-LAND * X0, LAND * D], [X0, -D], [x_end, -D]]},
         "solitary_wave": {"height": round(h_over_d * D, 6), "x0": round(w["x0"], 6)},
-        "": {"end_time": round(TAU_END * math.sqrt(D / G), 4)},
     }
 
 
@@ -101,9 +100,8 @@ def run_dir(h_over_d: float, n: int):
 def run_one(h_over_d: float, n: int) -> dict:
     dx = round(h_over_d * D / n, 6)
     out = run_dir(h_over_d, n)
-    e = edits(h_over_d)
-    end = e.pop("")["end_time"]
-    summary = run_case(CASE, out, spacing=dx, t_end=end, edits=e)
+    end = round(TAU_END * math.sqrt(D / G), 4)
+    summary = run_case(CASE, out, spacing=dx, t_end=end, edits=edits(h_over_d))
     st = read_csv(out / "steps.csv")
     r = summary.get("max_runup", math.nan)
     m = {
@@ -167,15 +165,20 @@ def plots(metrics: dict) -> None:
         return
     fig, axes = plt.subplots(len(PROFILE_TAUS), 1, figsize=(9, 2.2 * len(PROFILE_TAUS)))
     tu = math.sqrt(D / G)
+    # Each run's snapshots are read once, for all the profile times.
+    data = {
+        r["per_height"]: [
+            read_snapshot(s) for s in snapshots(run_dir(PROFILE_HEIGHT, r["per_height"]))
+        ]
+        for r in prof
+    }
     for ax, tau in zip(axes, PROFILE_TAUS, strict=True):
         xb = np.array([-LAND * X0, X0, max(r["x0"] for r in prof) + 1.0])
         ax.plot(xb / D, np.array([LAND * D, -D, -D]) / D, "k-", lw=0.8, label="bed")
         for r in sorted(prof, key=lambda r: r["per_height"]):
-            snaps = snapshots(run_dir(PROFILE_HEIGHT, r["per_height"]))
-            if not snaps:
+            if not data[r["per_height"]]:
                 continue
-            data = [read_snapshot(s) for s in snaps]
-            s = min(data, key=lambda d: abs(d["time"] - tau * tu))
+            s = min(data[r["per_height"]], key=lambda d: abs(d["time"] - tau * tu))
             x, z = surface_profile(s, r["dx"])
             ax.plot(
                 x / D,
