@@ -30,12 +30,14 @@
 //! "Fluid" above means every moving particle ([`Kind::moves`]): water and inflow buffer
 //! particles (an inlet's buffer stands on walls too).
 //!
-//! Walls are fixed here (u_w = a_w = 0). At corners of step-shaped walls the nearest surface
+//! Walls are fixed here (u_w = a_w = 0) unless their body moves (moving_walls.rs: u_w enters
+//! the mirrored velocity, a_w is carried by it). At corners of step-shaped walls the nearest surface
 //! point is an edge or a vertex, and the mirror through it puts the marker on the diagonal into
 //! the fluid ("mirror about the nearest surface point" rule). In the PPE the wall pressures are
 //! unknowns coupled to the fluid through the weights w_dj (see `ppe.rs`).
 
 use crate::kernel::Kernel;
+use crate::moving_walls::WallMotion;
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::params::WallVelocity;
 use crate::particles::{Kind, Particles};
@@ -204,29 +206,42 @@ impl Markers {
     /// Wall velocities from the fluid velocities `u` (fluid rows of `u` are left as they are).
     /// `shared` is a part of the fluid velocity that the walls take over instead of reflecting
     /// (step.rs: dt g in u*, held by the wall pressure condition): with u_v the marker value,
-    /// u_d = mirror(u_v - shared) + shared (a dry marker: u_d = shared).
+    /// u_d = mirror(u_v - shared) + shared (a dry marker: u_d = shared). A wall of a moving body
+    /// (`motion`, velocity u_w over the step, moving_walls.rs) mirrors the velocity relative to
+    /// it: u_d = mirror(u_v - shared - u_w) + u_w + shared, i.e. no-slip 2 u_w - u_v and slip
+    /// u_v - 2 ((u_v - u_w) . n) n for the part not shared (a dry marker: u_w + shared).
     pub fn mirror_velocity(
         &self,
         parts: &Particles,
         mode: WallVelocity,
         u: &mut [Vec3],
         shared: Vec3,
+        motion: &WallMotion,
     ) {
+        let mirror = |v: Vec3, n: Vec3| match mode {
+            WallVelocity::NoSlip => -v,
+            WallVelocity::Slip => v - 2.0 * v.dot(n) * n,
+        };
         let wall: Vec<(usize, Vec3)> = (0..parts.len())
             .into_par_iter()
             .filter(|&d| parts.kind[d] == Kind::Wall)
             .map(|d| {
-                let uv = if self.is_wet(d) {
+                let wet = self.is_wet(d);
+                let n = parts.normal[d];
+                if let Some(uw) = motion.velocity(parts.body[d]) {
+                    let rel = if wet {
+                        self.marker_velocity(d, u) - shared - uw
+                    } else {
+                        Vec3::ZERO
+                    };
+                    return (d, mirror(rel, n) + uw + shared);
+                }
+                let uv = if wet {
                     self.marker_velocity(d, u) - shared
                 } else {
                     Vec3::ZERO
                 };
-                let n = parts.normal[d];
-                let ud = match mode {
-                    WallVelocity::NoSlip => -uv,
-                    WallVelocity::Slip => uv - 2.0 * uv.dot(n) * n,
-                };
-                (d, ud + shared)
+                (d, mirror(uv, n) + shared)
             })
             .collect();
         for (d, ud) in wall {

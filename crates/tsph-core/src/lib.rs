@@ -9,6 +9,7 @@ pub mod diagnostics;
 pub mod dim;
 pub mod kernel;
 pub mod linalg;
+pub mod moving_walls;
 pub mod multigrid;
 pub mod neighbours;
 pub mod normals;

@@ -16,7 +16,13 @@
 //! when the nearest wall particle carries the step top's normal (where water crept behind
 //! risers in the stair-step test). A particle already closer than the gap may not move further
 //! in; it is not pushed out. Tangential motion is untouched.
+//!
+//! Walls of a moving body (moving_walls.rs, velocity u_w over the step) take u_n relative to
+//! them, u_n = (u_i - u_w) . n: the wall comes (u_w . n) dt closer in the step. The put-back
+//! after the move runs once the walls have moved too, and takes only the velocity into the wall
+//! relative to it.
 
+use crate::moving_walls::WallMotion;
 use crate::neighbours::NeighbourList;
 use crate::particles::{Kind, Particles};
 use crate::Vec3;
@@ -30,18 +36,20 @@ pub const MIN_GAP: f64 = 0.25;
 /// Wall particles closer than this many spacings contribute their plane as well as the nearest.
 pub const PLANE_REACH: f64 = 1.5;
 
-/// Apply the safeguard to the fluid velocities `vel` for a step of length dt.
+/// Apply the safeguard to the fluid velocities `vel` for a step of length dt in which the walls
+/// move as `motion` says.
 pub fn limit_wall_approach(
     parts: &Particles,
     nl: &NeighbourList,
     vel: &mut [Vec3],
     dt: f64,
     dx: f64,
+    motion: &WallMotion,
 ) {
     vel.par_iter_mut()
         .enumerate()
         .with_min_len(256)
-        .for_each(|(i, u)| limit_one(parts, nl, i, u, dt, dx));
+        .for_each(|(i, u)| limit_one(parts, nl, i, u, dt, dx, motion));
 }
 
 /// [`limit_wall_approach`] visiting only the particles of `rows` (increasing, disjoint ranges,
@@ -54,13 +62,14 @@ pub fn limit_wall_approach_in(
     dt: f64,
     dx: f64,
     rows: &[Range<usize>],
+    motion: &WallMotion,
 ) {
     disjoint_pieces(vel, rows)
         .into_par_iter()
         .with_min_len(16)
         .for_each(|(start, piece)| {
             for (k, u) in piece.iter_mut().enumerate() {
-                limit_one(parts, nl, start + k, u, dt, dx);
+                limit_one(parts, nl, start + k, u, dt, dx, motion);
             }
         });
 }
@@ -81,7 +90,15 @@ fn disjoint_pieces<'a, T>(mut v: &'a mut [T], rows: &[Range<usize>]) -> Vec<(usi
 
 /// The velocity safeguard of particle i (module comment).
 #[inline]
-fn limit_one(parts: &Particles, nl: &NeighbourList, i: usize, u: &mut Vec3, dt: f64, dx: f64) {
+fn limit_one(
+    parts: &Particles,
+    nl: &NeighbourList,
+    i: usize,
+    u: &mut Vec3,
+    dt: f64,
+    dx: f64,
+    motion: &WallMotion,
+) {
     let gap = MIN_GAP * dx;
     let reach2 = (PLANE_REACH * dx).powi(2);
     if parts.kind[i] != Kind::Fluid {
@@ -111,7 +128,10 @@ fn limit_one(parts: &Particles, nl: &NeighbourList, i: usize, u: &mut Vec3, dt: 
         if d != nearest && !(s >= 0.0 && near) {
             continue;
         }
-        let un = u.dot(n);
+        let un = match motion.velocity(parts.body[d]) {
+            Some(uw) => (*u - uw).dot(n),
+            None => u.dot(n),
+        };
         let allowed = ((gap - s) / dt).min(0.0);
         if un < allowed {
             *u += (allowed - un) * n;
@@ -126,11 +146,18 @@ fn limit_one(parts: &Particles, nl: &NeighbourList, i: usize, u: &mut Vec3, dt: 
 /// MIN_GAP dx off it, and loses its velocity into the wall. The wall cells tile the solid's outer
 /// layers, so this catches the particles that slip past a convex edge, where no single plane
 /// of the velocity safeguard covers both faces. `nl` are the neighbour lists of the positions
-/// before the move (walls do not move; a step moves a particle by well under the support).
-/// Returns how many particles were put back.
-pub fn eject_from_walls(parts: &mut Particles, nl: &NeighbourList, dx: f64, two_d: bool) -> usize {
+/// before the move (a step moves a particle, and a moving wall, by well under the support);
+/// the walls are where the step has moved them, and `motion` gives the velocity of the moving
+/// ones. Returns how many particles were put back.
+pub fn eject_from_walls(
+    parts: &mut Particles,
+    nl: &NeighbourList,
+    dx: f64,
+    two_d: bool,
+    motion: &WallMotion,
+) -> usize {
     let all = 0..parts.len();
-    eject_from_walls_in(parts, nl, dx, two_d, std::slice::from_ref(&all))
+    eject_from_walls_in(parts, nl, dx, two_d, std::slice::from_ref(&all), motion)
 }
 
 /// [`eject_from_walls`] visiting only the particles of `rows` (as [`limit_wall_approach_in`]).
@@ -140,6 +167,7 @@ pub fn eject_from_walls_in(
     dx: f64,
     two_d: bool,
     rows: &[Range<usize>],
+    motion: &WallMotion,
 ) -> usize {
     let gap = MIN_GAP * dx;
     let half = 0.5 * dx;
@@ -178,7 +206,10 @@ pub fn eject_from_walls_in(
                     return None;
                 }
                 let u = parts.vel[i];
-                let un = u.dot(n);
+                let un = match motion.velocity(parts.body[d]) {
+                    Some(uw) => (u - uw).dot(n),
+                    None => u.dot(n),
+                };
                 let u = if un < 0.0 { u - un * n } else { u };
                 Some((i, xi + (gap - s) * n, u))
             })
@@ -229,7 +260,7 @@ mod tests {
         let nl = NeighbourList::build(&grid, &p.pos, 0.26, |i| p.kind[i] == Kind::Fluid);
         let mut vel = p.vel.clone();
         let dt = 0.01;
-        limit_wall_approach(&p, &nl, &mut vel, dt, dx);
+        limit_wall_approach(&p, &nl, &mut vel, dt, dx, &WallMotion::default());
         let a = p.len() - 2;
         // 0.3 dx above the floor, gap 0.25 dx: may approach by 0.05 dx in this step.
         assert!((vel[a].z - (-0.05 * dx / dt)).abs() < 1e-12, "{}", vel[a].z);
@@ -257,14 +288,15 @@ mod tests {
             rows.iter().map(|r| r.len()).sum::<usize>() < p.len(),
             "some rows are skipped"
         );
+        let none = WallMotion::default();
         let (mut a, mut b) = (p.vel.clone(), p.vel.clone());
-        limit_wall_approach(&p, &nl, &mut a, 0.01, dx);
-        limit_wall_approach_in(&p, &nl, &mut b, 0.01, dx, &rows);
+        limit_wall_approach(&p, &nl, &mut a, 0.01, dx, &none);
+        limit_wall_approach_in(&p, &nl, &mut b, 0.01, dx, &rows, &none);
         assert_eq!(a, b);
         assert_ne!(a, p.vel, "some velocity is limited");
         let mut q = p.clone();
-        let n_all = eject_from_walls(&mut p, &nl, dx, true);
-        let n_in = eject_from_walls_in(&mut q, &nl, dx, true, &rows);
+        let n_all = eject_from_walls(&mut p, &nl, dx, true, &none);
+        let n_in = eject_from_walls_in(&mut q, &nl, dx, true, &rows, &none);
         assert_eq!((n_all, &p.pos, &p.vel), (n_in, &q.pos, &q.vel));
         assert!(n_all > 0);
     }
@@ -293,7 +325,7 @@ mod tests {
         let nl = NeighbourList::build(&grid, &p.pos, 0.26, |i| p.kind[i] == Kind::Fluid);
         let a = p.id.iter().position(|&i| i == id_a).unwrap();
         let b = p.id.iter().position(|&i| i == id_b).unwrap();
-        let moved = eject_from_walls(&mut p, &nl, dx, true);
+        let moved = eject_from_walls(&mut p, &nl, dx, true, &WallMotion::default());
         assert_eq!(moved, 1);
         assert!((p.pos[a].z - MIN_GAP * dx).abs() < 1e-12, "{}", p.pos[a].z);
         assert_eq!(p.pos[a].x, 0.02);

@@ -15,8 +15,9 @@
 //!    (Bonet & Lok 1999) on every fluid row, dry wall particles left out of it, blended with
 //!    gradient B where the corrected one alone would add kinetic energy (projection.rs);
 //! 8. no-penetration safeguard next to walls (penetration.rs);
-//!    x^{n+1}_i = x^n_i + dt u^{n+1}_i + dr_i (dr: particle shifting, shifting.rs); a particle
-//!    that still ended up inside a wall cell is put back (penetration.rs).
+//!    x^{n+1}_i = x^n_i + dt u^{n+1}_i + dr_i (dr: particle shifting, shifting.rs); moving walls
+//!    move by their shift; a particle that still ended up inside a wall cell is put back
+//!    (penetration.rs).
 //!
 //! Violent flows (docs/architecture.md, "Violent flows"): no tension, the energy-stable
 //! corrector and the shifting of step 8 (only tangential to the surface in the free-surface
@@ -39,6 +40,12 @@
 //! the energy-stable fallback of step 7); wall particles with a dry marker are left out of the
 //! fit (they pulled the surface-wall corner apart).
 //!
+//! Moving walls ([`Solver::moving_walls`], moving_walls.rs: a piston wavemaker) have their
+//! velocity over the step in the mirrors of steps 3 and 5 and in the safeguards of step 8, and
+//! move by their shift in step 8, after the fluid and before the put-back; the neighbour search
+//! at the end of the step sees them there. Without them every wall is at rest and the step is
+//! the same, operation for operation.
+//!
 //! The time step for step n is chosen from the state at t^n (CFL, viscous and force limits) or
 //! fixed. Anything that varies (more boundary types, inflow, multi-rank halos) plugs in around
 //! this skeleton; there is no second copy of it.
@@ -46,6 +53,7 @@
 use crate::boundary::Markers;
 use crate::diagnostics::{self, BlowUp};
 use crate::linalg::{self, SolveStats};
+use crate::moving_walls::{MovingWall, WallMotion};
 use crate::multigrid::{FineMap, Hierarchy, Multigrid, MultigridOptions};
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::operators::PairContext;
@@ -513,6 +521,8 @@ pub struct Solver {
     hierarchy: Option<KeptHierarchy>,
     /// The storage of the Laplacian coefficients, kept for the next step.
     lap_buffer: Vec<f32>,
+    /// Wall bodies moved along a prescribed displacement (empty: every wall is at rest).
+    pub moving_walls: Vec<MovingWall>,
 }
 
 impl Solver {
@@ -526,6 +536,7 @@ impl Solver {
             fresh: false,
             hierarchy: None,
             lap_buffer: Vec::new(),
+            moving_walls: Vec::new(),
         }
     }
 
@@ -573,13 +584,16 @@ impl Solver {
             limit
         };
 
+        // The moving walls over this step (none: all at rest).
+        let motion = WallMotion::over_step(&self.moving_walls, self.time, dt);
         // 3. Markers and wall velocities from u^n. Only rows near wall particles can have
-        // wall neighbours (the same result as visiting all rows); the walls do not move, so
-        // the ranges also serve both safeguards of step 8.
+        // wall neighbours (the same result as visiting all rows); the ranges belong to the
+        // neighbour lists of the step's start, which both safeguards of step 8 use as well (a
+        // moving wall moves only at the end of step 8, by well under a cell).
         let near_walls = self.nb.grid.ranges_near(|j| parts.kind[j] == Kind::Wall);
         let markers = Markers::build_in(parts, &self.nb.grid, &self.nb.fluid, &kernel, &near_walls);
         let mut u = parts.vel.clone();
-        markers.mirror_velocity(parts, prm.wall_velocity, &mut u, Vec3::ZERO);
+        markers.mirror_velocity(parts, prm.wall_velocity, &mut u, Vec3::ZERO, &motion);
         let t_mk = t0.elapsed().as_secs_f64();
 
         let ctx = PairContext::of(parts, &self.nb.fluid, &kernel);
@@ -608,7 +622,13 @@ impl Solver {
         // viscous term's (step 4); a no-slip ghost's reversed tangential velocity turned fast
         // flow along irregular walls into divergence and spurious pressure (docs/architecture.md,
         // "Violent flows").
-        markers.mirror_velocity(parts, WallVelocity::Slip, &mut u_star, prm.gravity * dt);
+        markers.mirror_velocity(
+            parts,
+            WallVelocity::Slip,
+            &mut u_star,
+            prm.gravity * dt,
+            &motion,
+        );
         let div_u = ctx.divergence(&lap_coeffs, &u_star);
         let t_ops = t0.elapsed().as_secs_f64();
 
@@ -684,6 +704,7 @@ impl Solver {
             dt,
             prm.dx,
             &near_walls,
+            &motion,
         );
         let t_wall = t0.elapsed().as_secs_f64();
 
@@ -708,7 +729,15 @@ impl Solver {
             }
         });
         drop(shift);
-        crate::penetration::eject_from_walls_in(parts, &self.nb.fluid, prm.dx, two_d, &near_walls);
+        motion.apply(parts);
+        crate::penetration::eject_from_walls_in(
+            parts,
+            &self.nb.fluid,
+            prm.dx,
+            two_d,
+            &near_walls,
+            &motion,
+        );
         let t_end = t0.elapsed().as_secs_f64();
         let rho0 = prm.rho0;
 
