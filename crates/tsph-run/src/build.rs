@@ -29,7 +29,8 @@ pub fn vec3(v: &[f64]) -> Vec3 {
 }
 
 /// Body ids: 0 = tank, 1.. = obstacles in case order, then the model's bodies in model.json
-/// order (model body k has id [`model_body_offset`] + k).
+/// order (model body k has id [`model_body_offset`] + k), or the wavemaker's paddle (a wave tank
+/// has no model).
 pub const TANK_BODY: i32 = 0;
 
 /// Solver body id of model body 0.
@@ -43,6 +44,10 @@ pub fn body_names(case: &Case, model: Option<&ModelData>) -> Vec<String> {
     names.extend(case.obstacle.iter().map(|o| o.name.clone()));
     if let Some(m) = model {
         names.extend(m.info.bodies.iter().map(|b| b.name.clone()));
+    }
+    if case.wavemaker.is_some() {
+        // A wavemaker case has no model: its id follows the obstacles (wavemaker::body_id).
+        names.push(wave_tank::wavemaker::BODY_NAME.to_string());
     }
     names
 }
@@ -270,7 +275,8 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
     }
 
     // Tank walls: lattice points outside the tank within `layers` cells, whose every
-    // "outside" direction is a wall face.
+    // "outside" direction is a wall face. The sites of a wavemaker's paddle are its own body.
+    let paddle = wave_tank::wavemaker::Paddle::of(case);
     let axes: &[usize] = if dim == Dim::Three {
         &[0, 1, 2]
     } else {
@@ -299,7 +305,11 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         }
         if outside_any && all_walls {
             let n = (wp - x).normalize();
-            parts.push_wall(x, wp, n, TANK_BODY, rho0, mass);
+            let body = match &paddle {
+                Some(p) if p.holds(x, dx, dim == Dim::Three) => p.body,
+                _ => TANK_BODY,
+            };
+            parts.push_wall(x, wp, n, body, rho0, mass);
         }
     }
 

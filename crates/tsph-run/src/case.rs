@@ -11,7 +11,9 @@ use tsph_core::kernel::KernelKind;
 use tsph_core::params::{PpePreconditioner, WallVelocity};
 use tsph_core::probes::LevelReading;
 
-pub use crate::wave_tank::config::{Bed, SolitaryWave, StillWater, WaveDirection};
+pub use crate::wave_tank::config::{
+    Bed, SolitaryWave, StillWater, WaveDirection, Wavemaker, WavemakerSolitary,
+};
 
 /// A simulation case.
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
@@ -80,6 +82,10 @@ pub struct Case {
     /// A solitary wave on the still water at t = 0.
     #[serde(default)]
     pub solitary_wave: Option<SolitaryWave>,
+    /// A piston wavemaker: a tank wall on an x face moved along x by a displacement series or
+    /// by the signal of a solitary wave (docs/boundaries.md, "Piston wavemaker").
+    #[serde(default)]
+    pub wavemaker: Option<Wavemaker>,
 }
 
 /// An inflow boundary on an open side face of the tank (docs/boundaries.md). A buffer of wall-

@@ -226,6 +226,7 @@ fn run_on(
     let probes = ProbeSet::new(case, &model);
     let runup = RunupGauge::for_case(case);
     let mut solver = Solver::new(model.params.clone());
+    solver.moving_walls = crate::wave_tank::wavemaker::moving_walls(case);
     let mut st = if resume {
         let (st, kept): (RunState, Option<KeptHierarchy>) = checkpoint::load(&dir.checkpoint())?;
         solver.time = st.time;

@@ -120,6 +120,7 @@ pub fn load_settings(
     let mut case = parse_schema(&text, &file)?;
     resolve_model_path(&mut case, &file);
     crate::inflow::resolve_paths(&mut case, &file);
+    crate::wave_tank::wavemaker::resolve_path(&mut case, &file);
     override_values(&mut case, spacing, end_time);
     check_settings(&case, &file).map_err(|e| after_overrides(e, spacing, end_time))?;
     Ok(case)
@@ -273,6 +274,7 @@ pub fn parse_case_prepared(
     use_prepared(&mut case, file, prepared)?;
     resolve_model_path(&mut case, file);
     crate::inflow::resolve_paths(&mut case, file);
+    crate::wave_tank::wavemaker::resolve_path(&mut case, file);
     check_case(&case, file)?;
     Ok(case)
 }

@@ -3,9 +3,10 @@
 
 use super::bed::Profile;
 use super::gauge::GaugeFrame;
+use super::wavemaker::{self, face_side};
 use super::{solitary_wave, Bottom};
 use crate::build::vec3;
-use crate::case::{Case, Face, SurfaceElevationProbe};
+use crate::case::{Case, Face, SurfaceElevationProbe, Wavemaker};
 use crate::validate::CaseError;
 
 fn err(file: &str, field: impl Into<String>, message: impl Into<String>, fix: &str) -> CaseError {
@@ -29,6 +30,7 @@ pub fn check(c: &Case, file: &str) -> Result<(), CaseError> {
     let needs_tank = [
         ("bed", c.bed.is_some()),
         ("solitary_wave", c.solitary_wave.is_some()),
+        ("wavemaker", c.wavemaker.is_some()),
     ];
     for (key, present) in needs_tank {
         if present && (c.tank.is_none() || c.model.is_some()) {
@@ -59,6 +61,9 @@ pub fn check(c: &Case, file: &str) -> Result<(), CaseError> {
     }
     if c.solitary_wave.is_some() {
         check_solitary(c, file)?;
+    }
+    if let Some(w) = &c.wavemaker {
+        check_wavemaker(c, w, file)?;
     }
     Ok(())
 }
@@ -381,6 +386,222 @@ pub fn check_surface_probe(
             format!("the bottom there (z = {bottom}) is not below the top of the line (z = {top})"),
             "place the gauge where the ground lies below the tank top",
         ));
+    }
+    Ok(())
+}
+
+/// `[wavemaker]`: an x face that is a tank wall; one signal, read or generated, that starts at
+/// rest at X = 0, covers the run, and keeps the paddle inside the tank, over a flat bottom and
+/// clear of obstacles.
+fn check_wavemaker(c: &Case, w: &Wavemaker, file: &str) -> Result<(), CaseError> {
+    let t = c.tank.as_ref().expect("checked: a tank");
+    let (lo, hi) = (vec3(&t.min), vec3(&t.max));
+    let name = |f: Face| {
+        serde_json::to_value(f)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default()
+    };
+    let Some((inward, plane)) = face_side(w.face, lo, hi) else {
+        return Err(err(
+            file,
+            "wavemaker.face",
+            format!(
+                "is {}: a piston moves along x, its face is x_min or x_max",
+                name(w.face)
+            ),
+            "give face = \"x_min\" or \"x_max\" (the tank end the wave starts from)",
+        ));
+    };
+    if !t.walls.contains(&w.face) {
+        let walls: Vec<String> = t.walls.iter().map(|&f| name(f)).collect();
+        return Err(err(
+            file,
+            "wavemaker.face",
+            format!(
+                "{} is not a wall of the tank (tank.walls = {walls:?}): the paddle is that \
+                 wall's part above the bottom",
+                name(w.face)
+            ),
+            &format!(
+                "add \"{}\" to tank.walls, or put the paddle on a wall face",
+                name(w.face)
+            ),
+        ));
+    }
+    if c.obstacle.iter().any(|o| o.name == wavemaker::BODY_NAME) {
+        return Err(err(
+            file,
+            "obstacle",
+            format!(
+                "an obstacle is named \"{}\", the name of the paddle's body",
+                wavemaker::BODY_NAME
+            ),
+            "rename the obstacle",
+        ));
+    }
+    if let Some(s) = &w.solitary {
+        let d = wavemaker::depth_at_paddle(c);
+        let level = c.still_water.as_ref().map(|s| s.level);
+        let (Some(d), Some(level)) = (d, level) else {
+            return Err(err(
+                file,
+                "wavemaker.solitary",
+                "needs [still_water]: the wave's depth is the still water's at the paddle",
+                "add [still_water] level = <z of the still water, m>",
+            ));
+        };
+        if !(s.height.is_finite() && s.height > 0.0) {
+            return Err(err(
+                file,
+                "wavemaker.solitary.height",
+                format!("must be a positive number, got {}", s.height),
+                "give the wave height H above still water (m)",
+            ));
+        }
+        if d < c.spacing {
+            return Err(err(
+                file,
+                "wavemaker.solitary",
+                format!(
+                    "the still water at the paddle (x = {plane}) is {d:.4} m deep, less than \
+                     one spacing"
+                ),
+                "put the paddle at the deep end of the tank",
+            ));
+        }
+        if s.height / d > MAX_H_OVER_D {
+            return Err(err(
+                file,
+                "wavemaker.solitary.height",
+                format!(
+                    "H / d = {:.3} (d = {d:.4} m, the depth at the paddle): no solitary wave \
+                     is higher than H / d = {MAX_H_OVER_D}",
+                    s.height / d
+                ),
+                &format!("give a height of at most {:.4} m", MAX_H_OVER_D * d),
+            ));
+        }
+        if level + s.height >= hi.z {
+            return Err(err(
+                file,
+                "wavemaker.solitary.height",
+                format!("the crest at z = {} reaches the tank top", level + s.height),
+                "raise tank.max z above still_water.level + height",
+            ));
+        }
+    }
+    let path = wavemaker::signal(c, w).map_err(|(key, m, f)| {
+        let field = match key {
+            "" => "wavemaker".to_string(),
+            k => format!("wavemaker.{k}"),
+        };
+        err(file, field, m, &f)
+    })?;
+    let series = w.displacement.as_deref().unwrap_or("the generated signal");
+    let field = if w.displacement.is_some() {
+        "wavemaker.displacement"
+    } else {
+        "wavemaker.solitary"
+    };
+    let ts = &path.t;
+    if ts.len() < 2 {
+        return Err(err(
+            file,
+            field,
+            format!("{series} has {} row(s), at least 2 are needed", ts.len()),
+            "give X(t) over the whole run",
+        ));
+    }
+    for k in 1..ts.len() {
+        if ts[k] <= ts[k - 1] {
+            return Err(err(
+                file,
+                field,
+                format!(
+                    "{series}: the times must increase strictly, row {} has t = {} after {}",
+                    k + 1,
+                    ts[k],
+                    ts[k - 1]
+                ),
+                "sort the rows by time and drop repeated times",
+            ));
+        }
+    }
+    let end = ts[ts.len() - 1];
+    if ts[0] > 0.0 || end < c.end_time {
+        return Err(err(
+            file,
+            field,
+            format!(
+                "{series} covers t = {} .. {end} s, the run needs 0 .. {} s",
+                ts[0], c.end_time
+            ),
+            "extend the series over the run (it is not extrapolated) or shorten end_time",
+        ));
+    }
+    let x0 = path.displacement(0.0);
+    if x0.abs() > 1e-9 * c.spacing {
+        return Err(err(
+            file,
+            field,
+            format!("{series} has X = {x0} m at t = 0: the paddle starts at the tank face"),
+            "subtract X(0) from the displacements (X is measured from the face at rest)",
+        ));
+    }
+    let (xmin, xmax) = path.range();
+    let length = hi.x - lo.x;
+    let room =
+        length - crate::build::wall_layers(&crate::build::solver_params(c)) as f64 * c.spacing;
+    if xmin < -1e-9 * c.spacing || xmax > room {
+        let (bad, what) = if xmin < -1e-9 * c.spacing {
+            (xmin, "behind its face, out of the tank".to_string())
+        } else {
+            (
+                xmax,
+                format!("to within a wall thickness of the far end (the tank is {length} m long)"),
+            )
+        };
+        return Err(err(
+            file,
+            field,
+            format!("the stroke leaves the tank: {series} moves the paddle to X = {bad} m, {what}"),
+            &format!(
+                "keep 0 <= X <= {room:.4} m (X is measured from the face at rest into the tank)"
+            ),
+        ));
+    }
+    // The bottom under the paddle's travel.
+    let reach = plane + inward * xmax;
+    let (a, b) = (plane.min(reach), plane.max(reach));
+    if let Some(Bottom::Bed(bed)) = Bottom::of(c) {
+        let z = bed.height(plane);
+        let flat = [a, b]
+            .into_iter()
+            .chain(bed.vertices_between(a, b))
+            .all(|x| (bed.height(x) - z).abs() <= 1e-9 * c.spacing);
+        if !flat {
+            return Err(err(
+                file,
+                "bed.points",
+                format!(
+                    "the bed is not flat under the paddle's travel, x = {a} .. {b} (the paddle \
+                     slides over a flat bottom)"
+                ),
+                &format!("make the bed flat at z = {z} from x = {a} to {b}, or shorten the stroke"),
+            ));
+        }
+    }
+    for (k, o) in c.obstacle.iter().enumerate() {
+        let (olo, ohi) = (vec3(&o.min), vec3(&o.max));
+        if olo.x < b && ohi.x > a {
+            return Err(err(
+                file,
+                format!("obstacle[{k}] ({})", o.name),
+                format!("stands in the paddle's travel, x = {a} .. {b}"),
+                "move the obstacle beyond the paddle's stroke",
+            ));
+        }
     }
     Ok(())
 }

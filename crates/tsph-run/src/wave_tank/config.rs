@@ -65,3 +65,38 @@ impl WaveDirection {
         }
     }
 }
+
+/// A piston wavemaker: the tank's wall on `face` (an x face listed in `tank.walls`), from the
+/// bottom to the tank top and across the tank in y, moved along x by a displacement X(t)
+/// (docs/boundaries.md, "Piston wavemaker"). X is measured into the tank from the face
+/// (X >= 0: towards the water, +x on x_min and -x on x_max) and is 0 at t = 0. Give
+/// `displacement` (a file) or `solitary` (the signal generated from a wave height).
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Wavemaker {
+    /// The paddle's face: "x_min" or "x_max", a wall of the tank.
+    pub face: crate::case::Face,
+    /// CSV file with the columns `time` (s) and `displacement` (m, X into the tank), a header
+    /// naming them, one row per time (`#` lines and blank lines skipped; other columns
+    /// ignored); it must start at t <= 0 with X = 0 and reach `end_time`. X(t) is the cubic
+    /// Hermite interpolant with central-difference slopes. A relative path is relative to the
+    /// case file's folder (stored absolute once loaded).
+    #[serde(default)]
+    pub displacement: Option<String>,
+    /// Generate X(t) for a solitary wave (Goring 1978) instead of reading it.
+    #[serde(default)]
+    pub solitary: Option<WavemakerSolitary>,
+}
+
+/// The piston signal of a solitary wave of height H on the still water at the paddle
+/// (Goring 1978): dX/dt = c eta(X, t) / (d + eta(X, t)) with the Boussinesq profile
+/// eta = H sech^2(k (X - x_c(t))), k = sqrt(3 H / (4 d^3)), c = sqrt(g (d + H)), the crest at
+/// x_c(t) = S / 2 + c (t - T / 2), stroke S = sqrt(16 H d / 3) and duration T: the paddle starts
+/// with eta = 0.002 H at it and the crest leaves it at t = T / 2 (docs/boundaries.md). Needs
+/// `[still_water]`; d = the still-water depth at the paddle.
+#[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WavemakerSolitary {
+    /// Wave height H above the still-water level (m); H / d at most 0.78.
+    pub height: f64,
+}

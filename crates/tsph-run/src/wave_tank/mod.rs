@@ -1,16 +1,20 @@
 //! Wave-tank tools (docs/boundaries.md, "Wave tanks"): a bed from a profile (`[bed]`), still
 //! water over it (`[still_water]`), a solitary wave in the initial condition
 //! (`[solitary_wave]`), surface-elevation gauges relative to still water (also on a prepared
-//! model, where `[still_water]` only gives the level) and the maximum run-up on the bed
-//! (summary.json).
+//! model, where `[still_water]` only gives the level), the maximum run-up on the bed
+//! (summary.json) and a piston wavemaker (`[wavemaker]`) driven by a displacement series or by
+//! the solitary-wave signal.
 
 pub mod bed;
 pub mod check;
 pub mod config;
 pub mod fill;
 pub mod gauge;
+pub mod goring;
+pub mod paddle_path;
 pub mod runup;
 pub mod solitary;
+pub mod wavemaker;
 
 use crate::build::vec3;
 use crate::case::Case;
