@@ -1,0 +1,444 @@
+//! The piston wavemaker (docs/boundaries.md, "Piston wavemaker"): a paddle at rest changes
+//! nothing, a paddle at constant speed makes the long wave of linear theory, the solitary-wave
+//! signal makes a solitary wave of its height, and bad input is refused before the run.
+mod common;
+
+use tsph_core::particles::Kind;
+use tsph_run::runner;
+use tsph_run::validate::{self, CaseError};
+
+/// Still-water depth d (m) and spacing (d / 10) of the test tanks.
+const D: f64 = 0.1;
+const DX: f64 = 0.01;
+
+/// A 2D tank of length `length` with still water of depth D, a floor, walls at both ends, the
+/// wavemaker section `wavemaker` (none if empty), gauges at `gauges` (x, m), run to `end` s.
+fn tank(length: f64, wavemaker: &str, gauges: &[f64], end: f64) -> String {
+    let mut t = format!(
+        "name = \"paddle\"\ndimension = 2\nspacing = {DX}\nend_time = {end}\n\
+         output_interval = {end}\n\n[tank]\nmin = [0.0, 0.0]\nmax = [{length}, 0.3]\n\
+         walls = [\"x_min\", \"x_max\", \"z_min\"]\n\n[still_water]\nlevel = {D}\n\n{wavemaker}\n"
+    );
+    for (k, x) in gauges.iter().enumerate() {
+        t += &format!(
+            "[[probe]]\ntype = \"surface_elevation\"\nname = \"eta_{k}\"\nposition = [{x}]\n\n"
+        );
+    }
+    t
+}
+
+/// A displacement file `name` in `dir` with the rows (t, X).
+fn series(dir: &std::path::Path, name: &str, rows: &[(f64, f64)]) -> String {
+    let mut s = "time,displacement\n".to_string();
+    for (t, x) in rows {
+        s += &format!("{t},{x}\n");
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, s).unwrap();
+    p.display().to_string()
+}
+
+fn run(text: &str, tag: &str) -> (runner::Summary, std::path::PathBuf) {
+    let case = validate::parse_case(text, &format!("{tag}.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let dir = common::tmpdir(tag);
+    let s = runner::run(&case, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    (s, dir)
+}
+
+fn last_snapshot(dir: &std::path::Path) -> tsph_io::vtu::SnapshotData {
+    let snaps = common::snapshots(dir);
+    tsph_io::vtu::read_snapshot_arrays(snaps.last().unwrap()).unwrap()
+}
+
+#[test]
+fn a_paddle_at_rest_changes_nothing() {
+    // Still water 0.2 s with a paddle whose displacement is 0 throughout and without one: the
+    // moving-wall path with a zero motion is the fixed-wall arithmetic, so every output is the
+    // same to the bit.
+    let files = common::tmpdir("paddle-rest-files");
+    let csv = series(&files, "rest.csv", &[(0.0, 0.0), (1.0, 0.0)]);
+    let wm = format!("[wavemaker]\nface = \"x_min\"\ndisplacement = \"{csv}\"\n");
+    let (a, with) = run(&tank(0.6, &wm, &[0.3], 0.2), "paddle-rest");
+    let (b, without) = run(&tank(0.6, "", &[0.3], 0.2), "paddle-none");
+    assert_eq!(a.steps, b.steps);
+    for f in ["probes.csv", "steps.csv"] {
+        let read = |d: &std::path::Path| std::fs::read_to_string(d.join(f)).unwrap();
+        assert_eq!(read(&with), read(&without), "{f}");
+    }
+    let (p, q) = (last_snapshot(&with), last_snapshot(&without));
+    assert_eq!(p.points, q.points);
+    assert_eq!(p.velocity, q.velocity);
+    // And the water stays still.
+    let u_max = p
+        .velocity
+        .iter()
+        .zip(&p.kind)
+        .filter(|(_, &k)| k == Kind::Fluid as u8)
+        .map(|(u, _)| (u[0] * u[0] + u[2] * u[2]).sqrt())
+        .fold(0.0, f64::max);
+    println!("still water with the paddle at rest: u_max {u_max:.4} m/s");
+    assert!(u_max < 0.02, "{u_max}");
+}
+
+#[test]
+fn a_piston_at_constant_speed_makes_the_long_wave_of_linear_theory() {
+    // U = 0.1 m/s from t = 0 into still water of depth d = 0.1 m (U / sqrt(g d) = 0.10).
+    // Linear long-wave theory: eta = U sqrt(d / g) = 0.01010 m behind the front, which moves at
+    // sqrt(g d) = 0.990 m/s (the shallow-water simple wave: eta = U sqrt(d / g) + U^2 / (4 g)
+    // = 0.01035 m). Tolerances fixed before the first run: the mean of the gauge at x = 0.4 m
+    // over 0.8-1.2 s (0.4-0.8 m behind the front, before the reflection from x = 1.5 m returns
+    // at about 2.1 s) within 10 % of the linear height; the front (eta = half of it) at
+    // x = 0.4 and 0.8 m within 15 % of x / sqrt(g d); no particle lost, none behind the paddle,
+    // the paddle where X(t) = U t puts it.
+    let (u, end) = (0.1, 1.2);
+    let files = common::tmpdir("piston-files");
+    let csv = series(&files, "piston.csv", &[(0.0, 0.0), (2.0, 2.0 * u)]);
+    let wm = format!("[wavemaker]\nface = \"x_min\"\ndisplacement = \"{csv}\"\n");
+    let (s, dir) = run(&tank(1.5, &wm, &[0.4, 0.8], end), "piston");
+    let g = 9.81;
+    let linear = u * (D / g).sqrt();
+    let c = (g * D).sqrt();
+    let near = common::probe(&dir, "eta_0");
+    let window: Vec<f64> = near
+        .iter()
+        .filter(|r| r.0 >= 0.8 && r.0 <= 1.2)
+        .map(|r| r.1)
+        .collect();
+    let plateau = window.iter().sum::<f64>() / window.len() as f64;
+    let arrival = |rows: &[(f64, f64)]| {
+        rows.iter()
+            .find(|r| r.1 > 0.5 * linear)
+            .map_or(f64::NAN, |r| r.0)
+    };
+    let (t1, t2) = (arrival(&near), arrival(&common::probe(&dir, "eta_1")));
+    println!(
+        "piston: plateau {plateau:.5} m (linear {linear:.5}, {:+.1} %), front at 0.4 m {t1:.3} s \
+         ({:.3}), at 0.8 m {t2:.3} s ({:.3}); {} steps, volume drift {:.4}",
+        100.0 * (plateau / linear - 1.0),
+        0.4 / c,
+        0.8 / c,
+        s.steps,
+        s.volume_drift
+    );
+    assert!((plateau / linear - 1.0).abs() < 0.10, "plateau {plateau}");
+    assert!(
+        (t1 / (0.4 / c) - 1.0).abs() < 0.15,
+        "front at 0.4 m at {t1}"
+    );
+    assert!(
+        (t2 / (0.8 / c) - 1.0).abs() < 0.15,
+        "front at 0.8 m at {t2}"
+    );
+    // Mass: every particle stays.
+    let m = &s.mass_balance;
+    assert_eq!((m.removed_lost, m.balance_error), (0, 0), "{m:?}");
+    assert_eq!(m.present, m.initial);
+    // The paddle is at X = U t (its face at x = 0.12 m), its particles a rigid block, and no
+    // water is behind its face.
+    let snap = last_snapshot(&dir);
+    let paddle = tsph_run::wave_tank::wavemaker::body_id(
+        &validate::parse_case(&tank(1.5, &wm, &[], end), "piston.toml").unwrap(),
+    );
+    let face = u * end;
+    let mut n_paddle = 0;
+    for k in 0..snap.kind.len() {
+        let x = snap.points[k][0];
+        if snap.body[k] == paddle {
+            n_paddle += 1;
+            // Sites at -(j + 1/2) dx from the face.
+            let j = (face - x) / DX - 0.5;
+            assert!(
+                (j - j.round()).abs() < 1e-4 && j > -0.5,
+                "paddle site at {x}"
+            );
+        } else if snap.kind[k] == Kind::Fluid as u8 {
+            assert!(x > face, "water at x = {x} behind the paddle face {face}");
+        }
+    }
+    assert!(n_paddle >= 3 * 30, "{n_paddle} paddle sites");
+}
+
+#[test]
+fn the_solitary_signal_makes_a_solitary_wave_of_its_height() {
+    // H = 0.03 m on d = 0.1 m (H / d = 0.3) from the paddle at x_min: stroke 0.126 m over
+    // T = 1.53 s, the crest leaves the paddle at 0.77 s and travels at c = sqrt(g (d + H))
+    // = 1.13 m/s. Tolerances fixed before the first run: the highest reading of the gauges at
+    // x = 0.6 and 1.2 m (6 and 12 depths from the paddle) within 10 % of H, the crest at
+    // 1.2 m within 10 % of 0.77 s + (1.2 - S / 2) / c; no particle lost. The far wall at
+    // 1.9 m is 0.63 m (eta < 1 % of H) beyond the gauge when the crest passes it.
+    let (h, end) = (0.03, 1.95);
+    let wm = format!("[wavemaker]\nface = \"x_min\"\n\n[wavemaker.solitary]\nheight = {h}\n");
+    let (s, dir) = run(&tank(1.9, &wm, &[0.6, 1.2], end), "goring");
+    let g = tsph_run::wave_tank::goring::Goring { h, d: D, g: 9.81 };
+    let crest = |name: &str| {
+        common::probe(&dir, name)
+            .into_iter()
+            .fold((0.0, 0.0), |b, r| if r.1 > b.1 { r } else { b })
+    };
+    let (near, far) = (crest("eta_0"), crest("eta_1"));
+    let expected = 0.5 * g.duration() + (1.2 - 0.5 * g.stroke()) / g.celerity();
+    println!(
+        "solitary: crest {:.4} m at 0.6 m ({:+.1} % of H, t = {:.3} s), {:.4} m at 1.2 m \
+         ({:+.1} %, t = {:.3} s, expected {expected:.3}); {} steps",
+        near.1,
+        100.0 * (near.1 / h - 1.0),
+        near.0,
+        far.1,
+        100.0 * (far.1 / h - 1.0),
+        far.0,
+        s.steps
+    );
+    assert!((near.1 / h - 1.0).abs() < 0.10, "{near:?}");
+    assert!((far.1 / h - 1.0).abs() < 0.10, "{far:?}");
+    assert!((far.0 / expected - 1.0).abs() < 0.10, "{far:?}");
+    let m = &s.mass_balance;
+    assert_eq!((m.removed_lost, m.balance_error), (0, 0), "{m:?}");
+}
+
+fn refused(text: &str) -> CaseError {
+    validate::parse_case(text, "bad.toml").expect_err("must be refused")
+}
+
+#[test]
+fn bad_wavemaker_input_is_refused_with_the_key_and_a_fix() {
+    let files = common::tmpdir("paddle-bad");
+    let ok = series(&files, "ok.csv", &[(0.0, 0.0), (2.0, 0.1)]);
+    let wm = |face: &str, extra: &str| format!("[wavemaker]\nface = \"{face}\"\n{extra}\n");
+    let with = |extra: &str| wm("x_min", &format!("displacement = \"{ok}\"\n{extra}"));
+    // The valid one passes.
+    validate::parse_case(&tank(1.5, &with(""), &[], 1.0), "ok.toml").unwrap();
+    let cases: Vec<(String, &str, &str)> = vec![
+        (
+            tank(
+                1.5,
+                &wm("z_min", &format!("displacement = \"{ok}\"")),
+                &[],
+                1.0,
+            ),
+            "wavemaker.face",
+            "x_min or x_max",
+        ),
+        (
+            tank(1.5, &with(""), &[], 1.0).replace(
+                "walls = [\"x_min\", \"x_max\", \"z_min\"]",
+                "walls = [\"x_max\", \"z_min\"]",
+            ),
+            "wavemaker.face",
+            "is not a wall of the tank",
+        ),
+        (
+            tank(1.5, &wm("x_min", ""), &[], 1.0),
+            "wavemaker",
+            "either `displacement`",
+        ),
+        (
+            tank(
+                1.5,
+                &with("\n[wavemaker.solitary]\nheight = 0.03"),
+                &[],
+                1.0,
+            ),
+            "wavemaker",
+            "not both",
+        ),
+        (
+            tank(1.5, &with(""), &[], 3.0),
+            "wavemaker.displacement",
+            "covers t = 0 .. 2 s, the run needs 0 .. 3 s",
+        ),
+        (
+            tank(
+                1.5,
+                &wm(
+                    "x_min",
+                    &format!(
+                        "displacement = \"{}\"",
+                        series(&files, "out.csv", &[(0.0, 0.0), (1.0, -0.05), (2.0, 0.0)])
+                    ),
+                ),
+                &[],
+                1.0,
+            ),
+            "wavemaker.displacement",
+            "the stroke leaves the tank",
+        ),
+        (
+            tank(
+                1.5,
+                &wm(
+                    "x_max",
+                    &format!(
+                        "displacement = \"{}\"",
+                        series(&files, "far.csv", &[(0.0, 0.0), (2.0, 1.6)])
+                    ),
+                ),
+                &[],
+                1.0,
+            ),
+            "wavemaker.displacement",
+            "the stroke leaves the tank",
+        ),
+        (
+            tank(
+                1.5,
+                &wm(
+                    "x_min",
+                    &format!(
+                        "displacement = \"{}\"",
+                        series(&files, "start.csv", &[(0.0, 0.02), (2.0, 0.1)])
+                    ),
+                ),
+                &[],
+                1.0,
+            ),
+            "wavemaker.displacement",
+            "the paddle starts at the tank face",
+        ),
+        (
+            tank(
+                1.5,
+                &wm("x_min", "displacement = \"/no/such/paddle.csv\""),
+                &[],
+                1.0,
+            ),
+            "wavemaker.displacement",
+            "cannot read /no/such/paddle.csv",
+        ),
+        (
+            tank(
+                1.5,
+                &wm(
+                    "x_min",
+                    &format!("displacement = \"{}\"", {
+                        let p = files.join("header.csv");
+                        std::fs::write(&p, "t,x\n0,0\n2,0.1\n").unwrap();
+                        p.display().to_string()
+                    }),
+                ),
+                &[],
+                1.0,
+            ),
+            "wavemaker.displacement",
+            "needs the columns time, displacement",
+        ),
+        (
+            tank(
+                1.5,
+                &wm("x_min", "[wavemaker.solitary]\nheight = 0.09"),
+                &[],
+                1.0,
+            ),
+            "wavemaker.solitary.height",
+            "no solitary wave is higher",
+        ),
+        (
+            tank(1.5, &with("stroke = 0.1"), &[], 1.0),
+            "wavemaker.stroke",
+            "unknown field",
+        ),
+    ];
+    for (text, field, says) in cases {
+        let e = refused(&text);
+        println!("{e}");
+        assert_eq!(e.field, field, "{e}");
+        assert!(e.to_string().contains(says), "{e}");
+        assert!(e.fix.is_some(), "{e}");
+    }
+}
+
+#[test]
+fn the_example_case_moves_its_offshore_wall_along_the_solitary_signal() {
+    let mut case = common::case("solitary_wavemaker_2d.toml", None, Some(0.3));
+    let m = tsph_run::build::build(&case);
+    let body = tsph_run::wave_tank::wavemaker::body_id(&case);
+    let dx = case.spacing;
+    let paddle: Vec<usize> = (0..m.particles.len())
+        .filter(|&i| m.particles.body[i] == body)
+        .collect();
+    // Three layers beyond x = 5.0 from the bed (z = -0.15) to the tank top (0.35): 33 rows.
+    assert_eq!(paddle.len(), 3 * 33);
+    let front0 = paddle
+        .iter()
+        .map(|&i| m.particles.pos[i].x)
+        .fold(f64::INFINITY, f64::min);
+    for &i in &paddle {
+        let (x, n) = (m.particles.pos[i], m.particles.normal[i]);
+        assert!(x.x > 5.0 && x.z > -0.15 && x.z < 0.35, "{x:?}");
+        assert_eq!(n, -tsph_core::Vec3::X);
+    }
+    case.output_interval = 0.3;
+    let dir = common::tmpdir("wavemaker-example");
+    let s = runner::run(&case, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let g = tsph_run::wave_tank::goring::Goring {
+        h: 0.045,
+        d: 0.15,
+        g: 9.81,
+    };
+    let x = g.path(case.end_time).displacement(case.end_time);
+    let snap = last_snapshot(&dir);
+    let front = (0..snap.kind.len())
+        .filter(|&k| snap.body[k] == body)
+        .map(|k| snap.points[k][0])
+        .fold(f64::INFINITY, f64::min);
+    // The first layer moved by X(t) towards -x (the tank's x range is no multiple of dx: its
+    // sites are not half a spacing beyond the face).
+    println!(
+        "first paddle layer from x = {front0:.6} to {front:.6} m after {} steps, X = {x:.6} m",
+        s.steps
+    );
+    assert!((front - (front0 - x)).abs() < 1e-9, "{front}");
+    assert!(x > 0.0 && front0 > 5.0 && front0 < 5.0 + dx);
+}
+
+#[test]
+fn a_3d_paddle_spans_the_tank_between_its_side_walls() {
+    // A 3D tank 0.4 x 0.1 x 0.2 m with side walls, still water 0.1 m deep, the x_min paddle at
+    // 0.1 m/s for 0.2 s: the paddle is the x_min wall between the side walls and above the
+    // floor, it moves as a block, no water gets behind it, none is lost.
+    let files = common::tmpdir("paddle-3d-files");
+    let csv = series(&files, "p.csv", &[(0.0, 0.0), (1.0, 0.1)]);
+    let text = format!(
+        "name = \"p3\"\ndimension = 3\nspacing = 0.02\nend_time = 0.2\noutput_interval = 0.2\n\n\
+         [tank]\nmin = [0.0, 0.0, 0.0]\nmax = [0.4, 0.1, 0.2]\n\
+         walls = [\"x_min\", \"x_max\", \"y_min\", \"y_max\", \"z_min\"]\n\n\
+         [still_water]\nlevel = 0.1\n\n[wavemaker]\nface = \"x_min\"\ndisplacement = \"{csv}\"\n"
+    );
+    let case = validate::parse_case(&text, "p3.toml").unwrap_or_else(|e| panic!("{e}"));
+    let body = tsph_run::wave_tank::wavemaker::body_id(&case);
+    let m = tsph_run::build::build(&case);
+    let p = &m.particles;
+    let paddle: Vec<usize> = (0..p.len()).filter(|&i| p.body[i] == body).collect();
+    // 3 layers x 5 sites across (0 < y < 0.1) x 10 rows (0 < z < 0.2).
+    assert_eq!(paddle.len(), 3 * 5 * 10);
+    assert!(paddle
+        .iter()
+        .all(|&i| p.pos[i].y > 0.0 && p.pos[i].y < 0.1 && p.pos[i].z > 0.0));
+    let dir = common::tmpdir("paddle-3d");
+    let s = runner::run(&case, &dir, false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let face = 0.1 * case.end_time;
+    let snap = last_snapshot(&dir);
+    for k in 0..snap.kind.len() {
+        let x = snap.points[k][0];
+        if snap.body[k] == body {
+            let j = (face - x) / 0.02 - 0.5;
+            assert!(
+                (j - j.round()).abs() < 1e-4 && j > -0.5,
+                "paddle site at {x}"
+            );
+        } else if snap.kind[k] == Kind::Fluid as u8 {
+            assert!(x > face, "water at x = {x} behind the paddle face {face}");
+        }
+    }
+    let m = &s.mass_balance;
+    assert_eq!(
+        (m.removed_lost, m.balance_error, m.present),
+        (0, 0, m.initial)
+    );
+    println!(
+        "3D paddle: {} steps, volume drift {:.4}",
+        s.steps, s.volume_drift
+    );
+}
