@@ -182,7 +182,9 @@ class Renderer:
 
     # -- rendering -----------------------------------------------------------------------------
 
-    def key_table(self, node: Schema, lines: list[str], *, first: tuple[str, ...] = ()) -> None:
+    def key_table(
+        self, node: Schema, lines: list[str], *, first: tuple[str, ...] = (), parent: str = ""
+    ) -> None:
         props: dict[str, Schema] = node.get("properties", {})
         required = set(node.get("required", []))
         order = [k for k in first if k in props]
@@ -196,7 +198,7 @@ class Renderer:
             name = self.ref_name(prop)
             if not description and name is not None:
                 description = self.defs[name].get("description", "")
-            target = self.section_of(key, prop)
+            target = self.section_of(key, prop, parent)
             if target:
                 description = (description + f" See [`{target}`](#{anchor(target)}).").strip()
             lines.append(
@@ -206,16 +208,33 @@ class Renderer:
             )
         lines.append("")
 
-    def section_of(self, key: str, prop: Schema) -> str | None:
-        """`[key]` / `[[key]]` when a top-level key is a table or an array of tables."""
+    def section_of(self, key: str, prop: Schema, parent: str = "") -> str | None:
+        """`[key]` / `[[key]]` when a key is a table or an array of tables (`[parent.key]` for
+        a table inside the section `parent`)."""
+        dotted = f"{parent}.{key}" if parent else key
         name = self.ref_name(prop)
         if name is not None and self.is_object(name):
-            return f"[{key}]"
+            return f"[{dotted}]"
         items = prop.get("items", {})
         item = self.ref_name(items) if prop.get("type") == "array" else None
         if item is not None and self.is_object(item):
-            return f"[[{key}]]"
+            return f"[[{dotted}]]"
         return None
+
+    def subsections(self, parent: str, node: Schema, lines: list[str]) -> None:
+        """`### [parent.key]` for every table key of the section `parent`."""
+        for key, prop in sorted(node.get("properties", {}).items()):
+            section = self.section_of(key, prop, parent)
+            name = self.ref_name(prop)
+            if section is None or name is None or not section.startswith("[") or "[[" in section:
+                continue
+            d = self.defs[name]
+            lines += [f"### {section}", ""]
+            if d.get("description"):
+                lines += [prose(d["description"]), ""]
+            if self.nullable(prop):
+                lines += ["The table is optional (absent by default).", ""]
+            self.key_table(d, lines, first=("name", "min", "max"))
 
     def render(self) -> str:
         s = self.schema
@@ -276,7 +295,8 @@ class Renderer:
                         lines += [prose(variant["description"]), ""]
                     self.key_table(variant, lines, first=("type", "name"))
             else:
-                self.key_table(d, lines, first=("name", "min", "max"))
+                self.key_table(d, lines, first=("name", "min", "max"), parent=key)
+                self.subsections(key, d, lines)
         enums = sorted(n for n in self.defs if self.is_enum(n))
         if enums:
             lines += ["## Enumerations", ""]

@@ -2,7 +2,9 @@
 //! never adds kinetic energy (docs/architecture.md, "Violent flows").
 //!
 //! The exact projection u^{n+1} = u* - (dt/rho0) grad p is an orthogonal projection: it can only
-//! remove kinetic energy (with static walls and p = 0 on the free surface). Its discrete form
+//! remove kinetic energy (with static walls and p = 0 on the free surface; a moving wall does
+//! work on the fluid, which the criterion below counts as a gain, docs/boundaries.md, "Piston
+//! wavemaker"). Its discrete form
 //! keeps that property when the pressure gradient is the negative adjoint of the divergence
 //! that built the PPE source: gradient B is the adjoint of gradient A, the corrected gradient
 //! (Bonet & Lok 1999) is not. The corrected gradient is exact for a linear pressure on any

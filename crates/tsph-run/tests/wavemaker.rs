@@ -337,6 +337,39 @@ fn bad_wavemaker_input_is_refused_with_the_key_and_a_fix() {
             "wavemaker.stroke",
             "unknown field",
         ),
+        (
+            tank(
+                1.5,
+                &wm(
+                    "x_min",
+                    &format!(
+                        "displacement = \"{}\"",
+                        series(&files, "order.csv", &[(0.0, 0.0), (1.0, 0.05), (1.0, 0.06)])
+                    ),
+                ),
+                &[],
+                1.0,
+            ),
+            "wavemaker.displacement",
+            "row 3 has t = 1 after 1",
+        ),
+        (
+            tank(1.5, &with(""), &[], 1.0).replace(
+                "[still_water]",
+                "[bed]\npoints = [[0.0, 0.0], [0.05, 0.0], [1.5, 0.05]]\n\n[still_water]",
+            ),
+            "bed.points",
+            "not flat under the paddle's travel",
+        ),
+        (
+            tank(1.5, &with(""), &[], 1.0).replace(
+                "[still_water]",
+                "[[obstacle]]\nname = \"block\"\nmin = [0.04, 0.0]\nmax = [0.2, 0.05]\n\n\
+                 [still_water]",
+            ),
+            "obstacle[0] (block)",
+            "stands in the paddle's travel",
+        ),
     ];
     for (text, field, says) in cases {
         let e = refused(&text);

@@ -391,7 +391,8 @@ impl Hierarchy {
         let rows = &sys.rows;
         // Aggregates: cells of edge 2 dx, the grid starting half a spacing below the lowest
         // particle (the neighbour grid's origin and coordinates, on this cell size). The walls
-        // are the lowest particles and do not move, so the grid stays put between rebuilds.
+        // are the lowest particles and, unless they move (moving_walls.rs), keep the grid put
+        // between rebuilds; a kept hierarchy maps the rows with its own origin either way.
         let cell = 2.0 * dx;
         let origin = CellGrid::origin_of(pos, 0.5 * dx);
         let coords = fluid_coords(sys, pos, origin, cell, dim);
