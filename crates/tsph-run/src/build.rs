@@ -372,8 +372,9 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         }
     }
     // Inlets: the walls under their buffers, and the buffers at t = 0.
-    let open = crate::inflow::OpenBoundaries::new(case, &params, mass)
+    let mut open = crate::inflow::OpenBoundaries::new(case, &params, mass)
         .unwrap_or_else(|e| panic!("the case's inlets: {e}"));
+    open.read_datums(&parts);
     open.add_walls(&mut parts);
     open.update(&mut parts, 0.0, &mut Default::default());
     Model {

@@ -87,7 +87,8 @@ pub struct Case {
 /// (into the domain; out of it only for a long-wave inlet below the still level); the lattice
 /// rows of the buffer whose centre lies below eta(t) are filled.
 /// Give either `hydrograph` or `eta`, and u as a hydrograph column, as `u`, or derived from
-/// eta by `velocity = "long_wave"`.
+/// eta by `velocity = "long_wave"` (with `absorbing = true` also from the level measured at the
+/// face).
 #[derive(Clone, Debug, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Inlet {
@@ -123,6 +124,14 @@ pub struct Inlet {
     /// "long_wave" derives it from eta (docs/boundaries.md, "Incident wave from eta alone").
     #[serde(default)]
     pub velocity: Option<InletVelocity>,
+    /// Active absorption (only with `velocity = "long_wave"`): the inlet lets a wave reflected
+    /// back to its face out, u = sqrt(g / h) (2 eta_I(t) - eta_m) with eta_I the incident
+    /// elevation above the still level from `hydrograph` or `eta` (0 after the hydrograph's last
+    /// time) and eta_m the elevation measured at the face from the particles; the buffer holds
+    /// the rows below the measured level (Schaffer & Klopman 2000, shallow-water limit: linear,
+    /// normal incidence; docs/boundaries.md, "Absorbing inlet"). false: u from eta_I alone.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub absorbing: bool,
 }
 
 /// A rule deriving an inlet's normal velocity from its water level.
@@ -133,7 +142,8 @@ pub enum InletVelocity {
     /// wave carries the discharge h u = c (eta - level), c = sqrt(g h): Dean & Dalrymple 1991,
     /// shallow-water limit of linear theory), level = `[still_water] level`, h = level - the
     /// inlet's floor; negative below the still level, where the inlet withdraws water. Needs
-    /// `[still_water]`. After the hydrograph's last time its last eta, and so its last u, hold.
+    /// `[still_water]`. After the hydrograph's last time its last eta, and so its last u, hold
+    /// (with `absorbing = true` the incident elevation is 0 after it).
     LongWave,
 }
 

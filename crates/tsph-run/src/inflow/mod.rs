@@ -3,7 +3,9 @@
 //! with u from the linear long-wave relation ([`series`]), and outlets where water leaves.
 //! docs/boundaries.md describes the method; this module holds all of it except the one solver
 //! hook ([`Kind::Inflow`] particles keep their prescribed velocity through a step, step.rs).
-//! The time series are in [`series`], the checks before a run in [`check`].
+//! The time series are in [`series`], the checks before a run in [`check`], the active
+//! absorption of a long-wave inlet (`absorbing = true`: u and the buffer's level from the level
+//! measured at the face) in [`absorb`].
 //!
 //! Inlet on the face plane x_a = c with inward normal n (e.g. x_min: n = +x):
 //! * s = distance outside the face along -n (s > 0 outside). The buffer is the slab
@@ -27,6 +29,9 @@
 //!      at s = phi + k dx, phi the common phase of the inlet's buffer (s mod dx), so the new row
 //!      lines up with its neighbours; new particles start from the hydrostatic pressure
 //!      rho0 g (eta - z).
+//! * An absorbing inlet ([`absorb`]) takes, per lattice column of the face, u from the incident
+//!   and the measured elevation and its buffer level from the measured one: eta(t) and u(t)
+//!   above are then those of the column (withdrawal, step 1, per column while its u < 0).
 //! * The buffer stands on wall particles (L layers below the inlet floor, under the whole slab)
 //!   built with the model, so the floor's virtual markers hold the buffer's hydrostatic pressure.
 //! * Outlets: a fluid particle beyond an outlet's face plane is removed and counted for that
@@ -34,6 +39,7 @@
 //! * Mass balance in particles (summary.json `mass_balance`):
 //!   initial + injected - withdrawn - removed_outlets - removed_lost - present = 0, exactly.
 
+pub mod absorb;
 pub mod check;
 pub mod series;
 
@@ -63,6 +69,8 @@ pub struct ResolvedInlet {
     pub lo: Vec3,
     pub hi: Vec3,
     pub series: Series,
+    /// The absorption rule (`absorbing = true`).
+    pub absorbing: Option<absorb::Absorbing>,
 }
 
 impl ResolvedInlet {
@@ -213,6 +221,13 @@ impl OpenBoundaries {
             let lw = check::long_wave(case, inlet, lo.z);
             let series = series::series_of(inlet, lw)
                 .map_err(|e| format!("inlet {}: {}", inlet.name, e.message))?;
+            // The datum is read from the particles at t = 0 (`read_datums`).
+            let absorbing = lw
+                .filter(|_| inlet.absorbing)
+                .map(|long_wave| absorb::Absorbing {
+                    long_wave,
+                    datum: long_wave.level,
+                });
             ob.inlets.push(ResolvedInlet {
                 name: inlet.name.clone(),
                 axis,
@@ -222,6 +237,7 @@ impl OpenBoundaries {
                 lo,
                 hi,
                 series,
+                absorbing,
             });
         }
         for o in &case.outlet {
@@ -263,6 +279,22 @@ impl OpenBoundaries {
             }
         }
         out
+    }
+
+    /// Lattice columns of an inlet's face (3D: dx wide along the face; 2D: one).
+    fn columns(&self, inl: &ResolvedInlet) -> usize {
+        if self.three_d() {
+            let a = inl.side_axis();
+            (((inl.hi[a] - inl.lo[a]) / self.dx + 1e-9).floor() as usize).max(1)
+        } else {
+            1
+        }
+    }
+
+    /// The column (index into [`Self::columns`]) of a position over the inlet's face.
+    fn column(&self, inl: &ResolvedInlet, x: Vec3) -> usize {
+        let n = self.columns(inl) as i64;
+        self.row_key(inl, x).0.clamp(0, n - 1) as usize
     }
 
     /// Row index key of a position (side index, z index) relative to the inlet's rows.
@@ -353,9 +385,24 @@ impl OpenBoundaries {
         let mut new: Vec<(Vec3, Vec3, f64)> = Vec::new();
         for (k, inl) in self.inlets.iter().enumerate() {
             let (eta, u) = inl.series.at(time);
-            let top = eta.min(inl.hi.z);
-            let vel = inl.n_in * u;
-            if u < 0.0 {
+            // Per lattice column of the face: the buffer's level (m, z) and u (m/s).
+            let cols: Vec<(f64, f64)> = match &inl.absorbing {
+                None => vec![(eta, u); self.columns(inl)],
+                Some(a) => {
+                    let eta_i = if time <= inl.series.end() {
+                        eta - a.long_wave.level
+                    } else {
+                        0.0
+                    };
+                    self.face_levels(inl, parts, &keep)
+                        .into_iter()
+                        .map(|m| (m, a.velocity(eta_i, m - a.datum)))
+                        .collect()
+                }
+            };
+            let top = |c: usize| cols[c].0.min(inl.hi.z);
+            let vel = |c: usize| inl.n_in * cols[c].1;
+            if cols.iter().any(|&(_, u)| u < 0.0) {
                 // Withdrawal: fluid that crossed the face outwards joins the buffer.
                 for i in 0..n {
                     let x = parts.pos[i];
@@ -363,6 +410,7 @@ impl OpenBoundaries {
                         && parts.kind[i] == Kind::Fluid
                         && self.in_slab(inl, x)
                         && inl.s(x) >= 0.0
+                        && cols[self.column(inl, x)].1 < 0.0
                     {
                         parts.kind[i] = Kind::Inflow;
                         parts.rho[i] = self.rho0;
@@ -386,24 +434,26 @@ impl OpenBoundaries {
                     changed = true;
                     continue;
                 }
-                if s >= l || x.z >= top {
+                let c = self.column(inl, x);
+                if s >= l || x.z >= top(c) {
                     keep[i] = false;
                     changed = true;
                     continue;
                 }
-                parts.vel[i] = vel;
+                parts.vel[i] = vel(c);
                 phase.get_or_insert(s.rem_euclid(self.dx));
                 let e = last.entry(self.row_key(inl, x)).or_insert(s);
                 *e = e.max(s);
             }
             let phase = phase.unwrap_or(0.5 * self.dx);
             for (y, z) in self.rows(inl) {
-                if z >= top {
-                    continue;
-                }
                 let mut base = Vec3::new(0.0, 0.0, z);
                 if self.three_d() {
                     base[inl.side_axis()] = y;
+                }
+                let c = self.column(inl, base);
+                if z >= top(c) {
+                    continue;
                 }
                 let mut s = match last.get(&self.row_key(inl, base)) {
                     Some(&s_last) => s_last + self.dx,
@@ -412,8 +462,8 @@ impl OpenBoundaries {
                 while s < l {
                     new.push((
                         inl.at_s(base, s),
-                        vel,
-                        self.rho0 * self.g * (eta - z).max(0.0),
+                        vel(c),
+                        self.rho0 * self.g * (cols[c].0 - z).max(0.0),
                     ));
                     s += self.dx;
                 }

@@ -16,7 +16,9 @@
 //!
 //! Hydrographs are linearly interpolated in time. Outside the table the end values hold
 //! ([`Series::at`]); the checks refuse a table that does not cover [0, end_time] unless the
-//! inlet is a long-wave inlet, whose last eta (and so its last u) holds after the table's end.
+//! inlet is a long-wave inlet, whose last eta (and so its last u) holds after the table's end;
+//! an absorbing long-wave inlet takes the incident elevation as 0 after it ([`Series::end`],
+//! crate::inflow::absorb).
 
 use crate::case::{HydrographFormat, Inlet};
 use std::path::Path;
@@ -58,6 +60,14 @@ impl Series {
                     u[k - 1] + w * (u[k] - u[k - 1]),
                 )
             }
+        }
+    }
+
+    /// The last time of the table (s); infinite for constants.
+    pub fn end(&self) -> f64 {
+        match self {
+            Series::Constant { .. } => f64::INFINITY,
+            Series::Table { t, .. } => t[t.len() - 1],
         }
     }
 }
@@ -115,6 +125,14 @@ pub fn series_of(inlet: &Inlet, long_wave: Option<LongWave>) -> Result<Series, S
         .map_err(|(m, f)| refuse("hydrograph", m, f))
     };
     let Some(lw) = long_wave else {
+        if inlet.absorbing {
+            return Err(refuse(
+                "absorbing",
+                "absorbs by the long-wave relation u = sqrt(g / h) (2 eta_I - eta_m), and the \
+                 inlet's velocity is not derived from eta",
+                "add velocity = \"long_wave\" (with [still_water]), or drop absorbing",
+            ));
+        }
         return match (&inlet.hydrograph, inlet.eta, inlet.u) {
             (Some(_), None, None) if format == HydrographFormat::TimeEta => Err(refuse(
                 "format",
@@ -364,7 +382,9 @@ pub fn check_series(
                     "the hydrograph starts at t = {} s, after the start of the run (t = 0)",
                     t[0]
                 ),
-                "give the series from t = 0 (after its last time the last eta holds)".into(),
+                "give the series from t = 0 (after its last time the last eta holds, or with \
+                 absorbing = true the incident elevation 0)"
+                    .into(),
             ));
         }
         if !long_wave && (t[0] > 0.0 || t[t.len() - 1] < end_time) {
@@ -431,6 +451,7 @@ mod tests {
             eta: None,
             u: None,
             velocity: Some(InletVelocity::LongWave),
+            absorbing: false,
         }
     }
 
@@ -491,6 +512,7 @@ mod tests {
         );
         assert_eq!(s.at(0.5).1, LW.velocity(0.12));
         assert_eq!(s.at(7.0), (0.1, 0.0));
+        assert_eq!(s.end(), 1.0);
         // A long-wave table need not reach the end of the run; its first time must be <= 0.
         check_series(&s, 0.0, 10.0, true).unwrap();
         assert!(check_series(&s, 0.0, 10.0, false).is_err());
@@ -552,6 +574,18 @@ mod tests {
                 Some(LW),
                 "",
                 "either `hydrograph` or `eta`",
+            ),
+            (
+                Inlet {
+                    eta: Some(0.1),
+                    u: Some(0.5),
+                    velocity: None,
+                    absorbing: true,
+                    ..inlet()
+                },
+                None,
+                "absorbing",
+                "not derived from eta",
             ),
             (
                 Inlet {

@@ -1,0 +1,249 @@
+//! An absorbing long-wave inlet (docs/boundaries.md, "Absorbing inlet"): a solitary wave that
+//! reaches it leaves the tank, where a wall sends it back (slow: `make validate` runs it); an
+//! incident wave enters as through a long-wave inlet; still water stays still when its level
+//! is not on the lattice; `absorbing` without a long-wave velocity is refused.
+mod common;
+
+use common::{probe, tmpdir};
+use tsph_core::particles::Kind;
+use tsph_run::{build, runner, validate};
+
+const DX: f64 = 0.01;
+/// Still-water depth (m): 10 spacings.
+const H0: f64 = 0.1;
+/// Solitary wave height (m): H / h = 0.2.
+const HW: f64 = 0.02;
+/// Initial crest (m), travelling in -x towards x = 0: it passes the gauge after 0.74 s, once
+/// the start from the first-order initial condition has settled.
+const X0: f64 = 1.4;
+/// Tank length (m): the wave's 1 % point behind the crest (0.773 m) is inside.
+const LEN: f64 = 2.2;
+/// The gauge (m).
+const XG: f64 = 0.6;
+const G: f64 = 9.81;
+/// End (s): the reflected crest passes the gauge at about (X0 + XG) / c = 1.84 s.
+const END: f64 = 2.2;
+
+/// A 2D tank 2.2 m long, still water 0.1 m deep, a solitary wave of 0.02 m at x = 1.4 m
+/// travelling in -x, a gauge at x = 0.6 m; x_min is a wall (`absorbing` false) or an absorbing
+/// long-wave inlet with no incident wave (eta = level).
+fn tank(absorbing: bool, wave: bool) -> String {
+    let (walls, inlet) = if absorbing {
+        (
+            r#"["z_min", "x_max"]"#,
+            format!(
+                "[[inlet]]\nname = \"absorber\"\nface = \"x_min\"\neta = {H0}\n\
+                 velocity = \"long_wave\"\nabsorbing = true\n"
+            ),
+        )
+    } else {
+        (r#"["z_min", "x_min", "x_max"]"#, String::new())
+    };
+    let wave = if wave {
+        format!("[solitary_wave]\nheight = {HW}\nx0 = {X0}\ndirection = \"-x\"\n")
+    } else {
+        String::new()
+    };
+    format!(
+        r#"
+name = "absorbing_tank"
+dimension = 2
+spacing = {DX}
+end_time = {END}
+output_interval = {END}
+
+[tank]
+min = [0.0, 0.0]
+max = [{LEN}, 0.25]
+walls = {walls}
+
+[still_water]
+level = {H0}
+
+{wave}
+{inlet}
+[[probe]]
+type = "surface_elevation"
+name = "eta_g"
+position = [{XG}]
+"#
+    )
+}
+
+/// (incident height, reflected height) at the gauge: the incident crest is the highest eta
+/// before the wave can have come back; the reflected height is the largest |eta| from 0.6 x
+/// the round trip 2 (x_g) / c after that crest to the end (by then the incident wave's tail at
+/// the gauge is below 2 % of H: its crest is 0.72 m past the gauge).
+fn heights(eta: &[(f64, f64)]) -> (f64, f64, f64) {
+    let c = (G * (H0 + HW)).sqrt();
+    let trip = 2.0 * XG / c;
+    let (t_inc, h_inc) = eta
+        .iter()
+        .filter(|(t, _)| *t < (X0 - XG) / c + 0.5 * trip)
+        .fold(
+            (0.0, f64::NEG_INFINITY),
+            |a, &(t, v)| if v > a.1 { (t, v) } else { a },
+        );
+    let h_ref = eta
+        .iter()
+        .filter(|(t, _)| *t >= t_inc + 0.6 * trip)
+        .map(|(_, v)| v.abs())
+        .fold(0.0, f64::max);
+    (t_inc, h_inc, h_ref)
+}
+
+/// The tolerances, fixed from the theory before the first run. The shallow-water absorber
+/// reflects R = (c - c_k) / (c + c_k) of a linear wave (below 2 % for the solitary wave's
+/// kh < 0.5 at H / h = 0.2); its linear discharge h u against the wave's (h + eta) u adds
+/// about (H / h) / 4 = 5 % at the crest; the buffer's rows round the depth to a spacing
+/// (h / dx = 10: a few %); the gauge reads a particle surface to a fraction of a spacing
+/// (H = 2 dx). So the absorbing inlet reflects at most 20 % of the incident height, a wall
+/// (R = 1 in theory, less the viscous and numerical decay over 2 m and the slightly lower
+/// reflected solitary wave) at least 80 %. The wave's volume leaves through the inlet: the
+/// particles withdrawn net of those injected are the wave's particles to within the same 20 %
+/// (an over-absorbing inlet sends a trough back, whose volume has left too), and the particle
+/// balance is exact.
+#[test]
+#[ignore = "slow (about a minute in release on 2 busy cores); scripts/validate.sh runs it"]
+fn an_absorbing_inlet_lets_a_solitary_wave_out_and_a_wall_reflects_it() {
+    let still = validate::parse_case(&tank(true, false), "absorbing_tank.toml").unwrap();
+    let n_still = build::build(&still).particles.count(Kind::Fluid) as f64;
+    let mut r = Vec::new();
+    for absorbing in [true, false] {
+        let c = validate::parse_case(&tank(absorbing, true), "absorbing_tank.toml").unwrap();
+        let out = tmpdir(if absorbing { "absorbing" } else { "wall" });
+        let t0 = std::time::Instant::now();
+        let s = runner::run(&c, &out, false, &mut ()).unwrap();
+        assert_eq!(s.status, "completed", "{}", s.message);
+        let eta = probe(&out, "eta_g");
+        let (t_inc, h_inc, h_ref) = heights(&eta);
+        let every = eta.len() / 44 + 1;
+        let series: Vec<String> = eta
+            .iter()
+            .step_by(every)
+            .map(|(t, v)| format!("{t:.2}:{:.1}", v * 1e3))
+            .collect();
+        println!("eta_g (s:mm) {}", series.join(" "));
+        println!(
+            "{}: incident {h_inc:.4} m at t = {t_inc:.3} s, reflected {h_ref:.4} m \
+             (ratio {:.3}); {} steps, {:.1} s",
+            if absorbing { "absorbing inlet" } else { "wall" },
+            h_ref / h_inc,
+            s.steps,
+            t0.elapsed().as_secs_f64()
+        );
+        assert!(
+            (h_inc / HW - 1.0).abs() < 0.25,
+            "incident {h_inc} m for H = {HW}"
+        );
+        if absorbing {
+            let mb = &s.mass_balance;
+            assert_eq!(mb.balance_error, 0, "{mb:?}");
+            let n_wave = mb.initial as f64 - n_still;
+            let out = mb.withdrawn as f64 - mb.injected as f64;
+            println!(
+                "wave {n_wave} particles; withdrawn {} - injected {} = {out} ({:.3})",
+                mb.withdrawn,
+                mb.injected,
+                out / n_wave
+            );
+            assert!((out / n_wave - 1.0).abs() <= 0.2, "{mb:?}, wave {n_wave}");
+        }
+        r.push(h_ref / h_inc);
+    }
+    assert!(r[0] <= 0.2, "absorbing inlet reflects {:.3}", r[0]);
+    assert!(r[1] >= 0.8, "wall reflects {:.3}", r[1]);
+}
+
+/// `absorbing` needs the long-wave velocity: one line naming the file, the key and the fix.
+#[test]
+fn absorbing_without_a_long_wave_velocity_is_refused() {
+    let text = tank(true, false).replace("velocity = \"long_wave\"\n", "u = 0.0\n");
+    let e = validate::parse_case(&text, "absorbing_tank.toml").unwrap_err();
+    println!("{e}");
+    assert_eq!(e.file, "absorbing_tank.toml");
+    assert_eq!(e.field, "inlet[0] (absorber).absorbing", "{e}");
+    assert!(e.message.contains("not derived from eta"), "{e}");
+    assert!(e
+        .fix
+        .as_deref()
+        .unwrap()
+        .contains("velocity = \"long_wave\""));
+    assert_eq!(e.to_string().lines().count(), 1, "{e}");
+    // Without it, or with absorbing = false, the same inlet loads.
+    validate::parse_case(&text.replace("absorbing = true\n", ""), "a.toml").unwrap();
+    validate::parse_case(&text.replace("= true", "= false"), "a.toml").unwrap();
+}
+
+/// A 2D tank 0.4 m long, still water `level` deep, an absorbing long-wave inlet on x_min with
+/// the constant incident elevation `eta` (z), a wall on x_max.
+fn short_tank(level: f64, eta: f64, end_time: f64) -> String {
+    format!(
+        r#"
+name = "absorbing_short"
+dimension = 2
+spacing = {DX}
+end_time = {end_time}
+output_interval = {end_time}
+
+[tank]
+min = [0.0, 0.0]
+max = [0.4, 0.25]
+walls = ["z_min", "x_max"]
+
+[still_water]
+level = {level}
+
+[[inlet]]
+name = "offshore"
+face = "x_min"
+eta = {eta}
+velocity = "long_wave"
+absorbing = true
+"#
+    )
+}
+
+/// An incident elevation eta_I = +0.03 m over 0.1 m with nothing coming back (the front reaches
+/// the x_max wall after 0.4 s): the level at the face rises to eta_I, u = sqrt(g / h) (2 eta_I -
+/// eta_m) falls to the long-wave velocity eta_I sqrt(g / h), and the buffer holds the rows below
+/// the measured level, so over 0.2 s the particles injected are those of a long-wave inlet,
+/// 13 rows x u t / dx = 77.3, within one particle per row (13; without the factor 2 the level
+/// would stall at eta_I / 2 and about half would enter).
+#[test]
+fn an_absorbing_inlet_sends_the_incident_wave_in() {
+    let u = 0.03 * (G / H0).sqrt();
+    let c = validate::parse_case(&short_tank(H0, H0 + 0.03, 0.2), "absorbing_short.toml").unwrap();
+    let s = runner::run(&c, &tmpdir("absorbing-in"), false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let mb = &s.mass_balance;
+    assert_eq!(mb.balance_error, 0, "{mb:?}");
+    let expected = 13.0 * u * s.simulated_seconds / DX;
+    let net = mb.injected as f64 - mb.withdrawn as f64;
+    println!(
+        "injected {} - withdrawn {} = {net} vs {expected:.1} ({} steps)",
+        mb.injected, mb.withdrawn, s.steps
+    );
+    assert!((net - expected).abs() <= 13.0, "{mb:?} vs {expected}");
+}
+
+/// Still water to the level 0.105 m holds 11 lattice rows (the top site, z = 0.105 m, is at the
+/// level), which the face reads as 0.11 m: the datum (the reading at t = 0) keeps u at 0, where
+/// a datum of `level` would take eta_m = +0.005 m and withdraw at 0.005 sqrt(g / 0.105) =
+/// 0.048 m/s, 11 rows x 0.048 x 0.3 / dx = 16 particles over 0.3 s. Tolerance: 5 particles net
+/// through the face (a third of that); the balance is exact.
+#[test]
+fn still_water_off_the_lattice_stays_still_at_an_absorbing_inlet() {
+    let level = 0.105;
+    let c = validate::parse_case(&short_tank(level, level, 0.3), "absorbing_short.toml").unwrap();
+    let s = runner::run(&c, &tmpdir("absorbing-still"), false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let mb = &s.mass_balance;
+    assert_eq!(mb.balance_error, 0, "{mb:?}");
+    let net = mb.injected as f64 - mb.withdrawn as f64;
+    println!(
+        "injected {} withdrawn {} ({} steps)",
+        mb.injected, mb.withdrawn, s.steps
+    );
+    assert!(net.abs() <= 5.0, "{mb:?}");
+}
