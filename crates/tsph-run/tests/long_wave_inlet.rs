@@ -281,8 +281,8 @@ position = [{probe_x}, 0.1]
 /// cases/monai_valley.toml, checked without its model (what `tsunamisph run` checks before it
 /// prepares prepare_monai.toml): the inlet reads the benchmark's incident wave where it lies
 /// (451 rows over 0 .. 22.5 s, the crest of 0.0161886 m at 12.25 s) and derives u over
-/// h = 0.135 m; the case's spacing is the prepare configuration's. Skipped without
-/// ../shared/data.
+/// h = 0.135 m; it absorbs, and the run goes on to 25 s; the case's spacing is the prepare
+/// configuration's. Skipped without ../shared/data.
 #[test]
 fn the_monai_case_reads_the_benchmark_wave() {
     let repo = common::repo();
@@ -305,7 +305,8 @@ fn the_monai_case_reads_the_benchmark_wave() {
         panic!("not a table: {s:?}");
     };
     assert_eq!(t.len(), 451);
-    assert!(t[0] == 0.0 && (t[450] - 22.5).abs() < 1e-9 && c.end_time == 22.5);
+    assert!(t[0] == 0.0 && (t[450] - 22.5).abs() < 1e-9 && c.end_time == 25.0);
+    assert!(inlet.absorbing);
     let (crest, u) = s.at(12.25);
     assert_eq!(crest, 0.0161886);
     assert!(
