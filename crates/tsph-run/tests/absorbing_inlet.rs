@@ -93,16 +93,17 @@ fn heights(eta: &[(f64, f64)]) -> (f64, f64, f64) {
 }
 
 /// The tolerances, fixed from the theory before the first run. The shallow-water absorber
-/// reflects R = (c - c_k) / (c + c_k) of a linear wave (below 2 % for the solitary wave's
-/// kh < 0.5 at H / h = 0.2); its linear discharge h u against the wave's (h + eta) u adds
-/// about (H / h) / 4 = 5 % at the crest; the buffer's rows round the depth to a spacing
-/// (h / dx = 10: a few %); the gauge reads a particle surface to a fraction of a spacing
-/// (H = 2 dx). So the absorbing inlet reflects at most 20 % of the incident height, a wall
-/// (R = 1 in theory, less the viscous and numerical decay over 2 m and the slightly lower
-/// reflected solitary wave) at least 80 %. The wave's volume leaves through the inlet: the
-/// particles withdrawn net of those injected are the wave's particles to within the same 20 %
-/// (an over-absorbing inlet sends a trough back, whose volume has left too), and the particle
-/// balance is exact.
+/// reflects R = (c - c_k) / (c + c_k) of a linear wave (2.0 % weighted by the solitary wave's
+/// amplitude spectrum at H / h = 0.2, down to 14 % of its peak at kh = 1); the buffer's
+/// discharge (h + eta) sqrt(g / h) eta exceeds the wave's sqrt(g (h + H)) eta at the crest by
+/// sqrt(1 + H / h) - 1 = 9.5 %, which reflects about half of that, 5 %; the buffer's rows round
+/// the depth to a spacing (h / dx = 10: a few %); the gauge reads a particle surface to a
+/// fraction of a spacing (H = 2 dx). So the absorbing inlet reflects at most 20 % of the
+/// incident height, a wall (R = 1 in theory, less the viscous and numerical decay over 2 m and
+/// the slightly lower reflected solitary wave) at least 80 %. The wave's volume leaves through
+/// the inlet: the particles withdrawn net of those injected are the wave's particles to within
+/// the same 20 % (an over-absorbing inlet sends a trough back, whose volume has left too), and
+/// the particle balance is exact.
 #[test]
 #[ignore = "slow (about a minute in release on 2 busy cores); scripts/validate.sh runs it"]
 fn an_absorbing_inlet_lets_a_solitary_wave_out_and_a_wall_reflects_it() {
