@@ -130,7 +130,7 @@ pub struct Inlet {
     /// time) and eta_m the elevation measured at the face from the particles; the buffer holds
     /// the rows below the measured level (Schaffer & Klopman 2000, shallow-water limit: linear,
     /// normal incidence; docs/boundaries.md, "Absorbing inlet"). false: u from eta_I alone.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default)]
     pub absorbing: bool,
 }
 
