@@ -76,7 +76,8 @@ pub struct PpeInputs<'a> {
 /// (Koshizuka & Oka 1996; Gotoh & Khayyer 2016). Fluid rows only: a wall particle's value is
 /// the ghost of the Neumann condition, p_v + rho0 g . (x_d - x_v), which is below zero where
 /// the wall particle lies above its marker near the water line; clamping those moved still
-/// water (mean displacement 0.30 dx in 2 s, the test limit is 0.05 dx).
+/// water (mean displacement 0.30 dx in 2 s, the test limit is 0.05 dx). The wall rows are then
+/// evaluated again from the clamped fluid values ([`PpeSystem::clamp_tension`]).
 pub fn without_tension(p: &mut [f64], parts: &Particles) {
     p.par_iter_mut()
         .zip(parts.kind.par_iter())
@@ -174,6 +175,38 @@ impl<'a> PpeSystem<'a> {
             fluid_nl: nl,
             markers: inp.markers,
             rhs,
+        }
+    }
+
+    /// [`without_tension`] followed by the wet wall rows that mirror a clamped fluid value
+    /// evaluated again from the clamped values, p_d = rhs_d + sum_j w_dj p_j (the wall row of
+    /// the system; its neighbours j are all fluid). The solve's wall values mirror the fluid
+    /// values before the clamp, so a wall beside fluid rows that asked for tension kept that
+    /// tension (-10 kPa beside fluid at 0 in the closed tank A at H/dx = 150) and pulled the
+    /// water into itself. The other wall rows keep the solve's values (bit for bit the same
+    /// results where nothing was clamped next to a wall).
+    pub fn clamp_tension(&self, p: &mut [f64], parts: &Particles) {
+        let clamped: Vec<bool> = (0..p.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|i| parts.kind[i].moves() && p[i] < 0.0)
+            .collect();
+        without_tension(p, parts);
+        let m = self.markers;
+        let walls: Vec<(usize, f64)> = (0..self.rows.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&i| self.rows[i] == Row::Wall)
+            .filter_map(|i| {
+                let (a, b) = (m.nl.off[i], m.nl.off[i + 1]);
+                let idx = &m.nl.idx[a..b];
+                idx.iter()
+                    .any(|&j| clamped[j as usize])
+                    .then(|| (i, self.rhs[i] + gather_dot(&m.w[a..b], idx, p)))
+            })
+            .collect();
+        for (i, v) in walls {
+            p[i] = v;
         }
     }
 
@@ -361,5 +394,103 @@ mod tests {
                 assert!(yi.abs() < 1e-9 * sys.diag[i]);
             }
         }
+    }
+
+    /// Water on a floor of three wall layers, with fluid pressures that ask for tension in one
+    /// half: after the clamp, the wall rows restored from the clamped fluid values satisfy
+    /// their rows again (before the restore the walls under the clamped half still mirror the
+    /// negative values).
+    #[test]
+    fn wall_rows_follow_the_fluid_values_after_the_clamp() {
+        let dx = 0.01;
+        let dim = crate::dim::Dim::Two;
+        let kernel = Kernel::new(KernelKind::CubicSpline, 1.3 * dx, dim);
+        let mut p = Particles::default();
+        let m = 1000.0 * dx * dx;
+        for i in 0..16 {
+            let x = (i as f64 + 0.5) * dx;
+            for k in 0..3 {
+                let z = -(k as f64 + 0.5) * dx;
+                p.push_wall(
+                    Vec3::new(x, 0.0, z),
+                    Vec3::new(x, 0.0, 0.0),
+                    Vec3::Z,
+                    0,
+                    1000.0,
+                    m,
+                );
+            }
+            for k in 0..6 {
+                p.push_fluid(
+                    Vec3::new(x, 0.0, (k as f64 + 0.5) * dx),
+                    Vec3::ZERO,
+                    1000.0,
+                    m,
+                );
+            }
+        }
+        let perm = CellGrid::sort_order(&p.pos, kernel.support(), dim);
+        p.permute(&perm);
+        let grid = CellGrid::build(&p.pos, kernel.support(), dim);
+        let kind = p.kind.clone();
+        let nl = NeighbourList::build(&grid, &p.pos, kernel.support(), |i| kind[i].moves());
+        let markers = Markers::build(&p, &grid, &nl, &kernel);
+        let ctx = PairContext::of(&p, &nl, &kernel);
+        let div = vec![0.0; p.len()];
+        let sys = PpeSystem::assemble(PpeInputs {
+            parts: &p,
+            ctx,
+            laplacian: ctx.laplacian_coefficients(),
+            markers: &markers,
+            div_u_star: &div,
+            dt: 1e-3,
+            rho0: 1000.0,
+            alpha: 0.05,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            surface_pressure: vec![0.0; p.len()],
+        });
+        // Fluid: 100 Pa at x > 8 dx, -500 Pa (tension) at x < 8 dx; walls: their rows exactly.
+        let mut pr: Vec<f64> = (0..p.len())
+            .map(|i| match p.kind[i] {
+                Kind::Fluid if p.pos[i].x > 8.0 * dx => 100.0,
+                Kind::Fluid => -500.0,
+                _ => 0.0,
+            })
+            .collect();
+        let residual = |pr: &[f64]| {
+            let mut y = vec![0.0; pr.len()];
+            sys.apply(pr, &mut y);
+            (0..pr.len())
+                .filter(|&i| sys.rows[i] == Row::Wall)
+                .map(|i| (y[i] - sys.rhs[i]).abs())
+                .fold(0.0, f64::max)
+        };
+        // Walls from the unclamped values (as the solve leaves them).
+        for i in 0..p.len() {
+            if sys.rows[i] == Row::Wall {
+                let mut y = vec![0.0; p.len()];
+                sys.apply(&pr, &mut y);
+                pr[i] += sys.rhs[i] - y[i];
+            }
+        }
+        assert!(residual(&pr) < 1e-9);
+        let mut clamped_only = pr.clone();
+        without_tension(&mut clamped_only, &p);
+        assert!(
+            residual(&clamped_only) > 100.0,
+            "the clamp alone leaves the walls behind"
+        );
+        let before = pr.clone();
+        sys.clamp_tension(&mut pr, &p);
+        assert!(residual(&pr) < 1e-9);
+        // The walls under the half that was never clamped keep their values bit for bit.
+        assert!((0..p.len())
+            .filter(|&i| sys.rows[i] == Row::Wall && p.pos[i].x > 12.0 * dx)
+            .all(|i| pr[i] == before[i]));
+        let walls = (0..p.len()).filter(|&i| sys.rows[i] == Row::Wall).count();
+        assert!(walls >= 16, "{walls} wet wall rows");
+        assert!((0..p.len())
+            .filter(|&i| sys.rows[i] == Row::Wall)
+            .all(|i| pr[i] > -1.0));
     }
 }

@@ -10,7 +10,8 @@
 //! 6. stabilized PPE  <lap p>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i)/dt^2, with
 //!    p = (dx/2) |<grad p^n>| on the free surface (`ppe::surface_pressures`) and the
 //!    virtual-marker rows for walls, BiCGSTAB started from p^n + dt dp/dt (the last step's rate);
-//!    then no tension on the fluid rows, p = max(p, 0) (`ppe::without_tension`);
+//!    then no tension on the fluid rows, p = max(p, 0) (`ppe::without_tension`), and the wall
+//!    rows beside clamped rows evaluated again from the clamped values (`PpeSystem::clamp_tension`);
 //! 7. corrector  u^{n+1}_i = u*_i - (dt/rho0) <grad p^{n+1}>_i with the corrected gradient
 //!    (Bonet & Lok 1999) on every fluid row, dry wall particles left out of it, blended with
 //!    gradient B where the corrected one alone would add kinetic energy (projection.rs);
@@ -667,7 +668,7 @@ impl Solver {
         let t_asm = t0.elapsed().as_secs_f64();
         let (stats, hierarchy_built) = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
         let t_ppe = t0.elapsed().as_secs_f64();
-        crate::ppe::without_tension(&mut p, parts);
+        sys.clamp_tension(&mut p, parts);
         let lap_coeffs = sys.into_buffer();
 
         // 7. Corrector with the corrected gradient on every fluid row (the wall pressures of the
