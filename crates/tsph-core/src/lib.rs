@@ -7,6 +7,7 @@
 pub mod boundary;
 pub mod diagnostics;
 pub mod dim;
+pub mod isolated;
 pub mod kernel;
 pub mod linalg;
 pub mod moving_walls;

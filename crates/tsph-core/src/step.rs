@@ -261,7 +261,7 @@ fn set_density_and_surface(
     nb: &Neighbourhood,
     params: &SolverParams,
     rho: &[f64],
-) {
+) -> Vec<usize> {
     let thr = params.free_surface_density * params.rho0;
     (parts.rho.par_iter_mut(), parts.surface.par_iter_mut())
         .into_par_iter()
@@ -272,6 +272,12 @@ fn set_density_and_surface(
             }
             *s = k == Kind::Fluid && *r < thr;
         });
+    // Clumps of a few particles that the density calls water (crate::isolated).
+    let full = crate::isolated::lattice_neighbours(
+        params.kernel().support() / params.dx,
+        params.dim == crate::dim::Dim::Three,
+    );
+    let isolated = crate::isolated::flag_clumps(parts, &nb.fluid, full);
     // Inflow buffer: surface = no moving particle directly above in the same lattice column
     // (horizontal offset < dx/2, 0 < dz < 1.5 dx). Buffer particles move horizontally on the
     // lattice rows, so this finds the top particle of each column.
@@ -297,6 +303,7 @@ fn set_density_and_surface(
             parts.surface[i] = s;
         }
     }
+    isolated
 }
 
 /// The free-surface zone: `zone[i]` for fluid and inflow rows that are free-surface particles
@@ -524,6 +531,9 @@ pub struct Solver {
     lap_buffer: Vec<f32>,
     /// Wall bodies moved along a prescribed displacement (empty: every wall is at rest).
     pub moving_walls: Vec<MovingWall>,
+    /// Rows of the current configuration flagged free surface as clumps (crate::isolated), valid
+    /// when `fresh`: their Dirichlet value is 0.
+    isolated: Vec<usize>,
 }
 
 impl Solver {
@@ -538,6 +548,7 @@ impl Solver {
             hierarchy: None,
             lap_buffer: Vec::new(),
             moving_walls: Vec::new(),
+            isolated: Vec::new(),
         }
     }
 
@@ -547,7 +558,7 @@ impl Solver {
     pub fn refresh(&mut self, parts: &mut Particles) {
         if !self.fresh {
             let rho = self.nb.update_with_density(parts, &self.params);
-            set_density_and_surface(parts, &self.nb, &self.params, &rho);
+            self.isolated = set_density_and_surface(parts, &self.nb, &self.params, &rho);
             self.fresh = true;
         }
     }
@@ -640,8 +651,11 @@ impl Solver {
             .with_min_len(4096)
             .map(|j| parts.kind[j] == Kind::Wall && !markers.is_wet(j))
             .collect();
-        let surface_pressure =
+        let mut surface_pressure =
             crate::ppe::surface_pressures(parts, &ctx, &lap_coeffs, prm.dx, two_d, |j| !dry[j]);
+        for &i in &self.isolated {
+            surface_pressure[i] = 0.0;
+        }
         let sys = PpeSystem::assemble(PpeInputs {
             parts,
             ctx,
