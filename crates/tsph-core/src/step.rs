@@ -2,7 +2,8 @@
 //! ../shared/docs/method.md):
 //!
 //! 1. sort particles by cell (Morton order), rebuild cells and fluid neighbour lists;
-//! 2. summation density rho^n, free-surface flags from rho^n / rho0;
+//! 2. summation density rho^n, free-surface flags from rho^n / rho0 and from a sparse support
+//!    (clumps of a few particles, `isolated.rs`: free surface at p = 0);
 //! 3. virtual markers of the active walls; wall velocities mirrored from u^n;
 //! 4. predictor  u*_i = u^n_i + dt (nu <lap u^n>_i + g);
 //! 5. wall velocities mirrored from u* - dt g (normal part only: the slip mirror), plus dt g;
