@@ -5,9 +5,9 @@
 //! (one cell thick in y) know the dimension. See `docs/architecture.md` for the flow of one step.
 
 pub mod boundary;
+pub mod clumps;
 pub mod diagnostics;
 pub mod dim;
-pub mod isolated;
 pub mod kernel;
 pub mod linalg;
 pub mod moving_walls;

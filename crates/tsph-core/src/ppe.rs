@@ -297,6 +297,8 @@ mod tests {
     use super::*;
     use crate::kernel::{Kernel, KernelKind};
     use crate::neighbours::CellGrid;
+    use crate::params::SolverParams;
+    use crate::step::Neighbourhood;
     use crate::Vec3;
 
     /// A perturbed 2D block of fluid (no walls) with a compressive velocity field.
@@ -429,13 +431,10 @@ mod tests {
                 );
             }
         }
-        let perm = CellGrid::sort_order(&p.pos, kernel.support(), dim);
-        p.permute(&perm);
-        let grid = CellGrid::build(&p.pos, kernel.support(), dim);
-        let kind = p.kind.clone();
-        let nl = NeighbourList::build(&grid, &p.pos, kernel.support(), |i| kind[i].moves());
-        let markers = Markers::build(&p, &grid, &nl, &kernel);
-        let ctx = PairContext::of(&p, &nl, &kernel);
+        let nb = Neighbourhood::rebuild(&mut p, kernel.support(), &SolverParams::defaults(dim, dx));
+        let (grid, nl) = (&nb.grid, &nb.fluid);
+        let markers = Markers::build(&p, grid, nl, &kernel);
+        let ctx = PairContext::of(&p, nl, &kernel);
         let div = vec![0.0; p.len()];
         let sys = PpeSystem::assemble(PpeInputs {
             parts: &p,

@@ -55,8 +55,9 @@ pub fn flag_clumps(parts: &mut Particles, nl: &NeighbourList, full: usize) -> Ve
 mod tests {
     use super::{flag_clumps, lattice_neighbours};
     use crate::kernel::{Kernel, KernelKind};
-    use crate::neighbours::{CellGrid, NeighbourList};
+    use crate::params::SolverParams;
     use crate::particles::Particles;
+    use crate::step::Neighbourhood;
     use crate::Vec3;
 
     /// A clump of four particles, far from a block of water whose outer ring is free surface:
@@ -86,10 +87,8 @@ mod tests {
                 m,
             );
         }
-        let perm = CellGrid::sort_order(&p.pos, kernel.support(), dim);
-        p.permute(&perm);
-        let grid = CellGrid::build(&p.pos, kernel.support(), dim);
-        let nl = NeighbourList::build(&grid, &p.pos, kernel.support(), |_| true);
+        let prm = SolverParams::defaults(dim, dx);
+        let nl = Neighbourhood::rebuild(&mut p, kernel.support(), &prm).fluid;
         // The block's outer ring is free surface (its density is below 0.9 rho0 there),
         // everything else interior (as the clump's density would make it).
         let ring = |x: Vec3| {
