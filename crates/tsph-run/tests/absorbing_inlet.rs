@@ -179,30 +179,7 @@ fn absorbing_without_a_long_wave_velocity_is_refused() {
 /// A 2D tank 0.4 m long, still water `level` deep, an absorbing long-wave inlet on x_min with
 /// the constant incident elevation `eta` (z), a wall on x_max.
 fn short_tank(level: f64, eta: f64, end_time: f64) -> String {
-    format!(
-        r#"
-name = "absorbing_short"
-dimension = 2
-spacing = {DX}
-end_time = {end_time}
-output_interval = {end_time}
-
-[tank]
-min = [0.0, 0.0]
-max = [0.4, 0.25]
-walls = ["z_min", "x_max"]
-
-[still_water]
-level = {level}
-
-[[inlet]]
-name = "offshore"
-face = "x_min"
-eta = {eta}
-velocity = "long_wave"
-absorbing = true
-"#
-    )
+    common::long_wave_tank(DX, level, eta, end_time, true)
 }
 
 /// An incident elevation eta_I = +0.03 m over 0.1 m with nothing coming back (the front reaches

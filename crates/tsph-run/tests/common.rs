@@ -169,3 +169,33 @@ pub fn snapshots(run: &Path) -> Vec<PathBuf> {
     snaps.sort();
     snaps
 }
+
+/// A 2D tank 0.4 m long with still water `level` deep, open on x_min with a long-wave inlet of
+/// constant elevation `eta` (z) there (`absorbing` as the inlet key), a wall on x_max; spacing
+/// `dx`, one output at `end_time`.
+pub fn long_wave_tank(dx: f64, level: f64, eta: f64, end_time: f64, absorbing: bool) -> String {
+    format!(
+        r#"
+name = "long_wave_tank"
+dimension = 2
+spacing = {dx}
+end_time = {end_time}
+output_interval = {end_time}
+
+[tank]
+min = [0.0, 0.0]
+max = [0.4, 0.25]
+walls = ["z_min", "x_max"]
+
+[still_water]
+level = {level}
+
+[[inlet]]
+name = "offshore"
+face = "x_min"
+eta = {eta}
+velocity = "long_wave"
+absorbing = {absorbing}
+"#
+    )
+}

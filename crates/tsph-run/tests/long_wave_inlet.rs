@@ -15,29 +15,7 @@ const G: f64 = 9.81;
 /// A 2D tank 0.4 m long with still water 0.1 m deep, open on x_min, with a long-wave inlet of
 /// constant elevation `eta` there.
 fn tank(eta: f64, end_time: f64) -> String {
-    format!(
-        r#"
-name = "long_wave_tank"
-dimension = 2
-spacing = {DX}
-end_time = {end_time}
-output_interval = {end_time}
-
-[tank]
-min = [0.0, 0.0]
-max = [0.4, 0.25]
-walls = ["z_min", "x_max"]
-
-[still_water]
-level = {LEVEL}
-
-[[inlet]]
-name = "offshore"
-face = "x_min"
-eta = {eta}
-velocity = "long_wave"
-"#
-    )
+    common::long_wave_tank(DX, LEVEL, eta, end_time, false)
 }
 
 /// Buffer rows below eta (row centres (j + 1/2) dx over the floor z = 0).
