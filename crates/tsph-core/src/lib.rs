@@ -5,7 +5,7 @@
 //! (one cell thick in y) know the dimension. See `docs/architecture.md` for the flow of one step.
 
 pub mod boundary;
-pub mod clumps;
+pub mod sparse;
 pub mod diagnostics;
 pub mod dim;
 pub mod kernel;

@@ -3,7 +3,7 @@
 //!
 //! 1. sort particles by cell (Morton order), rebuild cells and fluid neighbour lists;
 //! 2. summation density rho^n, free-surface flags from rho^n / rho0 and from a sparse support
-//!    (clumps of a few particles, `clumps.rs`: free surface at p = 0);
+//!    (sparse rows, drops and spray, `sparse.rs`: free surface at p = 0);
 //! 3. virtual markers of the active walls; wall velocities mirrored from u^n;
 //! 4. predictor  u*_i = u^n_i + dt (nu <lap u^n>_i + g);
 //! 5. wall velocities mirrored from u* - dt g (normal part only: the slip mirror), plus dt g;
@@ -273,12 +273,12 @@ fn set_density_and_surface(
             }
             *s = k == Kind::Fluid && *r < thr;
         });
-    // Clumps of a few particles that the density calls water (crate::clumps).
-    let full = crate::clumps::lattice_neighbours(
+    // Sparse rows: drops and spray, free surface at p = 0 (crate::sparse).
+    let full = crate::sparse::lattice_neighbours(
         params.kernel().support() / params.dx,
         params.dim == crate::dim::Dim::Three,
     );
-    let clumps = crate::clumps::flag_clumps(parts, &nb.fluid, full);
+    let sparse = crate::sparse::flag_sparse(parts, &nb.fluid, full);
     // Inflow buffer: surface = no moving particle directly above in the same lattice column
     // (horizontal offset < dx/2, 0 < dz < 1.5 dx). Buffer particles move horizontally on the
     // lattice rows, so this finds the top particle of each column.
@@ -304,7 +304,7 @@ fn set_density_and_surface(
             parts.surface[i] = s;
         }
     }
-    clumps
+    sparse
 }
 
 /// The free-surface zone: `zone[i]` for fluid and inflow rows that are free-surface particles
@@ -532,9 +532,9 @@ pub struct Solver {
     lap_buffer: Vec<f32>,
     /// Wall bodies moved along a prescribed displacement (empty: every wall is at rest).
     pub moving_walls: Vec<MovingWall>,
-    /// Rows of the current configuration flagged free surface as clumps (crate::clumps), valid
+    /// Rows of the current configuration flagged free surface as sparse (crate::sparse), valid
     /// when `fresh`: their Dirichlet value is 0.
-    clumps: Vec<usize>,
+    sparse: Vec<usize>,
 }
 
 impl Solver {
@@ -549,7 +549,7 @@ impl Solver {
             hierarchy: None,
             lap_buffer: Vec::new(),
             moving_walls: Vec::new(),
-            clumps: Vec::new(),
+            sparse: Vec::new(),
         }
     }
 
@@ -559,7 +559,7 @@ impl Solver {
     pub fn refresh(&mut self, parts: &mut Particles) {
         if !self.fresh {
             let rho = self.nb.update_with_density(parts, &self.params);
-            self.clumps = set_density_and_surface(parts, &self.nb, &self.params, &rho);
+            self.sparse = set_density_and_surface(parts, &self.nb, &self.params, &rho);
             self.fresh = true;
         }
     }
@@ -654,7 +654,7 @@ impl Solver {
             .collect();
         let mut surface_pressure =
             crate::ppe::surface_pressures(parts, &ctx, &lap_coeffs, prm.dx, two_d, |j| !dry[j]);
-        for &i in &self.clumps {
+        for &i in &self.sparse {
             surface_pressure[i] = 0.0;
         }
         let sys = PpeSystem::assemble(PpeInputs {

@@ -1,17 +1,17 @@
-//! Clumps: fluid rows with a sparse support that the density calls water. A few particles
-//! clumped together in a splash reach the density of water (four particles within half a
-//! spacing of each other sum to rho0), so the density test of the free surface calls them
-//! interior. Their rows then form a block of the Laplacian with no Dirichlet row in it, or one
-//! joined to the rest through a single pair at the edge of the support: singular or nearly so.
-//! Measured in the closed tank A at H/dx = 80: a drop of four particles 0.3-0.5 dx apart with
-//! 3 neighbours each; isolated, BiCGSTAB ran to a residual of 1e105; once one free-surface
-//! particle came within reach of one of them, the solve converged with 56 MPa in the drop and
-//! shot it out of the tank at 3.2 km/s. A drop is at the pressure of the air around it: a fluid
-//! row with fewer than half the neighbours of a full support (fluid and wall neighbours
-//! counted) is free surface at p = 0 (step.rs), not at the free-surface value of a water body,
-//! (dx/2) |grad p^n| (the previous step's gradient across the clump gave it kilopascals).
-//! Rows beside a wall keep their wall neighbours in the count, so a film one particle thick on
-//! a wall (2 fluid and 9 wall neighbours in 2D, 40-50 wall neighbours in 3D) stays a PPE row.
+//! Sparse rows: fluid rows whose support holds fewer than half the neighbours of a full one.
+//! They are drops and spray, at the pressure of the air around them: free surface at p = 0
+//! (step.rs), not at the free-surface value of a water body, (dx/2) |grad p^n|, and not PPE
+//! rows. Two ways they went wrong as anything else, both measured in the closed 2D tanks
+//! (docs/architecture.md, "Violent flows"):
+//! - A clump: four particles within half a spacing of each other sum to rho0, so the density
+//!   test called them interior. Their rows formed a block of the Laplacian with no Dirichlet
+//!   row in it (singular: BiCGSTAB ran to a residual of 1e105), or one joined to the rest
+//!   through a single pair at the edge of the support (56 MPa in the drop, shot out at 3 km/s).
+//! - A sparse surface group: the previous step's pressure gradient fitted over 3-4 neighbours
+//!   gave their Dirichlet values (dx/2) |grad p^n| of 170-260 kPa (rho0 g H = 2.9 kPa) and
+//!   kicked a neighbour from 5 to 10 m/s.
+//! Wall neighbours count, so a film one particle thick on a wall (2 fluid and 9 wall
+//! neighbours in 2D, 40-50 wall neighbours in 3D) stays a PPE row.
 
 use crate::neighbours::NeighbourList;
 use crate::particles::{Kind, Particles};
@@ -36,14 +36,14 @@ pub fn lattice_neighbours(support: f64, three_d: bool) -> usize {
     n
 }
 
-/// Flags the interior fluid rows with fewer than half of `full` neighbours (the neighbour count
-/// of a full support on the lattice, [`lattice_neighbours`]) as free surface (`parts.surface`).
-/// Returns the rows flagged, in increasing order.
-pub fn flag_clumps(parts: &mut Particles, nl: &NeighbourList, full: usize) -> Vec<usize> {
+/// Flags the fluid rows with fewer than half of `full` neighbours (the neighbour count of a
+/// full support on the lattice, [`lattice_neighbours`]) as free surface (`parts.surface`).
+/// Returns them (those already free surface by density included), in increasing order.
+pub fn flag_sparse(parts: &mut Particles, nl: &NeighbourList, full: usize) -> Vec<usize> {
     let flagged: Vec<usize> = (0..parts.len())
         .into_par_iter()
         .with_min_len(1024)
-        .filter(|&i| parts.kind[i] == Kind::Fluid && !parts.surface[i] && 2 * nl.of(i).len() < full)
+        .filter(|&i| parts.kind[i] == Kind::Fluid && 2 * nl.of(i).len() < full)
         .collect();
     for &i in &flagged {
         parts.surface[i] = true;
@@ -53,7 +53,7 @@ pub fn flag_clumps(parts: &mut Particles, nl: &NeighbourList, full: usize) -> Ve
 
 #[cfg(test)]
 mod tests {
-    use super::{flag_clumps, lattice_neighbours};
+    use super::{flag_sparse, lattice_neighbours};
     use crate::kernel::{Kernel, KernelKind};
     use crate::params::SolverParams;
     use crate::particles::Particles;
@@ -61,9 +61,10 @@ mod tests {
     use crate::Vec3;
 
     /// A clump of four particles, far from a block of water whose outer ring is free surface:
-    /// the clump is flagged, the rows inside the ring are not.
+    /// the clump and the block's four corners (7 neighbours of 20) are flagged, the rest of
+    /// the ring (10 or more) and the rows inside it are not.
     #[test]
-    fn a_clump_without_free_surface_is_flagged_and_a_block_is_not() {
+    fn a_clump_and_the_corners_are_flagged_and_the_rest_of_a_block_is_not() {
         let dx = 0.01;
         let dim = crate::dim::Dim::Two;
         let kernel = Kernel::new(KernelKind::CubicSpline, 1.3 * dx, dim);
@@ -101,8 +102,15 @@ mod tests {
         assert_eq!(lattice_neighbours(2.6, true), 80);
         let full = lattice_neighbours(2.6, false);
         assert_eq!(full, 20);
-        let n = flag_clumps(&mut p, &nl, full).len();
-        assert_eq!(n, 4);
+        let flagged = flag_sparse(&mut p, &nl, full);
+        let corner = |x: Vec3| {
+            let (i, k) = ((x.x / dx).round(), (x.z / dx).round());
+            x.x < 15.0 * dx && (i == 0.0 || i == 9.0) && (k == 0.0 || k == 5.0)
+        };
+        let expected: Vec<usize> = (0..p.len())
+            .filter(|&i| p.pos[i].x > 25.0 * dx || corner(p.pos[i]))
+            .collect();
+        assert_eq!(flagged, expected);
         for i in 0..p.len() {
             let clump = p.pos[i].x > 25.0 * dx;
             assert_eq!(p.surface[i], clump || ring(p.pos[i]), "{:?}", p.pos[i]);
