@@ -5,7 +5,6 @@
 //! (one cell thick in y) know the dimension. See `docs/architecture.md` for the flow of one step.
 
 pub mod boundary;
-pub mod sparse;
 pub mod diagnostics;
 pub mod dim;
 pub mod kernel;
@@ -23,6 +22,7 @@ pub mod probes;
 pub mod projection;
 pub mod reduce;
 pub mod shifting;
+pub mod sparse;
 pub mod step;
 
 pub use glam::DVec3 as Vec3;
