@@ -10,6 +10,7 @@
 //! - A sparse surface group: the previous step's pressure gradient fitted over 3-4 neighbours
 //!   gave their Dirichlet values (dx/2) |grad p^n| of 170-260 kPa (rho0 g H = 2.9 kPa) and
 //!   kicked a neighbour from 5 to 10 m/s.
+//!
 //! Wall neighbours count, so a film one particle thick on a wall (2 fluid and 9 wall
 //! neighbours in 2D, 40-50 wall neighbours in 3D) stays a PPE row.
 
