@@ -10,12 +10,14 @@
 //! - [`checkpoint`]: versioned, CRC-checked binary restart files.
 //! - [`json`]: pretty-printed JSON (summaries, reports).
 //! - [`memory`]: peak and current resident memory of this process.
+//! - [`results`]: result records of the benches and tests for the docs' tables.
 
 pub mod atomic;
 pub mod checkpoint;
 pub mod json;
 pub mod memory;
 pub mod pvd;
+pub mod results;
 pub mod table;
 pub mod vtu;
 mod xml;
