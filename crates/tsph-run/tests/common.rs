@@ -21,6 +21,19 @@ pub fn case(name: &str, spacing: Option<f64>, t_end: Option<f64>) -> Case {
     c
 }
 
+/// The figures a test measured, for the docs' tables: with `TSUNAMISPH_RESULTS=DIR` set (a
+/// folder, relative to the repository root), `value` becomes entry `key` of
+/// `DIR/check/metrics.json` with the test binary's build (`tsph_io::results::merge_metrics`;
+/// rendered by validation/report.py); without it nothing is written.
+pub fn save_results(check: &str, key: &str, value: serde_json::Value) {
+    let Ok(dir) = std::env::var("TSUNAMISPH_RESULTS") else {
+        return;
+    };
+    let path = repo().join(dir).join(check).join("metrics.json");
+    tsph_io::results::merge_metrics(&path, key, value)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+}
+
 pub fn tmpdir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("tsph-test-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

@@ -50,6 +50,12 @@ const U0: f64 = 1.5;
 /// Steady window [T1, T2] (s): the dry-bed front has left the 0.6 m channel by about 0.5 s.
 const T1: f64 = 1.0;
 const T2: f64 = 1.5;
+/// Tolerances (relative to h0 and h0 u0) of the steady channel, fixed before the first run.
+const DEPTH_TOL: f64 = 0.05;
+const Q_OUTLET_TOL: f64 = 0.03;
+const Q_VELOCITY_TOL: f64 = 0.05;
+/// Where the figures go with TSUNAMISPH_RESULTS set (common::save_results).
+const RESULTS: &str = "inflow";
 
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
@@ -121,6 +127,7 @@ fn steady_channel_matches_the_inflow_and_the_mass_balance_is_exact() {
         (s2.mass_balance.removed_outlets - s1.mass_balance.removed_outlets) as f64 * dx * dx
             / (t2 - t1);
     let mut report = format!("q_outlet = {q_out:.5} m^2/s (h0 u0 = {q0})");
+    let mut probes = serde_json::Map::new();
     for (name, xg) in [("h_020", 0.2), ("h_040", 0.4)] {
         let h: Vec<f64> = probe(&dir, name)
             .into_iter()
@@ -140,12 +147,35 @@ fn steady_channel_matches_the_inflow_and_the_mass_balance_is_exact() {
             100.0 * (h_mean / H0 - 1.0),
             100.0 * (q_vel / q0 - 1.0)
         );
-        assert!((h_mean / H0 - 1.0).abs() < 0.05, "{report}");
-        assert!((q_vel / q0 - 1.0).abs() < 0.05, "{report}");
+        probes.insert(
+            name.into(),
+            serde_json::json!({"x": xg, "depth": h_mean, "q_velocity": q_vel}),
+        );
     }
     println!("{report}");
     println!("{}", serde_json::to_string(&s2.mass_balance).unwrap());
-    assert!((q_out / q0 - 1.0).abs() < 0.03, "{report}");
+    common::save_results(
+        RESULTS,
+        "steady_channel",
+        serde_json::json!({
+            "h0": H0, "u0": U0, "dx": dx, "t1": t1, "t2": t2, "q_outlet": q_out,
+            "probes": probes,
+            "balance_error": [s1.mass_balance.balance_error, s2.mass_balance.balance_error],
+            "tolerance": {"depth": DEPTH_TOL, "q_outlet": Q_OUTLET_TOL,
+                          "q_velocity": Q_VELOCITY_TOL},
+        }),
+    );
+    for p in probes.values() {
+        assert!(
+            (p["depth"].as_f64().unwrap() / H0 - 1.0).abs() < DEPTH_TOL,
+            "{report}"
+        );
+        assert!(
+            (p["q_velocity"].as_f64().unwrap() / q0 - 1.0).abs() < Q_VELOCITY_TOL,
+            "{report}"
+        );
+    }
+    assert!((q_out / q0 - 1.0).abs() < Q_OUTLET_TOL, "{report}");
 }
 
 /// cases/channel_2d.toml with `edit` applied, written into a fresh folder with the hydrograph
@@ -335,17 +365,26 @@ fn resume_with_inflow_is_bit_identical() {
         assert_eq!(s.mass_balance.balance_error, 0, "{:?}", s.mass_balance);
     }
     assert!(a.mass_balance.injected > 0);
-    assert_eq!(
-        serde_json::to_string(&a.mass_balance).unwrap(),
-        serde_json::to_string(&r.mass_balance).unwrap()
-    );
-    for f in ["probes.csv", "steps.csv"] {
-        let x = std::fs::read_to_string(full.join(f)).unwrap();
-        let y = std::fs::read_to_string(part.join(f)).unwrap();
-        assert_eq!(x, y, "{f} differs after resume");
-    }
+    let same_file = |f: &str| {
+        std::fs::read_to_string(full.join(f)).unwrap()
+            == std::fs::read_to_string(part.join(f)).unwrap()
+    };
     let last = |d: &std::path::Path| std::fs::read(common::snapshots(d).last().unwrap()).unwrap();
-    assert_eq!(last(&full), last(&part), "final snapshots differ");
+    let same = serde_json::json!({
+        "probes.csv": same_file("probes.csv"),
+        "steps.csv": same_file("steps.csv"),
+        "last snapshot": last(&full) == last(&part),
+        "counts": serde_json::to_string(&a.mass_balance).unwrap()
+            == serde_json::to_string(&r.mass_balance).unwrap(),
+    });
+    common::save_results(
+        RESULTS,
+        "resume",
+        serde_json::json!({"t_end": c.end_time, "interrupted_at_step": stop, "identical": same}),
+    );
+    for (what, equal) in same.as_object().unwrap() {
+        assert_eq!(equal, true, "{what} differs after resume");
+    }
 }
 
 /// 3D: a short channel with side walls, a constant inlet and an outlet runs, injects at the

@@ -153,8 +153,6 @@ fn model_walls_hold_still_water() {
         }
     }
     eprintln!("leak check: {below} below the floor, {inside} inside the building, lowest fluid z = {zmin:.4} m");
-    assert_eq!(below, 0, "fluid below the floor (lowest z {zmin})");
-    assert_eq!(inside, 0, "fluid inside the building");
 
     // Hydrostatic floor pressure: mean over the last 0.4 s vs rho0 g (H - z_probe).
     let expect = 1000.0 * 9.81 * (H - DX);
@@ -168,10 +166,6 @@ fn model_walls_hold_still_water() {
         "floor pressure {mean:.1} Pa vs rho0 g (H - z) = {expect:.1} Pa ({:+.2} %); volume drift {:.2e}",
         100.0 * (mean - expect) / expect,
         s.volume_drift
-    );
-    assert!(
-        (mean - expect).abs() < 0.02 * expect,
-        "floor pressure {mean} vs {expect}"
     );
     // The force probe on the model building reads something (water pushes on its walls).
     let fx = common::probe(&out, "f_bldg_fx");
@@ -194,7 +188,25 @@ fn model_walls_hold_still_water() {
         col("z_max_pressure_m"),
         col("max_pressure_raw_pa")
     );
-    assert!((p - want).abs() < 0.01 * want, "{p} vs {want}");
+    let (p_tol, patch_tol) = (0.02, 0.01);
+    common::save_results(
+        "still_water_tests",
+        "model_walls_hold_still_water",
+        serde_json::json!({
+            "file": "model_walls.rs", "end_time": s.simulated_seconds, "dx": DX,
+            "water_layers": (H / DX).round(), "below_floor": below, "inside_building": inside,
+            "floor_p_error": (mean - expect) / expect, "patch_p_error": (p - want) / want,
+            "volume_drift": s.volume_drift,
+            "tolerance": {"floor_p": p_tol, "patch_p": patch_tol},
+        }),
+    );
+    assert_eq!(below, 0, "fluid below the floor (lowest z {zmin})");
+    assert_eq!(inside, 0, "fluid inside the building");
+    assert!(
+        (mean - expect).abs() < p_tol * expect,
+        "floor pressure {mean} vs {expect}"
+    );
+    assert!((p - want).abs() < patch_tol * want, "{p} vs {want}");
     assert!((col("z_max_pressure_m") - 0.05).abs() < 1e-9);
     assert!(col("max_pressure_raw_pa") >= p);
     let _ = std::fs::remove_dir_all(&root);

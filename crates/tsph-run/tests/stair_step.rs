@@ -323,20 +323,13 @@ fn still_water(end_time: f64, tag: &str) {
         worst.1,
         worst.2
     );
-    assert!(
-        leaks.is_empty(),
-        "LEAK through the model walls ({} particle-snapshots; solver problem, not the test's \
-         wall data: see stair_step_still_water_2s_no_leak_at_convex_edges):\n{}",
-        leaks.len(),
-        leaks.join("\n")
-    );
-
     // Hydrostatic pressure, mean over the last 0.4 s, against rho0 g (H - z). Tolerance from the
     // method's known bias: the free-surface Dirichlet condition p = 0 sits on the surface
     // particles, half a spacing below the true surface, so the pressure reads up to
     // rho0 g dx/2 low, a relative 0.5 dx / depth; plus 3 % for the wall (virtual-marker)
     // interpolation and the Shepard probe sum over wall and fluid particles. Fixed before the
     // first run.
+    let mut probes = serde_json::Map::new();
     let mut bad = vec![];
     for (name, x) in PROBES {
         let depth = H - x[2];
@@ -354,6 +347,10 @@ fn still_water(end_time: f64, tag: &str) {
             100.0 * rel,
             100.0 * tol
         );
+        probes.insert(
+            name.to_string(),
+            serde_json::json!({"error": rel, "tolerance": tol}),
+        );
         if rel.abs() >= tol {
             bad.push(format!(
                 "{name} at {x:?}: {mean:.1} Pa vs {expect:.1} Pa ({:+.2} % > {:.1} %)",
@@ -362,13 +359,32 @@ fn still_water(end_time: f64, tag: &str) {
             ));
         }
     }
+    let drift_tol = 0.01;
+    common::save_results(
+        "still_water_tests",
+        &format!("stair_step_{end_time:.0}s"),
+        serde_json::json!({
+            "file": "stair_step.rs", "end_time": s.simulated_seconds, "dx": DX,
+            "leaks": leaks.len(), "smallest_clearance_dx": worst.0 / DX,
+            "probes": probes, "volume_drift": s.volume_drift,
+            "tolerance": {"volume_drift": drift_tol},
+        }),
+    );
+    assert!(
+        leaks.is_empty(),
+        "LEAK through the model walls ({} particle-snapshots; solver problem, not the test's \
+         wall data: see stair_step_still_water_2s_no_leak_at_convex_edges):\n{}",
+        leaks.len(),
+        leaks.join("\n")
+    );
+
     assert!(
         bad.is_empty(),
         "pressure not hydrostatic:\n{}",
         bad.join("\n")
     );
     assert!(
-        s.volume_drift.abs() < 0.01,
+        s.volume_drift.abs() < drift_tol,
         "volume drift {}",
         s.volume_drift
     );

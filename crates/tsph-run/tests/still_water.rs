@@ -19,24 +19,14 @@ fn still_water_2d_is_hydrostatic() {
         "floor pressure {mean:.1} Pa vs rho0 g H = {rho_g_h:.1} Pa; volume drift {:.2e}",
         s.volume_drift
     );
-    assert!(
-        (mean - rho_g_h).abs() < 0.02 * rho_g_h,
-        "floor pressure {mean} vs {rho_g_h}"
-    );
+    let p_error = (mean - rho_g_h) / rho_g_h;
     // The level stays at 0.5 m within half a spacing.
     let lv: Vec<f64> = common::probe(&dir, "level_mid")
         .into_iter()
         .map(|(_, v)| v)
         .collect();
-    let last = *lv.last().unwrap();
-    eprintln!("level {last:.4} m");
-    assert!((last - 0.5).abs() < 0.5 * 0.02, "level {last}");
-    assert!(
-        s.volume_drift.abs() < 0.01,
-        "volume drift {}",
-        s.volume_drift
-    );
-    assert_eq!(s.n_removed, 0);
+    let level = *lv.last().unwrap();
+    eprintln!("level {level:.4} m");
     // Particles stay put: over the 2 s, mean displacement of the fluid below 0.05 dx and every
     // particle within 0.25 dx (measured: 0.002 dx and 0.03 dx at dx = 0.02 m, docs/validation/still-water.md;
     // without the still-water fixes of step.rs 0.40 dx mean after 1.5 s, 0.77 dx after 5 s).
@@ -62,7 +52,30 @@ fn still_water_2d_is_hydrostatic() {
     }
     let mean = sum / n as f64;
     eprintln!("fluid displacement mean {mean:.5} m, largest {worst:.5} m");
-    assert!(mean < 0.05 * 0.02, "mean displacement {mean}");
-    assert!(worst < 0.25 * 0.02, "largest displacement {worst}");
+    let dx = case.spacing;
+    let (p_tol, level_tol, drift_tol, mean_tol, worst_tol) = (0.02, 0.5, 0.01, 0.05, 0.25);
+    common::save_results(
+        "still_water_tests",
+        "still_water_2d_is_hydrostatic",
+        serde_json::json!({
+            "file": "still_water.rs", "end_time": last.time, "dx": dx,
+            "floor_p_error": p_error, "level_error_dx": (level - 0.5) / dx,
+            "volume_drift": s.volume_drift, "n_removed": s.n_removed,
+            "mean_displacement_dx": mean / dx, "largest_displacement_dx": worst / dx,
+            "tolerance": {"floor_p": p_tol, "level_dx": level_tol, "volume_drift": drift_tol,
+                          "mean_displacement_dx": mean_tol,
+                          "largest_displacement_dx": worst_tol},
+        }),
+    );
+    assert!(p_error.abs() < p_tol, "floor pressure {mean} vs {rho_g_h}");
+    assert!((level - 0.5).abs() < level_tol * dx, "level {level}");
+    assert!(
+        s.volume_drift.abs() < drift_tol,
+        "volume drift {}",
+        s.volume_drift
+    );
+    assert_eq!(s.n_removed, 0);
+    assert!(mean < mean_tol * dx, "mean displacement {mean}");
+    assert!(worst < worst_tol * dx, "largest displacement {worst}");
     let _ = std::fs::remove_dir_all(&dir);
 }
