@@ -1,6 +1,10 @@
 //! Single operator passes of one case, each timed as the best of 10 (robust on a shared
 //! machine; run it with RAYON_NUM_THREADS=1 for per-core figures): `cargo run --release -p
-//! tsph-run --example ops_bench -- CASE.toml`. The state is the one after one step.
+//! tsph-run --example ops_bench -- CASE.toml [--json FILE]`. The state is the one after one
+//! step. `--json FILE` appends the pass times (ms) as one JSON line (`record`; the table of
+//! docs/performance/step.md).
+mod record;
+
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
@@ -23,7 +27,8 @@ fn best<T>(n: usize, mut f: impl FnMut() -> T) -> f64 {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
+    let mut args: Vec<String> = std::env::args().collect();
+    let out = record::JsonRecord::from_args(&mut args);
     let case = validate::load_case(Path::new(&args[1])).unwrap();
     let model = build::build(&case);
     let mut parts = model.particles;
@@ -131,6 +136,13 @@ fn main() {
         Markers::build_in(&parts, &nb.grid, &nb.fluid, &k, &near)
     });
     println!("ms: nb {t_nb:.1} density {t_den:.1} div {t_div:.1} lap_vec {t_lap:.1} grad_b {t_gb:.1} corrected_grad {t_cg:.1} markers {t_mk:.1} lapcoef {t_lc:.1}");
+    // Particle shifting as the step runs it: the free-surface zone, then the shifts.
+    let t_zone = best(reps, || tsph_core::step::surface_zone(&parts, &nb.fluid));
+    let zone = tsph_core::step::surface_zone(&parts, &nb.fluid);
+    let t_shift = best(reps, || {
+        tsph_core::shifting::shifts(&parts, &parts.vel, &zone, &nb.fluid, &prm, dt)
+    });
+    println!("shifting ms: surface zone {t_zone:.1} shifts {t_shift:.1}");
     // The PPE's pieces: one matrix product, one preconditioner application, one hierarchy
     // build, one fine-row mapping (a kept-hierarchy step), one vector pass.
     let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &k);
@@ -182,6 +194,31 @@ fn main() {
             })
             .sum::<f32>()
     });
+    let n_markers = markers.nl.idx.len();
+    out.write(
+        "ops_bench",
+        &args[1],
+        serde_json::json!({
+            "particles": n,
+            "n_fluid": parts.count(tsph_core::particles::Kind::Fluid),
+            "repetitions": reps,
+            "fluid_pairs_per_particle": nb.fluid.idx.len() as f64 / n as f64,
+            "marker_pairs_per_particle": n_markers as f64 / n as f64,
+            "ppe_fluid_values": sys.fluid_vals.len(),
+            "pass_ms": {
+                "sort": t_sort, "grid": t_grid, "neighbour_lists": t_nl,
+                "neighbour_update": t_nb, "refresh": r_all * 1e3,
+                "refresh_sort": r_sort * 1e3, "refresh_permute": r_perm * 1e3,
+                "refresh_grid": r_grid * 1e3, "refresh_lists": r_nl * 1e3,
+                "refresh_density_surface": r_den * 1e3,
+                "density": t_den, "laplacian_coefficients": t_lc, "divergence": t_div,
+                "viscous": t_lap, "gradient_b": t_gb, "corrected_gradient": t_cg,
+                "markers": t_mk, "surface_zone": t_zone, "shifts": t_shift,
+                "ppe_product": t_spmv, "preconditioner": t_pc, "hierarchy_build": t_build,
+                "fine_map": t_map, "axpy": t_axpy, "stream": t_stream,
+            },
+        }),
+    );
     println!(
         "PPE ms: spmv {t_spmv:.1} precond {t_pc:.1} hierarchy build {t_build:.1} fine map {t_map:.1} axpy {t_axpy:.2}; values+indices streamed ({} MB) {t_stream:.1} (nnz fluid {}, {:.1} per particle)",
         sys.fluid_vals.len() * 8 / 1_000_000,

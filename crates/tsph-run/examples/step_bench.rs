@@ -4,7 +4,10 @@
 //! iterations, the peak RSS per particle and a digest of the final state. The cases of `tsunamisph bench` are written by
 //! `python -c "from tsunamisph.bench import write_case; ..."` (docs/performance.md).
 //! `TSPH_POOL=1` runs the steps inside `install` of a 2-thread pool instead of from the main
-//! thread (the slower way, see `tsph_run::runner::run_with_threads`).
+//! thread (the slower way, see `tsph_run::runner::run_with_threads`). `--json FILE` appends the
+//! summary as one JSON line (`record`; docs/performance/step.md, ppe.md).
+mod record;
+
 use std::path::Path;
 use std::time::Instant;
 use tsph_core::boundary::Markers;
@@ -25,7 +28,8 @@ fn main() {
 }
 
 fn bench() {
-    let args: Vec<String> = std::env::args().collect();
+    let mut args: Vec<String> = std::env::args().collect();
+    let out = record::JsonRecord::from_args(&mut args);
     let case = validate::load_case(Path::new(&args[1])).unwrap_or_else(|e| panic!("{e}"));
     let steps: usize = args.get(2).map_or(5, |s| s.parse().expect("STEPS"));
     let warmup: usize = args.get(3).map_or(2, |s| s.parse().expect("WARMUP"));
@@ -40,7 +44,7 @@ fn bench() {
     let mut solver = Solver::new(model.params.clone());
     let mut total = PhaseTiming::default();
     let mut detail = StepDetail::default();
-    let (mut wall, mut iters) = (0.0, 0usize);
+    let (mut wall, mut iters, mut builds) = (0.0, 0usize, 0usize);
     for k in 0..warmup + steps {
         let t0 = Instant::now();
         let st = solver.step(&mut parts).unwrap_or_else(|e| panic!("{e:?}"));
@@ -61,9 +65,11 @@ fn bench() {
             detail += st.detail;
             wall += sec;
             iters += st.ppe.iterations;
+            builds += st.ppe_hierarchy_built as usize;
         }
     }
     let s = steps as f64;
+    let peak = tsph_io::memory::peak_memory_bytes().unwrap_or(0) as f64 / n as f64;
     println!(
         "summary: {:.3} s/step, {:.4} M particle-steps/s, PPE {:.1} it, split nb {:.3} ops {:.3} asm {:.3} ppe {:.3} s/step, peak RSS {:.0} B/particle",
         wall / s,
@@ -73,7 +79,7 @@ fn bench() {
         total.operators / s,
         total.assembly / s,
         total.ppe / s,
-        tsph_io::memory::peak_memory_bytes().unwrap_or(0) as f64 / n as f64
+        peak
     );
     let d = detail;
     println!(
@@ -114,4 +120,34 @@ fn bench() {
         }
     }
     println!("state digest: {:016x}", h.finish());
+    out.write(
+        "step_bench",
+        &args[1],
+        serde_json::json!({
+            "particles": n,
+            "n_fluid": parts.count(Kind::Fluid),
+            "steps": steps,
+            "warmup": warmup,
+            "seconds_per_step": wall / s,
+            "particle_steps_per_second": n as f64 * s / wall,
+            "ppe_iterations_mean": iters as f64 / s,
+            "hierarchy_builds": builds,
+            "simulated_seconds": solver.time,
+            "phase_seconds_per_step": {
+                "neighbours": total.neighbours / s, "operators": total.operators / s,
+                "assembly": total.assembly / s, "ppe": total.ppe / s,
+            },
+            "detail_seconds_per_step": {
+                "refresh": d.refresh / s, "markers": d.markers / s,
+                "laplacian_coefficients": d.laplacian_coefficients / s,
+                "predictor": d.predictor / s, "mirror_divergence": d.mirror_divergence / s,
+                "assembly": d.assembly / s, "ppe": d.ppe / s, "corrector": d.corrector / s,
+                "wall_limit": d.wall_limit / s, "move_eject": d.move_eject / s,
+            },
+            "bytes_per_particle": peak,
+            "fluid_pairs_per_particle": per(solver.nb.fluid.idx.len()),
+            "marker_pairs_per_particle": per(markers.nl.idx.len()),
+            "state_digest": format!("{:016x}", h.finish()),
+        }),
+    );
 }
