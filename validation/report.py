@@ -2,20 +2,22 @@
 
     python -m validation.report [SECTION ...] [--write | --check]
 
-Every table of docs/validation/*.md and docs/performance/*.md that comes from a result file
-sits between two marker lines (HTML comments) that name its section (``SECTIONS``)::
+Every table of docs/ that comes from a result file sits between two marker lines (HTML
+comments) that name its section (``SECTIONS``)::
 
     <!-- begin generated: python -m validation.report still_water --write -->
     ...
     <!-- end generated: still_water -->
 
-Sources: validation/results/<check>/metrics.json (written by the checks, committed) and
-validation/results/bench/*.jsonl (``tsunamisph bench --json FILE``). Without options the
-sections are printed; ``--write`` replaces the text between the markers of every section
-whose result files exist and leaves the others as they are (such a block starts with "Not yet
+Sources (committed): validation/results/<check>/metrics.json (written by the checks, and by
+the Rust tests of crates/tsph-run/tests/ run with ``TSUNAMISPH_RESULTS=validation/results``)
+and validation/results/bench/*.jsonl (``tsunamisph bench --json FILE``). Without options the
+sections are printed; ``--write`` replaces the text between the markers of every section whose
+result files exist and leaves the others as they are (such a block starts with "Not yet
 generated" and names the command that measured its figures); ``--check`` exits 1 when a block
 differs from what its result files give. Group names: ``validation``, ``performance``,
-``violent`` (violent_2d, the SPHERIC acceptance, demo_long), ``all`` (the default).
+``docs`` (the other pages), ``violent`` (violent_2d, the SPHERIC acceptance, demo_long),
+``tests`` (the Rust tests' figures), ``all`` (the default).
 tests/validation/test_doc_tables.py runs the check on the committed docs.
 """
 
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from validation import perf_tables
+from validation import cargo_tables, perf_tables
 from validation.common import REPO
 
 
@@ -561,12 +563,14 @@ def time_step(m: dict) -> str:
 
 @dataclass(frozen=True)
 class Section:
-    """One generated block: ``render`` of the data of ``source`` goes into ``page``."""
+    """One generated block: ``render`` of the data of ``source`` goes into ``page``; ``select``
+    (if given) picks what of the data the block shows (its builds are those of the block)."""
 
     name: str
     page: str
     source: str
     render: Callable[[Any], str]
+    select: Callable[[Any], Any] | None = None
 
     def paths(self) -> list[Path]:
         """The result files this block is generated from (empty: not available)."""
@@ -578,8 +582,10 @@ class Section:
         if not paths:
             return None
         if self.source.endswith(".jsonl"):
-            return [json.loads(ln) for p in paths for ln in p.read_text().splitlines() if ln]
-        return json.loads(paths[0].read_text())
+            data = [json.loads(ln) for p in paths for ln in p.read_text().splitlines() if ln]
+        else:
+            data = json.loads(paths[0].read_text())
+        return self.select(data) if self.select else data
 
 
 def _metrics(check: str) -> str:
@@ -634,6 +640,13 @@ SECTIONS = {
         Section(
             "spheric_time", PERF + "solver.md", _metrics("spheric_test2"), perf_tables.spheric_time
         ),
+        Section(
+            "still_water_tests",
+            VAL + "still-water.md",
+            _metrics("still_water_tests"),
+            cargo_tables.still_water_tests,
+        ),
+        Section("inflow", "docs/boundaries.md", _metrics("inflow"), cargo_tables.inflow),
     ]
 }
 #: Names for several sections at once.
@@ -641,6 +654,8 @@ GROUPS = {
     "validation": [n for n, s in SECTIONS.items() if s.page.startswith(VAL)],
     "performance": [n for n, s in SECTIONS.items() if s.page.startswith(PERF)],
     "violent": ["violent_2d", "spheric_test2_acceptance", "demo_long", "demo_loads"],
+    "docs": [n for n, s in SECTIONS.items() if not s.page.startswith((VAL, PERF))],
+    "tests": ["still_water_tests", "inflow"],
 }
 GROUPS["all"] = list(SECTIONS)
 
@@ -664,10 +679,13 @@ MARKER = re.compile(
 def _provenance(section: Section, data: Any) -> str:
     files = ", ".join(str(p.relative_to(REPO)) for p in section.paths())
     if isinstance(data, dict):
-        b = data.get("solver_build")
-        builds = [b["sha256"]] if b else []
+        # The check's build, else those of its entries (the tests' metrics: one per test).
+        found = [data.get("solver_build")]
+        if not found[0]:
+            found = [v.get("solver_build") for v in data.values() if isinstance(v, dict)]
     else:
-        builds = sorted({r["solver_build"]["sha256"] for r in data if r.get("solver_build")})
+        found = [r.get("solver_build") for r in data]
+    builds = sorted({b["sha256"] for b in found if b})
     build = f"; solver build sha256 {', '.join(builds)}" if builds else ""
     return f"Generated from {files}{build}."
 

@@ -123,7 +123,7 @@ def test_group_names_expand_to_sections():
         "demo_long",
         "demo_loads",
     ]
-    assert set(report._names(["validation", "performance"])) == set(report.SECTIONS)
+    assert set(report._names(["validation", "performance", "docs"])) == set(report.SECTIONS)
     with pytest.raises(SystemExit):
         report._names(["no_such_section"])
 
