@@ -2,11 +2,15 @@
 
 The bench records are the JSON lines of ``tsunamisph bench --json FILE`` (one record per case,
 python/tsunamisph/bench.py ``make_record``), kept in validation/results/bench/*.jsonl; the time to
-solution comes from the SPHERIC check's validation/results/spheric_test2/metrics.json. The
+solution comes from the SPHERIC check's validation/results/spheric_test2/metrics.json; the
+column case's time to solution from the ``--case column`` records. The
 sections that use these renderers are listed in validation/report.py (``SECTIONS``).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
 
 #: Published throughput of other SPH codes (the figures quoted by the project's performance
 #: target): code, method, particles, M particle-steps/s, time step (s), particle x simulated s
@@ -107,5 +111,51 @@ def spheric_time(m: dict) -> str:
             f"| {r['dx']} | {n:,} ({r.get('n_fluid_start', r['n_fluid']):,} + {r['n_wall']:,}) | "
             f"{t:.2f} | {r['steps']} | {wall:.1f} | {wall / t:.1f} | "
             f"{n * r['steps'] / wall / 1e6:.2f} M |"
+        )
+    return "\n".join(rows)
+
+
+def latest(records: list[dict], key: Callable[[dict], Any]) -> list[dict]:
+    """The last record of each ``key(record)`` (the files are appended to or rewritten, so the
+    last is the current one), in the order the keys first appear."""
+    out: dict[Any, dict] = {}
+    for r in records:
+        out[key(r)] = r
+    return list(out.values())
+
+
+def column_records(records: list[dict]) -> list[dict]:
+    """The latest ``--case column`` record of each spacing, finest last."""
+    runs = latest([r for r in records if r.get("case") == "column"], lambda r: r["spacing"])
+    return sorted(runs, key=lambda r: -r["spacing"])
+
+
+def column(records: list[dict]) -> str:
+    from tsunamisph import bench
+
+    rows = [
+        "| `tsunamisph bench --case column` | fluid + wall | steps | mean dt (s), set by | PPE "
+        "it | wall s per simulated s: whole run / stepping | target | other solvers (wall s per "
+        "simulated s, bench.py `COLUMN_REFERENCE`) | particle-steps / s: fluid / total | load "
+        "average before / after | solver build |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        ref = bench._reference_spacing(r["spacing"])
+        others = "; ".join(
+            f"{name} {lo:g}" + (f"-{hi:g}" if hi != lo else "") + (f" ({what})" if what else "")
+            for name, lo, hi, what in bench.COLUMN_REFERENCE.get(ref, [])
+        )
+        target = f"<= {bench.COLUMN_TARGET[ref]:g}" if ref in bench.COLUMN_TARGET else ""
+        la = r.get("load_average", [float("nan")] * 2)
+        rows.append(
+            f"| `--spacings {r['spacing']:g} --t-end {r['t_end']:g}` | {r['n_fluid']:,} + "
+            f"{r['n_wall']:,} | {r['steps']} | {r['dt_mean']:.2g}, "
+            f"{bench._share_text(r['dt_limit_share'])} | {r['ppe_iterations_mean']:.1f} | "
+            f"**{r['wall_seconds_per_simulated_second']:.0f}** / "
+            f"{r['stepping_seconds_per_simulated_second']:.0f} | {target} | {others} | "
+            f"{r['fluid_particle_steps_per_second'] / 1e6:.3f} M / "
+            f"{r['particle_steps_per_second'] / 1e6:.3f} M | {la[0]:.1f} / {la[1]:.1f} | "
+            f"{_build(r)} |"
         )
     return "\n".join(rows)

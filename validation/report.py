@@ -10,14 +10,16 @@ comments) that name its section (``SECTIONS``)::
     <!-- end generated: still_water -->
 
 Sources (committed): validation/results/<check>/metrics.json (written by the checks, and by
-the Rust tests of crates/tsph-run/tests/ run with ``TSUNAMISPH_RESULTS=validation/results``)
-and validation/results/bench/*.jsonl (``tsunamisph bench --json FILE``). Without options the
-sections are printed; ``--write`` replaces the text between the markers of every section whose
-result files exist and leaves the others as they are (such a block starts with "Not yet
-generated" and names the command that measured its figures); ``--check`` exits 1 when a block
-differs from what its result files give. Group names: ``validation``, ``performance``,
-``docs`` (the other pages), ``violent`` (violent_2d, the SPHERIC acceptance, demo_long),
-``tests`` (the Rust tests' figures), ``all`` (the default).
+the Rust tests of crates/tsph-run/tests/ run with ``TSUNAMISPH_RESULTS=validation/results``),
+validation/results/bench/*.jsonl (``tsunamisph bench --json FILE``) and
+validation/results/step/*.jsonl (the Rust examples ``ops_bench`` and ``step_bench`` with
+``--json FILE``). Without options the sections are printed; ``--write`` replaces the text
+between the markers of every section whose result files exist and leaves the others as they
+are (such a block starts with "Not yet generated" and names the command that measured its
+figures); ``--check`` exits 1 when a block differs from what its result files give. Group
+names: ``validation``, ``performance``, ``docs`` (the other pages), ``violent`` (violent_2d,
+the SPHERIC acceptance, demo_long), ``tests`` (the Rust tests' figures), ``all`` (the
+default).
 tests/validation/test_doc_tables.py runs the check on the committed docs.
 """
 
@@ -31,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from validation import cargo_tables, perf_tables
+from validation import cargo_tables, example_tables, perf_tables
 from validation.common import REPO
 
 
@@ -593,6 +595,9 @@ def _metrics(check: str) -> str:
 
 
 BENCH = "validation/results/bench/*.jsonl"
+#: The records of the Rust bench examples (``--json FILE``), the latest of each run shown.
+OPS, STEPS = "validation/results/step/ops_bench.jsonl", "validation/results/step/step_bench.jsonl"
+LATEST = example_tables.latest_runs
 VAL, PERF = "docs/validation/", "docs/performance/"
 SECTIONS = {
     s.name: s
@@ -640,6 +645,17 @@ SECTIONS = {
         Section(
             "spheric_time", PERF + "solver.md", _metrics("spheric_test2"), perf_tables.spheric_time
         ),
+        Section(
+            "column",
+            PERF + "solver.md",
+            "validation/results/bench/column.jsonl",
+            perf_tables.column,
+            perf_tables.column_records,
+        ),
+        Section("step_ops", PERF + "step.md", OPS, example_tables.ops_bench, LATEST),
+        Section("step_bench", PERF + "step.md", STEPS, example_tables.step_bench, LATEST),
+        Section("ppe_ops", PERF + "ppe.md", OPS, example_tables.ppe_ops, LATEST),
+        Section("ppe_rebuilds", PERF + "ppe.md", STEPS, example_tables.ppe_rebuilds, LATEST),
         Section(
             "still_water_tests",
             VAL + "still-water.md",

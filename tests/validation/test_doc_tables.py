@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from validation import perf_tables, report  # noqa: E402
+from validation import example_tables, perf_tables, report  # noqa: E402
 
 PAGES = sorted((REPO / "docs").rglob("*.md"))
 
@@ -162,3 +162,53 @@ def test_bench_tables_from_records():
     # `--case` records (whole-case runs) are not rows of the size tables.
     case_record = {"case": "column", "particles": 68_000, "spacing": 0.015}
     assert perf_tables.bench([*recs, case_record]).splitlines() == table
+
+
+def _example(bench: str, particles: int, threads: int, ms: float, **more) -> dict:
+    keys = [k for k, _ in example_tables.PASSES] + ["stream", "hierarchy_build", "fine_map"]
+    return {
+        "bench": bench,
+        "case_file": "/tmp/bc/1M/case.toml",
+        "threads": threads,
+        "particles": particles,
+        "n_fluid": particles // 2,
+        "fluid_pairs_per_particle": 57.4,
+        "marker_pairs_per_particle": 3.6,
+        "ppe_fluid_values": 56_600_000,
+        "pass_ms": dict.fromkeys(keys, ms),
+        "load_average": [0.2, 1.1],
+        "solver_build": {"file": bench, "sha256": "ef" * 8},
+        **more,
+    }
+
+
+def test_example_tables_show_the_latest_record_of_each_run():
+    old, new = _example("ops_bench", 986_462, 2, 99.0), _example("ops_bench", 986_462, 2, 12.5)
+    one = _example("ops_bench", 986_462, 1, 20.0)
+    runs = example_tables.latest_runs([old, one, new])
+    assert runs == [new, one]
+    table = example_tables.ops_bench(runs)
+    assert "| 986,462 particles, 2 threads | 986,462 particles, 1 thread |" in table
+    assert "| L_ij of all pairs | 12.5 | 20.0 |" in table
+    assert "57.4 fluid-list pairs and 3.6 marker pairs per particle" in table
+    assert "| one BiCGSTAB iteration" in example_tables.ppe_ops(runs)
+    step = _example(
+        "step_bench",
+        986_462,
+        2,
+        1.0,
+        steps=1100,
+        warmup=0,
+        seconds_per_step=2.5,
+        particle_steps_per_second=4e5,
+        ppe_iterations_mean=5.2,
+        hierarchy_builds=275,
+        simulated_seconds=2.01,
+        phase_seconds_per_step=dict.fromkeys(perf_tables.PHASES, 0.5),
+        detail_seconds_per_step={k: 0.9 if k == "ppe" else 0.1 for k, _ in example_tables.DETAIL},
+        bytes_per_particle=812.0,
+        state_digest="0123456789abcdef",
+    )
+    assert "| 1100 (2.01 s) | 275 (25 %) | 5.2 |" in example_tables.ppe_rebuilds([step])
+    table = example_tables.step_bench([step])
+    assert "| PPE solve (s / step) | 0.900 |" in table and "`step_bench /tmp/bc/1M" in table
