@@ -264,6 +264,22 @@ def solver_build() -> dict:
     return _BUILD
 
 
+def prepared_model(cfg, key: str, root: Path) -> Path:
+    """The prepare configuration ``cfg`` prepared into ``root``/prepare, again only when ``key``
+    (the configuration's text and what was changed in it) differs from the last time."""
+    from tsunamisph.prepare import prepare
+
+    digest = hashlib.sha256(key.encode()).hexdigest()
+    prep, stamp = root / "prepare", root / "prepare_key.txt"
+    kept = stamp.is_file() and stamp.read_text() == digest
+    if not (kept and (prep / "model/model.json").is_file()):
+        log(f"  preparing {prep}")
+        root.mkdir(parents=True, exist_ok=True)
+        prepare(cfg, prep, overwrite=True)
+        stamp.write_text(digest)
+    return prep
+
+
 def save_metrics(check: str, metrics: dict) -> None:
     """Write ``validation/results/<check>/metrics.json`` (with the solver build of each run)."""
     metrics = dict(metrics)

@@ -31,13 +31,22 @@ Metrics (steps.csv, summary.json):
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
 import numpy as np
 
-from validation.common import PLOTS, RESULTS, G, figure, log, read_csv, run_case, save_metrics
+from validation.common import (
+    PLOTS,
+    RESULTS,
+    G,
+    figure,
+    log,
+    prepared_model,
+    read_csv,
+    run_case,
+    save_metrics,
+)
 
 END_TIME = 30.0
 OUTPUT_INTERVAL = 2.5
@@ -49,18 +58,10 @@ def prepared(tiny: bool) -> tuple[Path, float]:
     """The demo model prepared into results (re-prepared only when the configuration text or
     ``tiny`` changed); returns (prepare folder, spacing)."""
     from tsunamisph import demo
-    from tsunamisph.prepare import prepare
 
     cfg = demo._config(tiny)
-    key = hashlib.sha256(f"{demo.CONFIG.read_text()}|{tiny}".encode()).hexdigest()
-    root = RESULTS / "demo_long" / ("tiny" if tiny else "full")
-    prep = root / "prepare"
-    stamp = root / "prepare_key.txt"
-    if not (stamp.is_file() and stamp.read_text() == key and (prep / "model/model.json").is_file()):
-        log(f"  preparing the demo model ({'tiny' if tiny else 'full'}) -> {prep}")
-        root.mkdir(parents=True, exist_ok=True)
-        prepare(cfg, prep, overwrite=True)
-        stamp.write_text(key)
+    key = f"{demo.CONFIG.read_text()}|{tiny}"
+    prep = prepared_model(cfg, key, RESULTS / "demo_long" / ("tiny" if tiny else "full"))
     return prep, float(cfg.spacing)
 
 

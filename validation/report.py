@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from validation import cargo_tables, example_tables, perf_tables
+from validation import cargo_tables, example_tables, perf_tables, town_models
 from validation.common import REPO
 
 
@@ -663,6 +663,9 @@ SECTIONS = {
             cargo_tables.still_water_tests,
         ),
         Section("inflow", "docs/boundaries.md", _metrics("inflow"), cargo_tables.inflow),
+        Section(
+            "town_models", "docs/kochi-reference.md", _metrics("town_models"), town_models.table
+        ),
     ]
 }
 #: Names for several sections at once.

@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from validation import example_tables, perf_tables, report  # noqa: E402
+from validation import example_tables, perf_tables, report, town_models  # noqa: E402
 
 PAGES = sorted((REPO / "docs").rglob("*.md"))
 
@@ -212,3 +212,27 @@ def test_example_tables_show_the_latest_record_of_each_run():
     assert "| 1100 (2.01 s) | 275 (25 %) | 5.2 |" in example_tables.ppe_rebuilds([step])
     table = example_tables.step_bench([step])
     assert "| PPE solve (s / step) | 0.900 |" in table and "`step_bench /tmp/bc/1M" in table
+
+
+def test_town_models_table_and_extrapolation():
+    run = {
+        "spacing": 1.0,
+        "t_end": 0.3,
+        "n_fluid": 36_574,
+        "n_wall": 427_106,
+        "threads": 2,
+        "steps": 33,
+        "stepping_seconds": 33 * 0.69,
+        "particle_steps_per_second": 6.7e5,
+        "ppe_iterations_mean": 13.1,
+        "bytes_per_particle": 1130.0,
+        "load_average": [0.1, 1.9],
+        "time_split": {"neighbours": 0.2, "operators": 0.3, "assembly": 0.0, "ppe": 0.5},
+        "plan_m": [317.0, 412.0],
+        "buildings": 57,
+        "model_boundary": 427_106,
+    }
+    text = town_models.table({"merewether": run, "solver_build": {"sha256": "x"}})
+    assert "| 463,680 (36,574 + 427,106) | 33 (0.3 s) | 0.69 | 0.67 M | 13.1 | 1.13 KB |" in text
+    assert "3.27 boundary particles per m^2" in text and "0.82 per m^2 at 2 m" in text
+    assert "**0.8-1.2 M boundary particles**" in text and "11,700 steps" in text
