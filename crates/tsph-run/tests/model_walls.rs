@@ -9,10 +9,9 @@ use common::{read_rows, write_f64, ModelArrays};
 use std::path::Path;
 use tsph_run::validate;
 
-/// 14 layers of water. At 7 layers (0.05 m) the floor pressure is resolution-bound: -3.6 %
-/// with plain Shepard marker pressures, -4.5 % with the hydrostatic shift of boundary.rs; at
-/// 14 layers -0.97 % and -0.88 % (measured), so the test runs where the 2 % of
-/// the still-water target (issue 2) applies.
+/// 14 layers of water (H / DX): at 7 layers the floor pressure is resolution-bound, outside the
+/// 2 % of the still-water target (issue 2) that the test asserts (docs/validation/still-water.md,
+/// "Decisions"; the measured figures are its still_water_tests table).
 const DX: f64 = 0.025;
 /// Floor surface z = 0; the floor spans x, y in [-LAT, L + LAT] (under the tank walls too).
 const LX: f64 = 0.8;

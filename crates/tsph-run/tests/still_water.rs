@@ -28,8 +28,8 @@ fn still_water_2d_is_hydrostatic() {
     let level = *lv.last().unwrap();
     eprintln!("level {level:.4} m");
     // Particles stay put: over the 2 s, mean displacement of the fluid below 0.05 dx and every
-    // particle within 0.25 dx (measured: 0.002 dx and 0.03 dx at dx = 0.02 m, docs/validation/still-water.md;
-    // without the still-water fixes of step.rs 0.40 dx mean after 1.5 s, 0.77 dx after 5 s).
+    // particle within 0.25 dx (the measured figures: the still_water_tests table of
+    // docs/validation/still-water.md; why the tank stays at rest: its "Decisions").
     let snaps = common::snapshots(&dir);
     let first = tsph_io::vtu::read_snapshot_arrays(&snaps[0]).unwrap();
     let last = tsph_io::vtu::read_snapshot_arrays(snaps.last().unwrap()).unwrap();
