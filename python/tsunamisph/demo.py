@@ -6,10 +6,10 @@ prepare (``data/demo_merewether/prepare.toml``) -> ``DIR/prepare``; a run case r
 pressure-contour picture, the 3D scene and the draped depth map of the last snapshot ->
 ``DIR/run/render``; the report (docs/report.md) -> ``DIR/run/report.html``.
 
-Sizes (measured on 2 cores, see the module constants): the full demo keeps the configuration's
-1 m spacing (92 260 particles + 31 824 tank walls) and simulates ``FULL_END_TIME`` seconds (1 min);
-``--tiny`` cuts the region to a 60 m x 40 m strip on the sea side at 2 m spacing and simulates
-``TINY_END_TIME`` seconds (seconds of wall clock, for the test suite).
+Sizes (the module constants): the full demo keeps the configuration's 1 m spacing and simulates
+``FULL_END_TIME`` seconds (its particles, steps and run time: the town-model table of
+docs/kochi-reference.md); ``--tiny`` cuts the region to an 80 m x 60 m strip on the sea side at
+2 m spacing and simulates ``TINY_END_TIME`` seconds (seconds of wall clock, for the test suite).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ DATA = Path(__file__).resolve().parent / "data" / "demo_merewether"
 CONFIG = DATA / "prepare.toml"
 
 #: Simulated time (s) and snapshot interval (s) of the full demo: the 4 m block runs about 30 m
-#: inland in 5 s; the run goes at about 0.02 simulated s per wall-clock s on 2 cores.
+#: inland in 5 s (the run's cost: docs/kochi-reference.md).
 FULL_END_TIME = 5.0
 FULL_OUTPUT_INTERVAL = 0.5
 #: --tiny: spacing (m), simulated time (s), snapshot interval (s), region and water strip
