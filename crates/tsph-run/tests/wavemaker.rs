@@ -206,6 +206,16 @@ fn bad_wavemaker_input_is_refused_with_the_key_and_a_fix() {
     let ok = series(&files, "ok.csv", &[(0.0, 0.0), (2.0, 0.1)]);
     let wm = |face: &str, extra: &str| format!("[wavemaker]\nface = \"{face}\"\n{extra}\n");
     let with = |extra: &str| wm("x_min", &format!("displacement = \"{ok}\"\n{extra}"));
+    // A tank whose paddle on `face` follows the displacement file `name` with the rows `rows`.
+    let from_file = |face: &str, name: &str, rows: &[(f64, f64)]| {
+        let path = series(&files, name, rows);
+        tank(
+            1.5,
+            &wm(face, &format!("displacement = \"{path}\"")),
+            &[],
+            1.0,
+        )
+    };
     // The valid one passes.
     validate::parse_case(&tank(1.5, &with(""), &[], 1.0), "ok.toml").unwrap();
     let cases: Vec<(String, &str, &str)> = vec![
@@ -248,50 +258,17 @@ fn bad_wavemaker_input_is_refused_with_the_key_and_a_fix() {
             "covers t = 0 .. 2 s, the run needs 0 .. 3 s",
         ),
         (
-            tank(
-                1.5,
-                &wm(
-                    "x_min",
-                    &format!(
-                        "displacement = \"{}\"",
-                        series(&files, "out.csv", &[(0.0, 0.0), (1.0, -0.05), (2.0, 0.0)])
-                    ),
-                ),
-                &[],
-                1.0,
-            ),
+            from_file("x_min", "out.csv", &[(0.0, 0.0), (1.0, -0.05), (2.0, 0.0)]),
             "wavemaker.displacement",
             "the stroke leaves the tank",
         ),
         (
-            tank(
-                1.5,
-                &wm(
-                    "x_max",
-                    &format!(
-                        "displacement = \"{}\"",
-                        series(&files, "far.csv", &[(0.0, 0.0), (2.0, 1.6)])
-                    ),
-                ),
-                &[],
-                1.0,
-            ),
+            from_file("x_max", "far.csv", &[(0.0, 0.0), (2.0, 1.6)]),
             "wavemaker.displacement",
             "the stroke leaves the tank",
         ),
         (
-            tank(
-                1.5,
-                &wm(
-                    "x_min",
-                    &format!(
-                        "displacement = \"{}\"",
-                        series(&files, "start.csv", &[(0.0, 0.02), (2.0, 0.1)])
-                    ),
-                ),
-                &[],
-                1.0,
-            ),
+            from_file("x_min", "start.csv", &[(0.0, 0.02), (2.0, 0.1)]),
             "wavemaker.displacement",
             "the paddle starts at the tank face",
         ),
@@ -338,17 +315,10 @@ fn bad_wavemaker_input_is_refused_with_the_key_and_a_fix() {
             "unknown field",
         ),
         (
-            tank(
-                1.5,
-                &wm(
-                    "x_min",
-                    &format!(
-                        "displacement = \"{}\"",
-                        series(&files, "order.csv", &[(0.0, 0.0), (1.0, 0.05), (1.0, 0.06)])
-                    ),
-                ),
-                &[],
-                1.0,
+            from_file(
+                "x_min",
+                "order.csv",
+                &[(0.0, 0.0), (1.0, 0.05), (1.0, 0.06)],
             ),
             "wavemaker.displacement",
             "row 3 has t = 1 after 1",
