@@ -70,11 +70,21 @@ position = [{XG}]
     )
 }
 
-/// (incident height, reflected height) at the gauge: the incident crest is the highest eta
-/// before the wave can have come back; the reflected height is the largest |eta| from 0.6 x
-/// the round trip 2 (x_g) / c after that crest to the end (by then the incident wave's tail at
-/// the gauge is below 2 % of H: its crest is 0.72 m past the gauge).
-fn heights(eta: &[(f64, f64)]) -> (f64, f64, f64) {
+/// Where the figures go with TSUNAMISPH_RESULTS set (common::save_results).
+const RESULTS: &str = "absorbing_inlet";
+
+/// The gauge's readings of one run: the incident crest (time, height), the highest eta before
+/// the wave can have come back, and the reflected wave (time, eta) at the largest |eta| from
+/// 0.6 x the round trip 2 (x_g) / c after that crest to the end (by then the incident wave's
+/// tail at the gauge is below 2 % of H: its crest is 0.72 m past the gauge).
+struct Heights {
+    t_inc: f64,
+    h_inc: f64,
+    t_ref: f64,
+    eta_ref: f64,
+}
+
+fn heights(eta: &[(f64, f64)]) -> Heights {
     let c = (G * (H0 + HW)).sqrt();
     let trip = 2.0 * XG / c;
     let (t_inc, h_inc) = eta
@@ -84,13 +94,29 @@ fn heights(eta: &[(f64, f64)]) -> (f64, f64, f64) {
             (0.0, f64::NEG_INFINITY),
             |a, &(t, v)| if v > a.1 { (t, v) } else { a },
         );
-    let h_ref = eta
-        .iter()
-        .filter(|(t, _)| *t >= t_inc + 0.6 * trip)
-        .map(|(_, v)| v.abs())
-        .fold(0.0, f64::max);
-    (t_inc, h_inc, h_ref)
+    let (t_ref, eta_ref) = eta.iter().filter(|(t, _)| *t >= t_inc + 0.6 * trip).fold(
+        (f64::NAN, 0.0),
+        |a: (f64, f64), &(t, v)| {
+            if v.abs() > a.1.abs() {
+                (t, v)
+            } else {
+                a
+            }
+        },
+    );
+    Heights {
+        t_inc,
+        h_inc,
+        t_ref,
+        eta_ref,
+    }
 }
+
+/// The solitary-wave test's tolerances (their reasons: the test's comment).
+const REFLECT_ABSORBING_MAX: f64 = 0.2;
+const REFLECT_WALL_MIN: f64 = 0.8;
+const WAVE_VOLUME_TOL: f64 = 0.2;
+const INCIDENT_TOL: f64 = 0.25;
 
 /// The tolerances, fixed from the theory before the first run. The shallow-water absorber
 /// reflects R = (c - c_k) / (c + c_k) of a linear wave (2.0 % weighted by the solitary wave's
@@ -109,15 +135,17 @@ fn heights(eta: &[(f64, f64)]) -> (f64, f64, f64) {
 fn an_absorbing_inlet_lets_a_solitary_wave_out_and_a_wall_reflects_it() {
     let still = validate::parse_case(&tank(true, false), "absorbing_tank.toml").unwrap();
     let n_still = build::build(&still).particles.count(Kind::Fluid) as f64;
-    let mut r = Vec::new();
+    let mut runs = serde_json::Map::new();
+    let (mut ratio, mut incident, mut balance, mut volume) = (Vec::new(), Vec::new(), 0, 0.0);
     for absorbing in [true, false] {
         let c = validate::parse_case(&tank(absorbing, true), "absorbing_tank.toml").unwrap();
         let out = tmpdir(if absorbing { "absorbing" } else { "wall" });
         let t0 = std::time::Instant::now();
         let s = runner::run(&c, &out, false, &mut ()).unwrap();
         assert_eq!(s.status, "completed", "{}", s.message);
+        let wall_clock = t0.elapsed().as_secs_f64();
         let eta = probe(&out, "eta_g");
-        let (t_inc, h_inc, h_ref) = heights(&eta);
+        let h = heights(&eta);
         let every = eta.len() / 44 + 1;
         let series: Vec<String> = eta
             .iter()
@@ -125,35 +153,76 @@ fn an_absorbing_inlet_lets_a_solitary_wave_out_and_a_wall_reflects_it() {
             .map(|(t, v)| format!("{t:.2}:{:.1}", v * 1e3))
             .collect();
         println!("eta_g (s:mm) {}", series.join(" "));
+        let name = if absorbing { "absorbing" } else { "wall" };
         println!(
-            "{}: incident {h_inc:.4} m at t = {t_inc:.3} s, reflected {h_ref:.4} m \
-             (ratio {:.3}); {} steps, {:.1} s",
-            if absorbing { "absorbing inlet" } else { "wall" },
-            h_ref / h_inc,
+            "{name}: incident {:.4} m at t = {:.3} s, reflected {:.4} m at t = {:.3} s \
+             (ratio {:.3}); {} steps, {wall_clock:.1} s",
+            h.h_inc,
+            h.t_inc,
+            h.eta_ref,
+            h.t_ref,
+            h.eta_ref.abs() / h.h_inc,
             s.steps,
-            t0.elapsed().as_secs_f64()
         );
-        assert!(
-            (h_inc / HW - 1.0).abs() < 0.25,
-            "incident {h_inc} m for H = {HW}"
-        );
+        let mut run = serde_json::json!({
+            "incident": h.h_inc, "t_incident": h.t_inc, "reflected_eta": h.eta_ref,
+            "t_reflected": h.t_ref, "ratio": h.eta_ref.abs() / h.h_inc, "steps": s.steps,
+            "wall_clock_s": wall_clock,
+        });
         if absorbing {
             let mb = &s.mass_balance;
-            assert_eq!(mb.balance_error, 0, "{mb:?}");
             let n_wave = mb.initial as f64 - n_still;
-            let out = mb.withdrawn as f64 - mb.injected as f64;
+            let net = mb.withdrawn as f64 - mb.injected as f64;
             println!(
-                "wave {n_wave} particles; withdrawn {} - injected {} = {out} ({:.3})",
+                "wave {n_wave} particles; withdrawn {} - injected {} = {net} ({:.3})",
                 mb.withdrawn,
                 mb.injected,
-                out / n_wave
+                net / n_wave
             );
-            assert!((out / n_wave - 1.0).abs() <= 0.2, "{mb:?}, wave {n_wave}");
+            run["withdrawn"] = mb.withdrawn.into();
+            run["injected"] = mb.injected.into();
+            run["wave_particles"] = n_wave.into();
+            run["balance_error"] = mb.balance_error.into();
+            balance = mb.balance_error;
+            volume = net / n_wave;
         }
-        r.push(h_ref / h_inc);
+        ratio.push(h.eta_ref.abs() / h.h_inc);
+        incident.push(h.h_inc);
+        runs.insert(name.into(), run);
     }
-    assert!(r[0] <= 0.2, "absorbing inlet reflects {:.3}", r[0]);
-    assert!(r[1] >= 0.8, "wall reflects {:.3}", r[1]);
+    runs.insert(
+        "setup".into(),
+        serde_json::json!({"height": HW, "depth": H0, "dx": DX, "x0": X0, "gauge": XG,
+                           "length": LEN, "end_time": END}),
+    );
+    runs.insert(
+        "tolerance".into(),
+        serde_json::json!({"reflect_absorbing_max": REFLECT_ABSORBING_MAX,
+                           "reflect_wall_min": REFLECT_WALL_MIN, "wave_volume": WAVE_VOLUME_TOL,
+                           "incident": INCIDENT_TOL}),
+    );
+    common::save_results(RESULTS, "solitary_wave", runs.into());
+    for h_inc in incident {
+        assert!(
+            (h_inc / HW - 1.0).abs() < INCIDENT_TOL,
+            "incident {h_inc} m for H = {HW}"
+        );
+    }
+    assert_eq!(balance, 0, "balance error");
+    assert!(
+        (volume - 1.0).abs() <= WAVE_VOLUME_TOL,
+        "out / wave {volume:.3}"
+    );
+    assert!(
+        ratio[0] <= REFLECT_ABSORBING_MAX,
+        "absorbing inlet reflects {:.3}",
+        ratio[0]
+    );
+    assert!(
+        ratio[1] >= REFLECT_WALL_MIN,
+        "wall reflects {:.3}",
+        ratio[1]
+    );
 }
 
 /// `absorbing` needs the long-wave velocity: one line naming the file, the key and the fix.
@@ -190,19 +259,29 @@ fn short_tank(level: f64, eta: f64, end_time: f64) -> String {
 /// would stall at eta_I / 2 and about half would enter).
 #[test]
 fn an_absorbing_inlet_sends_the_incident_wave_in() {
-    let u = 0.03 * (G / H0).sqrt();
-    let c = validate::parse_case(&short_tank(H0, H0 + 0.03, 0.2), "absorbing_short.toml").unwrap();
+    let (eta_i, rows) = (0.03, 13.0);
+    let tol = rows; // one particle per row
+    let u = eta_i * (G / H0).sqrt();
+    let c = validate::parse_case(&short_tank(H0, H0 + eta_i, 0.2), "absorbing_short.toml").unwrap();
     let s = runner::run(&c, &tmpdir("absorbing-in"), false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
     let mb = &s.mass_balance;
-    assert_eq!(mb.balance_error, 0, "{mb:?}");
-    let expected = 13.0 * u * s.simulated_seconds / DX;
+    let expected = rows * u * s.simulated_seconds / DX;
     let net = mb.injected as f64 - mb.withdrawn as f64;
     println!(
         "injected {} - withdrawn {} = {net} vs {expected:.1} ({} steps)",
         mb.injected, mb.withdrawn, s.steps
     );
-    assert!((net - expected).abs() <= 13.0, "{mb:?} vs {expected}");
+    common::save_results(
+        RESULTS,
+        "incident_wave",
+        serde_json::json!({"eta_incident": eta_i, "depth": H0, "rows": rows, "u": u,
+                           "time": s.simulated_seconds, "injected": mb.injected,
+                           "withdrawn": mb.withdrawn, "expected": expected,
+                           "balance_error": mb.balance_error, "tolerance": {"net": tol}}),
+    );
+    assert_eq!(mb.balance_error, 0, "{mb:?}");
+    assert!((net - expected).abs() <= tol, "{mb:?} vs {expected}");
 }
 
 /// Still water to the level 0.105 m holds 11 lattice rows (the top site, z = 0.105 m, is at the
@@ -212,16 +291,23 @@ fn an_absorbing_inlet_sends_the_incident_wave_in() {
 /// through the face (a third of that); the balance is exact.
 #[test]
 fn still_water_off_the_lattice_stays_still_at_an_absorbing_inlet() {
-    let level = 0.105;
+    let (level, tol) = (0.105, 5.0);
     let c = validate::parse_case(&short_tank(level, level, 0.3), "absorbing_short.toml").unwrap();
     let s = runner::run(&c, &tmpdir("absorbing-still"), false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
     let mb = &s.mass_balance;
-    assert_eq!(mb.balance_error, 0, "{mb:?}");
     let net = mb.injected as f64 - mb.withdrawn as f64;
     println!(
         "injected {} withdrawn {} ({} steps)",
         mb.injected, mb.withdrawn, s.steps
     );
-    assert!(net.abs() <= 5.0, "{mb:?}");
+    common::save_results(
+        RESULTS,
+        "still_water_off_the_lattice",
+        serde_json::json!({"level": level, "rows": 11, "time": s.simulated_seconds,
+                           "injected": mb.injected, "withdrawn": mb.withdrawn,
+                           "balance_error": mb.balance_error, "tolerance": {"net": tol}}),
+    );
+    assert_eq!(mb.balance_error, 0, "{mb:?}");
+    assert!(net.abs() <= tol, "{mb:?}");
 }

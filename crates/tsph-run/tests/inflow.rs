@@ -152,14 +152,31 @@ fn steady_channel_matches_the_inflow_and_the_mass_balance_is_exact() {
             serde_json::json!({"x": xg, "depth": h_mean, "q_velocity": q_vel}),
         );
     }
-    println!("{report}");
+    // The bed pressure over the window, reported beside the hydrostatic rho0 g h0 (not
+    // asserted: the probe reads single particles under a moving surface).
+    let p_bed: Vec<f64> = probe(&dir, "p_bed_030")
+        .into_iter()
+        .filter(|(t, _)| *t >= t1 - 1e-9 && *t <= t2 + 1e-9)
+        .map(|(_, v)| v)
+        .collect();
+    let p_mean = mean(&p_bed);
+    let p_std =
+        (p_bed.iter().map(|p| (p - p_mean).powi(2)).sum::<f64>() / p_bed.len() as f64).sqrt();
+    let (p_min, p_max) = p_bed
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &p| {
+            (a.min(p), b.max(p))
+        });
+    println!("{report}; p_bed_030 mean {p_mean:.0} Pa, {p_min:.0} .. {p_max:.0} Pa");
     println!("{}", serde_json::to_string(&s2.mass_balance).unwrap());
     common::save_results(
         RESULTS,
         "steady_channel",
         serde_json::json!({
             "h0": H0, "u0": U0, "dx": dx, "t1": t1, "t2": t2, "q_outlet": q_out,
-            "probes": probes,
+            "probes": probes, "mass_balance": s2.mass_balance,
+            "p_bed": {"name": "p_bed_030", "x": 0.3, "mean": p_mean, "std": p_std, "min": p_min,
+                      "max": p_max, "hydrostatic": c2.physics.rho0 * c2.physics.gravity * H0},
             "balance_error": [s1.mass_balance.balance_error, s2.mass_balance.balance_error],
             "tolerance": {"depth": DEPTH_TOL, "q_outlet": Q_OUTLET_TOL,
                           "q_velocity": Q_VELOCITY_TOL},

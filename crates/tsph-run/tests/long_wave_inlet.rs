@@ -11,6 +11,8 @@ use tsph_run::{build, runner, validate};
 const DX: f64 = 0.01;
 const LEVEL: f64 = 0.1;
 const G: f64 = 9.81;
+/// Where the figures go with TSUNAMISPH_RESULTS set (common::save_results).
+const RESULTS: &str = "long_wave_inlet";
 
 /// A 2D tank 0.4 m long with still water 0.1 m deep, open on x_min, with a long-wave inlet of
 /// constant elevation `eta` there.
@@ -43,15 +45,24 @@ fn a_long_wave_inlet_injects_at_eta_times_the_derived_velocity() {
     let s = runner::run(&c, &tmpdir("long-wave-in"), false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
     let mb = &s.mass_balance;
-    assert_eq!(mb.balance_error, 0, "{mb:?}");
-    assert_eq!(mb.withdrawn, 0, "{mb:?}");
     let rows = wet_rows(eta);
-    assert_eq!(rows, 13.0);
     let expected = rows * u * s.simulated_seconds / DX;
     println!(
         "injected {} vs {expected:.1} ({} steps)",
         mb.injected, s.steps
     );
+    common::save_results(
+        RESULTS,
+        "inject",
+        serde_json::json!({"eta_above_level": eta - LEVEL, "depth": LEVEL, "u": u, "rows": rows,
+                           "buffer_particles": buffer.len(), "time": s.simulated_seconds,
+                           "injected": mb.injected, "withdrawn": mb.withdrawn,
+                           "expected": expected, "balance_error": mb.balance_error,
+                           "tolerance": {"injected": rows}}),
+    );
+    assert_eq!(mb.balance_error, 0, "{mb:?}");
+    assert_eq!(mb.withdrawn, 0, "{mb:?}");
+    assert_eq!(rows, 13.0);
     assert!(
         (mb.injected as f64 - expected).abs() <= rows,
         "injected {} vs {expected}",
@@ -71,17 +82,27 @@ fn below_the_still_level_a_long_wave_inlet_withdraws_water() {
     let s = runner::run(&c, &tmpdir("long-wave-out"), false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
     let mb = &s.mass_balance;
-    assert_eq!(mb.balance_error, 0, "{mb:?}");
-    assert_eq!(mb.injected, 0, "{mb:?}");
-    assert_eq!(mb.inlets[0].withdrawn, mb.withdrawn);
     let expected = wet_rows(eta) * u.abs() * s.simulated_seconds / DX;
     let ratio = mb.withdrawn as f64 / expected;
+    let band = [0.7, 1.5];
     println!(
         "withdrawn {} vs {expected:.1} (ratio {ratio:.2}, {} steps)",
         mb.withdrawn, s.steps
     );
+    common::save_results(
+        RESULTS,
+        "withdraw",
+        serde_json::json!({"eta_above_level": eta - LEVEL, "depth": LEVEL, "u": u,
+                           "rows": wet_rows(eta), "time": s.simulated_seconds,
+                           "injected": mb.injected, "withdrawn": mb.withdrawn,
+                           "expected": expected, "balance_error": mb.balance_error,
+                           "tolerance": {"ratio": band}}),
+    );
+    assert_eq!(mb.balance_error, 0, "{mb:?}");
+    assert_eq!(mb.injected, 0, "{mb:?}");
+    assert_eq!(mb.inlets[0].withdrawn, mb.withdrawn);
     assert!(
-        (0.7..=1.5).contains(&ratio),
+        (band[0]..=band[1]).contains(&ratio),
         "withdrawn {} vs {expected}",
         mb.withdrawn
     );
@@ -250,6 +271,14 @@ position = [{probe_x}, 0.1]
     let s = runner::run(&c, &out, false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
     let eta = common::probe(&out, "eta_c");
+    let worst = eta.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
+    common::save_results(
+        RESULTS,
+        "gauge_on_a_model",
+        serde_json::json!({"dx": D, "depth": 0.06, "time": s.simulated_seconds,
+                           "samples": eta.len(), "eta_max_abs": worst,
+                           "tolerance": {"eta_dx": 0.5}}),
+    );
     assert!(eta.len() >= 2);
     for (t, v) in eta {
         assert!(v.abs() < 0.5 * D, "eta({t}) = {v}");

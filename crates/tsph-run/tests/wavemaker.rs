@@ -10,6 +10,8 @@ use tsph_run::validate::{self, CaseError};
 /// Still-water depth d (m) and spacing (d / 10) of the test tanks.
 const D: f64 = 0.1;
 const DX: f64 = 0.01;
+/// Where the figures go with TSUNAMISPH_RESULTS set (common::save_results).
+const RESULTS: &str = "wavemaker";
 
 /// A 2D tank of length `length` with still water of depth D, a floor, walls at both ends, the
 /// wavemaker section `wavemaker` (none if empty), gauges at `gauges` (x, m), run to `end` s.
@@ -51,6 +53,52 @@ fn last_snapshot(dir: &std::path::Path) -> tsph_io::vtu::SnapshotData {
     tsph_io::vtu::read_snapshot_arrays(snaps.last().unwrap()).unwrap()
 }
 
+/// The steps of a run (steps.csv) whose corrector took less than the whole corrected gradient
+/// (`corrected_share` < 1, docs/boundaries.md "Piston wavemaker": the energy criterion counts
+/// the paddle's work as a gain): their count, the run's steps and their first and last times
+/// (all of them when there are at most four).
+fn partial_corrector_steps(dir: &std::path::Path) -> serde_json::Value {
+    let t = tsph_io::Table::read_csv(&dir.join("steps.csv")).unwrap();
+    let col = |name: &str| t.columns.iter().position(|c| c == name).unwrap();
+    let (time, share) = (col("time"), col("corrected_share"));
+    let times: Vec<f64> = t
+        .rows
+        .iter()
+        .filter(|r| r[share] < 1.0)
+        .map(|r| r[time])
+        .collect();
+    let mut v = serde_json::json!({"count": times.len(), "steps": t.rows.len(),
+                                   "first": times.first(), "last": times.last()});
+    if times.len() <= 4 {
+        v["times"] = times.into();
+    }
+    v
+}
+
+/// The paddle in a snapshot whose paddle face is at x = `face`: (its sites, those of them not
+/// at -(j + 1/2) `dx` from the face, the fluid particles at or behind the face).
+fn paddle_check(
+    snap: &tsph_io::vtu::SnapshotData,
+    paddle: i32,
+    face: f64,
+    dx: f64,
+) -> (usize, usize, usize) {
+    let (mut sites, mut misplaced, mut behind) = (0, 0, 0);
+    for k in 0..snap.kind.len() {
+        let x = snap.points[k][0];
+        if snap.body[k] == paddle {
+            sites += 1;
+            let j = (face - x) / dx - 0.5;
+            if (j - j.round()).abs() >= 1e-4 || j <= -0.5 {
+                misplaced += 1;
+            }
+        } else if snap.kind[k] == Kind::Fluid as u8 && x <= face {
+            behind += 1;
+        }
+    }
+    (sites, misplaced, behind)
+}
+
 #[test]
 fn a_paddle_at_rest_changes_nothing() {
     // Still water 0.2 s with a paddle whose displacement is 0 throughout and without one: the
@@ -61,14 +109,14 @@ fn a_paddle_at_rest_changes_nothing() {
     let wm = format!("[wavemaker]\nface = \"x_min\"\ndisplacement = \"{csv}\"\n");
     let (a, with) = run(&tank(0.6, &wm, &[0.3], 0.2), "paddle-rest");
     let (b, without) = run(&tank(0.6, "", &[0.3], 0.2), "paddle-none");
-    assert_eq!(a.steps, b.steps);
-    for f in ["probes.csv", "steps.csv"] {
-        let read = |d: &std::path::Path| std::fs::read_to_string(d.join(f)).unwrap();
-        assert_eq!(read(&with), read(&without), "{f}");
-    }
+    let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
     let (p, q) = (last_snapshot(&with), last_snapshot(&without));
-    assert_eq!(p.points, q.points);
-    assert_eq!(p.velocity, q.velocity);
+    let identical = serde_json::json!({
+        "steps": a.steps == b.steps,
+        "probes.csv": read(&with, "probes.csv") == read(&without, "probes.csv"),
+        "steps.csv": read(&with, "steps.csv") == read(&without, "steps.csv"),
+        "last snapshot": p.points == q.points && p.velocity == q.velocity,
+    });
     // And the water stays still.
     let u_max = p
         .velocity
@@ -78,6 +126,15 @@ fn a_paddle_at_rest_changes_nothing() {
         .map(|(u, _)| (u[0] * u[0] + u[2] * u[2]).sqrt())
         .fold(0.0, f64::max);
     println!("still water with the paddle at rest: u_max {u_max:.4} m/s");
+    common::save_results(
+        RESULTS,
+        "at_rest",
+        serde_json::json!({"end_time": 0.2, "steps": a.steps, "identical": identical,
+                           "u_max": u_max, "tolerance": {"u_max": 0.02}}),
+    );
+    for (what, same) in identical.as_object().unwrap() {
+        assert_eq!(same, true, "{what} differs");
+    }
     assert!(u_max < 0.02, "{u_max}");
 }
 
@@ -121,41 +178,49 @@ fn a_piston_at_constant_speed_makes_the_long_wave_of_linear_theory() {
         s.steps,
         s.volume_drift
     );
-    assert!((plateau / linear - 1.0).abs() < 0.10, "plateau {plateau}");
-    assert!(
-        (t1 / (0.4 / c) - 1.0).abs() < 0.15,
-        "front at 0.4 m at {t1}"
-    );
-    assert!(
-        (t2 / (0.8 / c) - 1.0).abs() < 0.15,
-        "front at 0.8 m at {t2}"
-    );
-    // Mass: every particle stays.
-    let m = &s.mass_balance;
-    assert_eq!((m.removed_lost, m.balance_error), (0, 0), "{m:?}");
-    assert_eq!(m.present, m.initial);
+    let (plateau_tol, front_tol) = (0.10, 0.15);
     // The paddle is at X = U t (its face at x = 0.12 m), its particles a rigid block, and no
     // water is behind its face.
     let snap = last_snapshot(&dir);
     let paddle = tsph_run::wave_tank::wavemaker::body_id(
         &validate::parse_case(&tank(1.5, &wm, &[], end), "piston.toml").unwrap(),
     );
-    let face = u * end;
-    let mut n_paddle = 0;
-    for k in 0..snap.kind.len() {
-        let x = snap.points[k][0];
-        if snap.body[k] == paddle {
-            n_paddle += 1;
-            // Sites at -(j + 1/2) dx from the face.
-            let j = (face - x) / DX - 0.5;
-            assert!(
-                (j - j.round()).abs() < 1e-4 && j > -0.5,
-                "paddle site at {x}"
-            );
-        } else if snap.kind[k] == Kind::Fluid as u8 {
-            assert!(x > face, "water at x = {x} behind the paddle face {face}");
-        }
-    }
+    let (n_paddle, misplaced, behind) = paddle_check(&snap, paddle, u * end, DX);
+    let m = &s.mass_balance;
+    common::save_results(
+        RESULTS,
+        "piston",
+        serde_json::json!({
+            "speed": u, "depth": D, "dx": DX, "end_time": end, "steps": s.steps,
+            "plateau": plateau, "linear": linear, "simple_wave": linear + u * u / (4.0 * g),
+            "plateau_window": [0.8, 1.2], "fronts": {"0.4": t1, "0.8": t2}, "celerity": c,
+            "removed_lost": m.removed_lost, "balance_error": m.balance_error,
+            "initial": m.initial, "present": m.present, "volume_drift": s.volume_drift,
+            "paddle_sites": n_paddle, "paddle_misplaced": misplaced, "water_behind": behind,
+            "partial_corrector": partial_corrector_steps(&dir),
+            "tolerance": {"plateau": plateau_tol, "front": front_tol},
+        }),
+    );
+    assert!(
+        (plateau / linear - 1.0).abs() < plateau_tol,
+        "plateau {plateau}"
+    );
+    assert!(
+        (t1 / (0.4 / c) - 1.0).abs() < front_tol,
+        "front at 0.4 m at {t1}"
+    );
+    assert!(
+        (t2 / (0.8 / c) - 1.0).abs() < front_tol,
+        "front at 0.8 m at {t2}"
+    );
+    // Mass: every particle stays.
+    assert_eq!((m.removed_lost, m.balance_error), (0, 0), "{m:?}");
+    assert_eq!(m.present, m.initial);
+    assert_eq!(
+        (misplaced, behind),
+        (0, 0),
+        "paddle sites off the lattice, water behind"
+    );
     assert!(n_paddle >= 3 * 30, "{n_paddle} paddle sites");
 }
 
@@ -189,10 +254,24 @@ fn the_solitary_signal_makes_a_solitary_wave_of_its_height() {
         far.0,
         s.steps
     );
-    assert!((near.1 / h - 1.0).abs() < 0.10, "{near:?}");
-    assert!((far.1 / h - 1.0).abs() < 0.10, "{far:?}");
-    assert!((far.0 / expected - 1.0).abs() < 0.10, "{far:?}");
+    let tol = 0.10;
     let m = &s.mass_balance;
+    common::save_results(
+        RESULTS,
+        "solitary_signal",
+        serde_json::json!({
+            "height": h, "depth": D, "dx": DX, "end_time": end, "steps": s.steps,
+            "stroke": g.stroke(), "duration": g.duration(), "celerity": g.celerity(),
+            "crests": {"0.6": {"eta": near.1, "t": near.0}, "1.2": {"eta": far.1, "t": far.0}},
+            "crest_time_expected": expected, "removed_lost": m.removed_lost,
+            "balance_error": m.balance_error, "volume_drift": s.volume_drift,
+            "partial_corrector": partial_corrector_steps(&dir),
+            "tolerance": {"height": tol, "crest_time": tol},
+        }),
+    );
+    assert!((near.1 / h - 1.0).abs() < tol, "{near:?}");
+    assert!((far.1 / h - 1.0).abs() < tol, "{far:?}");
+    assert!((far.0 / expected - 1.0).abs() < tol, "{far:?}");
     assert_eq!((m.removed_lost, m.balance_error), (0, 0), "{m:?}");
 }
 
@@ -421,27 +500,31 @@ fn a_3d_paddle_spans_the_tank_between_its_side_walls() {
     let dir = common::tmpdir("paddle-3d");
     let s = runner::run(&case, &dir, false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
-    let face = 0.1 * case.end_time;
     let snap = last_snapshot(&dir);
-    for k in 0..snap.kind.len() {
-        let x = snap.points[k][0];
-        if snap.body[k] == body {
-            let j = (face - x) / 0.02 - 0.5;
-            assert!(
-                (j - j.round()).abs() < 1e-4 && j > -0.5,
-                "paddle site at {x}"
-            );
-        } else if snap.kind[k] == Kind::Fluid as u8 {
-            assert!(x > face, "water at x = {x} behind the paddle face {face}");
-        }
-    }
+    let (sites, misplaced, behind) = paddle_check(&snap, body, 0.1 * case.end_time, 0.02);
     let m = &s.mass_balance;
-    assert_eq!(
-        (m.removed_lost, m.balance_error, m.present),
-        (0, 0, m.initial)
-    );
     println!(
         "3D paddle: {} steps, volume drift {:.4}",
         s.steps, s.volume_drift
+    );
+    common::save_results(
+        RESULTS,
+        "paddle_3d",
+        serde_json::json!({
+            "dx": case.spacing, "end_time": case.end_time, "steps": s.steps,
+            "paddle_sites": paddle.len(), "paddle_sites_expected": 3 * 5 * 10,
+            "paddle_sites_last": sites, "paddle_misplaced": misplaced, "water_behind": behind,
+            "removed_lost": m.removed_lost, "balance_error": m.balance_error,
+            "initial": m.initial, "present": m.present, "volume_drift": s.volume_drift,
+        }),
+    );
+    assert_eq!(
+        (misplaced, behind),
+        (0, 0),
+        "paddle sites off the lattice, water behind"
+    );
+    assert_eq!(
+        (m.removed_lost, m.balance_error, m.present),
+        (0, 0, m.initial)
     );
 }
