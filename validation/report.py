@@ -599,6 +599,7 @@ BENCH = "validation/results/bench/*.jsonl"
 OPS, STEPS = "validation/results/step/ops_bench.jsonl", "validation/results/step/step_bench.jsonl"
 LATEST = example_tables.latest_runs
 VAL, PERF = "docs/validation/", "docs/performance/"
+BOUNDARIES = "docs/boundaries.md"
 SECTIONS = {
     s.name: s
     for s in [
@@ -662,7 +663,26 @@ SECTIONS = {
             _metrics("still_water_tests"),
             cargo_tables.still_water_tests,
         ),
-        Section("inflow", "docs/boundaries.md", _metrics("inflow"), cargo_tables.inflow),
+        Section("inflow", BOUNDARIES, _metrics("inflow"), cargo_tables.inflow),
+        Section(
+            "inflow_mass_balance",
+            BOUNDARIES,
+            _metrics("inflow"),
+            cargo_tables.inflow_mass_balance,
+        ),
+        Section(
+            "long_wave_inlet",
+            BOUNDARIES,
+            _metrics("long_wave_inlet"),
+            cargo_tables.long_wave_inlet,
+        ),
+        Section(
+            "absorbing_inlet",
+            BOUNDARIES,
+            _metrics("absorbing_inlet"),
+            cargo_tables.absorbing_inlet,
+        ),
+        Section("wavemaker", BOUNDARIES, _metrics("wavemaker"), cargo_tables.wavemaker),
         Section(
             "town_models", "docs/kochi-reference.md", _metrics("town_models"), town_models.table
         ),
@@ -674,7 +694,14 @@ GROUPS = {
     "performance": [n for n, s in SECTIONS.items() if s.page.startswith(PERF)],
     "violent": ["violent_2d", "spheric_test2_acceptance", "demo_long", "demo_loads"],
     "docs": [n for n, s in SECTIONS.items() if not s.page.startswith((VAL, PERF))],
-    "tests": ["still_water_tests", "inflow"],
+    "tests": [
+        "still_water_tests",
+        "inflow",
+        "inflow_mass_balance",
+        "long_wave_inlet",
+        "absorbing_inlet",
+        "wavemaker",
+    ],
 }
 GROUPS["all"] = list(SECTIONS)
 
