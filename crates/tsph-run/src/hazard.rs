@@ -364,7 +364,7 @@ pub struct Hazard {
 
 impl Hazard {
     /// The hazard state of a case with a `[model]`: the land grid when the model has
-    /// `model/land_grid.json` (older models without it get building loads only), and the wall
+    /// `model/land_grid.json` (a model without it gets building loads only), and the wall
     /// patches of the buildings from the initial particles `parts`. None without a model.
     pub fn for_case(case: &Case, parts: &Particles) -> Result<Option<Hazard>, CaseError> {
         let Some(m) = &case.model else {

@@ -20,7 +20,7 @@ LOCAL = "local"
 #: GeoJSON member ``frame``): they carry no CRS.
 LOCAL_FRAME = "local metres (laboratory frame, no CRS)"
 #: The single-step maxima beside the filtered ``max_depth`` and ``max_momentum_flux`` (read when
-#: present: a run of an older version has none).
+#: present: a run folder may hold none).
 RAW_GRIDS = ("max_depth_raw", "max_momentum_flux_raw")
 
 
