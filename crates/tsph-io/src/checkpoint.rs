@@ -23,12 +23,11 @@ use std::path::{Path, PathBuf};
 
 /// First bytes of every checkpoint.
 pub const MAGIC: &[u8; 8] = b"TSPHCKPT";
-/// The format version this build writes and reads. 2: the particles carry the pressure rate
-/// (`Particles::p_rate`); 3: the run's checkpoint also holds the kept multigrid
-/// hierarchy; 4: the hazard state holds the building-load patches and the time
-/// windows of the filtered loads and inundation depth; 5: the run state holds the maximum
-/// run-up on a bed; 6: the open-boundary counters hold the particles withdrawn per inlet.
-/// Older files cannot be resumed by this build.
+/// The format version this build writes and reads. Version 6 is the payload of tsph-run's
+/// checkpoint: its `RunState` (the particles with their pressure rate, the output tables, the
+/// hazard state with the building-load patches and windows, the inlet and outlet counters with
+/// the particles withdrawn per inlet, the maximum run-up on a bed) and the kept multigrid
+/// hierarchy. [`load`] refuses a file of any other version ([`CheckpointError::WrongVersion`]).
 pub const VERSION: u32 = 6;
 /// Bytes before the payload: magic, version, length.
 const HEADER: u64 = 8 + 4 + 8;
