@@ -93,21 +93,20 @@ impl SolverParams {
     /// docs/validation/ppe-tolerance.md).
     pub const DEFAULT_PPE_TOLERANCE: f64 = 1.0e-5;
 
-    /// Default density-invariance relaxation alpha. The corrected gradient of the corrector
-    /// (step.rs) keeps no lattice order by itself, and 0.01 let violent flows compress (the
-    /// open dam break: 1.0 % against 0.4 % at 0.05); 0.05 costs wall-pressure noise there
-    /// (149 Pa against 14 Pa at 0.01; docs/validation/alpha.md).
+    /// Default density-invariance relaxation alpha: the corrected gradient of the corrector
+    /// (step.rs) keeps no lattice order by itself, so the density term must hold the volume of
+    /// violent flows, against the wall-pressure noise and the sharper impacts it brings (figures:
+    /// docs/validation/alpha.md and docs/validation/violent-flows.md, "Decisions").
     pub const DEFAULT_ALPHA: f64 = 0.05;
 
-    /// Default Courant number, dt <= cfl dx / u_max. Longer steps let the violent flows
-    /// compress (0.4: closed-tank dam break at H/dx = 40, |volume drift| 1.6 -> 2.1 %), and a
-    /// larger alpha to hold them broke other checks (`python -m validation.time_step`,
-    /// docs/performance/solver.md, "The time step").
+    /// Default Courant number, dt <= cfl dx / u_max: longer steps let the violent flows
+    /// compress, and a larger alpha to hold them broke other checks (figures:
+    /// `python -m validation.time_step`, docs/performance/solver.md, "The time step").
     pub const DEFAULT_CFL: f64 = 0.2;
 
-    /// Default force number, dt <= force_number sqrt(h / g). Still water stays at rest up to
-    /// 0.1 (largest speed 3.5 mm/s in 2D), but the closed-tank dam break at H/dx = 40 then
-    /// compresses by 5.8 % (docs/performance/solver.md, "The time step").
+    /// Default force number, dt <= force_number sqrt(h / g): still water would allow a longer
+    /// step, the closed-tank dam breaks compress with one (figures: docs/performance/solver.md,
+    /// "The time step").
     pub const DEFAULT_FORCE_NUMBER: f64 = 0.025;
 
     /// Default particle shifting coefficient A (`shifting.rs`).
