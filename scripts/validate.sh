@@ -7,5 +7,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$PWD/.venv/bin:$PATH"
 .venv/bin/python -m validation.run_all "$@"
-cargo test --release -q -p tsph-run --test absorbing_inlet -- --ignored
+# The slow test records its figures for docs/boundaries.md (python -m validation.report absorbing_inlet).
+TSUNAMISPH_RESULTS=validation/results cargo test --release -q -p tsph-run --test absorbing_inlet -- --ignored
 .venv/bin/python -m pytest -q -m slow tests
