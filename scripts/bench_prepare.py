@@ -1,9 +1,11 @@
 """Benchmark of ``tsunamisph prepare``: >= 1 M boundary particles, prints time and memory.
 
-    PYTHONPATH=python python scripts/bench_prepare.py [--size 600] [--spacing 1.0]
+    PYTHONPATH=python python scripts/bench_prepare.py [--size 600] [--spacing 1.0] [--json FILE]
 
 A synthetic town (a wavy 1 m DEM written as a GeoTIFF, a grid of 144 box buildings, a 4 m water
-block) of ``size`` x ``size`` metres; the figures go to docs/performance/prepare.md.
+block) of ``size`` x ``size`` metres. ``--json FILE`` also writes the figures printed (particle
+counts, wall time, peak RSS, the step split, the load average before and after) as one JSON
+object; validation/prepare_times.py runs it for docs/performance/prepare.md.
 """
 
 from __future__ import annotations
@@ -72,6 +74,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", type=float, default=600.0, help="region side (m)")
     ap.add_argument("--spacing", type=float, default=1.0, help="particle spacing (m)")
+    ap.add_argument("--json", metavar="FILE", help="also write the figures to FILE (JSON)")
     args = ap.parse_args()
     from tsunamisph.prepare.config import parse_config
     from tsunamisph.prepare.pipeline import prepare
@@ -100,6 +103,7 @@ def main() -> None:
                 },
             }
         )
+        load = os.getloadavg()[0]
         t0 = time.perf_counter()
         report = prepare(cfg, tmp / "out")
         wall = time.perf_counter() - t0
@@ -114,6 +118,19 @@ def main() -> None:
     print(f"wall time: {wall:.1f} s  ({p['boundary'] / wall / 1e6:.2f} M boundary particles/s)")
     print(f"peak memory (max RSS): {peak:.0f} MiB")
     print("steps (s): " + ", ".join(f"{k} {v}" for k, v in report["timings_s"].items()))
+    if args.json:
+        record = {
+            "size_m": s,
+            "spacing": args.spacing,
+            "cores": os.cpu_count(),
+            "particles": p,
+            "buildings": len(report["bodies"]) - 1,
+            "wall_seconds": wall,
+            "peak_rss_mib": peak,
+            "steps_seconds": report["timings_s"],
+            "load_average": [load, os.getloadavg()[0]],
+        }
+        Path(args.json).write_text(json.dumps(record, indent=2) + "\n")
 
 
 if __name__ == "__main__":

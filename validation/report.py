@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from validation import cargo_tables, example_tables, perf_tables, town_models
+from validation import cargo_tables, example_tables, perf_tables, prepare_times, town_models
 from validation.common import REPO
 
 
@@ -683,6 +683,18 @@ SECTIONS = {
             cargo_tables.absorbing_inlet,
         ),
         Section("wavemaker", BOUNDARIES, _metrics("wavemaker"), cargo_tables.wavemaker),
+        Section(
+            "prepare_synthetic",
+            PERF + "prepare.md",
+            _metrics("prepare_times"),
+            prepare_times.synthetic_table,
+        ),
+        Section(
+            "prepare_cases",
+            PERF + "prepare.md",
+            _metrics("prepare_times"),
+            prepare_times.cases_table,
+        ),
         Section(
             "town_models", "docs/kochi-reference.md", _metrics("town_models"), town_models.table
         ),
