@@ -33,7 +33,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from validation import cargo_tables, example_tables, perf_tables, prepare_times, town_models
+from validation import (
+    cargo_tables,
+    example_tables,
+    perf_tables,
+    prepare_times,
+    render_times,
+    town_models,
+)
 from validation.common import REPO
 
 
@@ -695,6 +702,7 @@ SECTIONS = {
             _metrics("prepare_times"),
             prepare_times.cases_table,
         ),
+        Section("render_times", PERF + "render.md", _metrics("render_times"), render_times.table),
         Section(
             "town_models", "docs/kochi-reference.md", _metrics("town_models"), town_models.table
         ),
