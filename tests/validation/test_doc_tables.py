@@ -14,7 +14,14 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from validation import example_tables, perf_tables, report, town_models  # noqa: E402
+from validation import (  # noqa: E402
+    example_tables,
+    perf_tables,
+    prepare_times,
+    render_times,
+    report,
+    town_models,
+)
 
 PAGES = sorted((REPO / "docs").rglob("*.md"))
 
@@ -236,3 +243,55 @@ def test_town_models_table_and_extrapolation():
     assert "| 463,680 (36,574 + 427,106) | 33 (0.3 s) | 0.69 | 0.67 M | 13.1 | 1.13 KB |" in text
     assert "3.27 boundary particles per m^2" in text and "0.82 per m^2 at 2 m" in text
     assert "**0.8-1.2 M boundary particles**" in text and "11,700 steps" in text
+
+
+def test_prepare_and_render_times_tables():
+    load = {"load_average": [0.2, 1.1]}
+    synthetic = {
+        "command": "scripts/bench_prepare.py --size 600 --spacing 1",
+        "size_m": 600.0,
+        "cores": 2,
+        "buildings": 144,
+        "particles": {"boundary": 1_401_035, "terrain": 897_640, "buildings": 503_395, "fluid": 41},
+        "wall_seconds": 17.44,
+        "peak_rss_mib": 1049.2,
+        "steps_seconds": {"terrain particles": 11.2, "write outputs": 4.2},
+        **load,
+    }
+    case = {
+        "config": "cases/prepare_yokosuka.toml",
+        "spacing": 1.0,
+        "buildings": 14,
+        "n_boundary": 474_648,
+        "n_fluid": 56_688,
+        "wall_seconds": 9.04,
+        "peak_rss_mib": 751.7,
+        **load,
+    }
+    m = {"synthetic": synthetic, "yokosuka": case}
+    text = prepare_times.synthetic_table(m)
+    assert (
+        "| 1,401,035 (terrain 897,640, buildings 503,395) | 41 | 17.4 s | 1049 MiB | 0.2 / 1.1 |"
+        in text
+    )
+    assert "Steps (s): terrain particles 11.20, write outputs 4.20." in text
+    row = "| `cases/prepare_yokosuka.toml` | 1 m | 14 | 474,648 + 56,688 | 9.0 s | 752 MiB |"
+    assert row in prepare_times.cases_table(m)
+    run = {
+        "spacing": 0.5,
+        "n_fluid": 14_400,
+        "n_wall": 14_400,
+        "snapshots": 3,
+        "cameras": {"contour": ["a", "b", "c"], "photoreal": []},
+        "size": [960, 540],
+        "surface_settings": {"cube_size": 1.0, "smoothing_iters": 10},
+        "seconds": {"contour": 9.0, "surface": 0.66, "video": 0.9, "scene": 1.2},
+        "counts": {"contour": 9, "surface": 6, "video": 3, "scene": 3},
+        "render_wall_clock_seconds": 12.5,
+        "command_seconds": 14.0,
+        "peak_rss_mib": 530.0,
+        **load,
+    }
+    text = render_times.table({"dx_0.5": run})
+    assert "| contour picture, 960 x 540 (per camera and snapshot) | 1.00 s |" in text
+    assert "STL + PLY | 0.22 s / snapshot |" in text and "| 12.5 s / 14.0 s |" in text
