@@ -1,18 +1,10 @@
 //! Sparse rows: fluid rows whose support holds fewer than half the neighbours of a full one.
 //! They are drops and spray, at the pressure of the air around them: free surface at p = 0
-//! (step.rs), not at the free-surface value of a water body, (dx/2) |grad p^n|, and not PPE
-//! rows. Two ways they went wrong as anything else, both measured in the closed 2D tanks
-//! (docs/architecture.md, "Violent flows"):
-//! - A clump: four particles within half a spacing of each other sum to rho0, so the density
-//!   test called them interior. Their rows formed a block of the Laplacian with no Dirichlet
-//!   row in it (singular: BiCGSTAB ran to a residual of 1e105), or one joined to the rest
-//!   through a single pair at the edge of the support (56 MPa in the drop, shot out at 3 km/s).
-//! - A sparse surface group: the previous step's pressure gradient fitted over 3-4 neighbours
-//!   gave their Dirichlet values (dx/2) |grad p^n| of 170-260 kPa (rho0 g H = 2.9 kPa) and
-//!   kicked a neighbour from 5 to 10 m/s.
-//!
-//! Wall neighbours count, so a film one particle thick on a wall (2 fluid and 9 wall
-//! neighbours in 2D, 40-50 wall neighbours in 3D) stays a PPE row.
+//! (step.rs), neither the free-surface value of a water body, (dx/2) |grad p^n|, which a
+//! gradient fitted over a few neighbours makes arbitrarily large, nor PPE rows, which a clump
+//! that the density calls water makes singular. Wall neighbours count, so a film one particle
+//! thick on a wall stays a PPE row. The measurements behind the rule: docs/architecture.md,
+//! "Violent flows", "Sparse rows are free surface at p = 0".
 
 use crate::neighbours::NeighbourList;
 use crate::particles::{Kind, Particles};
