@@ -33,8 +33,10 @@ SIZE, SPACING = 600.0, 1.0
 CASES = ("merewether", "yokosuka")
 
 
-def _child(cmd: list[str]) -> tuple[float, float]:
-    """Run ``cmd``; (wall seconds, peak RSS of the child in MiB). Raises on a failed command."""
+def _child(cmd: list[str]) -> tuple[float, float, list[float]]:
+    """Run ``cmd``; (wall seconds, peak RSS of the child in MiB, the 1-minute load average
+    before and after). Raises on a failed command."""
+    load = os.getloadavg()[0]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=common.REPO)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -42,7 +44,7 @@ def _child(cmd: list[str]) -> tuple[float, float]:
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode:
         raise subprocess.CalledProcessError(proc.returncode, cmd)
-    return wall, usage.ru_maxrss / 1024
+    return wall, usage.ru_maxrss / 1024, [load, os.getloadavg()[0]]
 
 
 def synthetic(size: float = SIZE, spacing: float = SPACING) -> dict:
@@ -60,10 +62,8 @@ def case(name: str) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / name
         common.log(f"tsunamisph prepare {config}")
-        load = os.getloadavg()[0]
         cmd = [sys.executable, "-m", "tsunamisph", "prepare", config, "--out", str(out), "--quiet"]
-        wall, peak = _child(cmd)
-        after = os.getloadavg()[0]
+        wall, peak, load = _child(cmd)
         info = json.loads((out / "model" / "model.json").read_text())
         spacing = info["spacing"]
     return {
@@ -74,7 +74,7 @@ def case(name: str) -> dict:
         "n_fluid": info["n_fluid"],
         "wall_seconds": wall,
         "peak_rss_mib": peak,
-        "load_average": [load, after],
+        "load_average": load,
     }
 
 

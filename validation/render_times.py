@@ -19,7 +19,6 @@ it on a quiet machine. ``--quick``: dx 1 m alone into validation/results/quick/r
 from __future__ import annotations
 
 import json
-import os
 import sys
 import tempfile
 from pathlib import Path
@@ -57,9 +56,7 @@ def measure(dx: float) -> dict:
         n_fluid, n_wall = _counts(run)
         cmd = [sys.executable, "-m", "tsunamisph", "render", str(run), "--quality", QUALITY]
         common.log(f"tsunamisph render (town, dx = {dx} m) --quality {QUALITY}")
-        load = os.getloadavg()[0]
-        wall, peak = _child(cmd)
-        after = os.getloadavg()[0]
+        wall, peak, load = _child(cmd)
         manifest = json.loads((run / "render" / "render.json").read_text())
     files = manifest["files"]
     return {
@@ -77,7 +74,7 @@ def measure(dx: float) -> dict:
         "command_seconds": wall,
         "peak_rss_mib": peak,
         "notes": manifest["notes"],
-        "load_average": [load, after],
+        "load_average": load,
     }
 
 
