@@ -104,6 +104,7 @@ from validation.common import (
     save_metrics,
     shared_data,
     snapshots,
+    solver_build,
 )
 
 
@@ -393,20 +394,39 @@ def time_axis_evidence(exp, runs: dict) -> dict:
     }
 
 
-def main(quick: bool = False, levels: list[int] | None = None) -> dict:
+def main(
+    quick: bool = False, levels: list[int] | None = None, geometries: list[str] | None = None
+) -> dict:
+    """Run and analyse the requested geometries at the requested levels. The entries of
+    metrics.json of other runs are kept (so that one geometry and spacing can be run on its
+    own, e.g. A at H/dx = 150); the plots and the time-axis evidence take every run in it."""
     exp = load_buchner()
     levels = levels or (QUICK_RESOLUTIONS if quick else RESOLUTIONS)
+    names = geometries or list(GEOMETRIES)
+    old = RESULTS / "violent_2d" / "metrics.json"
+    kept = json.loads(old.read_text()).get("runs", {}) if old.is_file() else {}
     metrics: dict = {"tau_end": TAU_END, "runs": {}}
-    dirs: dict[str, dict[int, Path]] = {}
-    for gname, geom in GEOMETRIES.items():
-        dirs[gname] = {}
+    for gname in names:
+        geom = GEOMETRIES[gname]
         for n in levels:
             d = run_dir(geom, n)
             run(geom, n)
-            dirs[gname][n] = d
             m = analyse(d, geom, n, exp if gname == "B" else None)
-            metrics["runs"][f"{gname}_H{n}"] = m
+            kept[f"{gname}_H{n}"] = m
             report(m)
+    dirs: dict[str, dict[int, Path]] = {g: {} for g in GEOMETRIES}
+    build = solver_build()["sha256"]
+    for key in sorted(kept, key=lambda k: (k.split("_H")[0], int(k.split("_H")[1]))):
+        gname, n = key.split("_H")[0], int(key.split("_H")[1])
+        metrics["runs"][key] = kept[key]
+        dirs[gname][n] = run_dir(GEOMETRIES[gname], n)
+        run_build = json.loads((dirs[gname][n] / "solver_build.json").read_text())["sha256"]
+        if run_build != build:
+            raise SystemExit(
+                f"violent 2D: {key} in {old} was run by solver build {run_build}, not the "
+                f"current {build}: run it again (TSUNAMISPH_RERUN=1, --geometries "
+                f"{gname} --levels {n}) so that the table is of one build"
+            )
     metrics["time_axis"] = time_axis_evidence(exp, dirs["B"])
     print(f"violent 2D, Buchner time axis: {metrics['time_axis']}", flush=True)
     plots(dirs, metrics, exp)
@@ -640,5 +660,8 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(prog="python -m validation.violent_2d", description=__doc__)
     ap.add_argument("--quick", action="store_true", help="H/dx = 40 only")
     ap.add_argument("--levels", type=int, nargs="+", help="H/dx values (default 40 80 150)")
+    ap.add_argument(
+        "--geometries", nargs="+", choices=sorted(GEOMETRIES), help="geometries (default A B)"
+    )
     a = ap.parse_args()
-    main(quick=a.quick, levels=a.levels)
+    main(quick=a.quick, levels=a.levels, geometries=a.geometries)

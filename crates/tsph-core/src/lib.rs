@@ -21,6 +21,7 @@ pub mod ppe;
 pub mod probes;
 pub mod projection;
 pub mod reduce;
+pub mod sheets;
 pub mod shifting;
 pub mod sparse;
 pub mod step;

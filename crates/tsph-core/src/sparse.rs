@@ -3,7 +3,8 @@
 //! (step.rs), neither the free-surface value of a water body, (dx/2) |grad p^n|, which a
 //! gradient fitted over a few neighbours makes arbitrarily large, nor PPE rows, which a clump
 //! that the density calls water makes singular. Wall neighbours count, so a film one particle
-//! thick on a wall stays a PPE row. The measurements behind the rule: docs/architecture.md,
+//! thick on a wall is not sparse (on a steep wall sheets.rs puts it at p = 0; on a floor or
+//! terrain it stays a PPE row). The measurements behind the rule: docs/architecture.md,
 //! "Violent flows", "Sparse rows are free surface at p = 0".
 
 use crate::neighbours::NeighbourList;

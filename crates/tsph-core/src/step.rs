@@ -2,8 +2,9 @@
 //! ../shared/docs/method.md):
 //!
 //! 1. sort particles by cell (Morton order), rebuild cells and fluid neighbour lists;
-//! 2. summation density rho^n, free-surface flags from rho^n / rho0 and from a sparse support
-//!    (sparse rows, drops and spray, `sparse.rs`: free surface at p = 0);
+//! 2. summation density rho^n, free-surface flags from rho^n / rho0, from a sparse support
+//!    (sparse rows, drops and spray, `sparse.rs`) and for films one particle thick on steep
+//!    walls (`sheets.rs`), the last two at p = 0;
 //! 3. virtual markers of the active walls; wall velocities mirrored from u^n;
 //! 4. predictor  u*_i = u^n_i + dt (nu <lap u^n>_i + g);
 //! 5. wall velocities mirrored from u* - dt g (normal part only: the slip mirror), plus dt g;
@@ -278,7 +279,13 @@ fn set_density_and_surface(
         params.kernel().support() / params.dx,
         params.dim == crate::dim::Dim::Three,
     );
-    let sparse = crate::sparse::flag_sparse(parts, &nb.fluid, full);
+    let mut at_zero = crate::sparse::flag_sparse(parts, &nb.fluid, full);
+    // Films one particle thick on steep walls, free surface at p = 0 (crate::sheets).
+    let sheets = crate::sheets::sheets_on_steep_walls(parts, &nb.fluid, params, &at_zero);
+    for &i in &sheets {
+        parts.surface[i] = true;
+    }
+    at_zero.extend(sheets);
     // Inflow buffer: surface = no moving particle directly above in the same lattice column
     // (horizontal offset < dx/2, 0 < dz < 1.5 dx). Buffer particles move horizontally on the
     // lattice rows, so this finds the top particle of each column.
@@ -304,7 +311,7 @@ fn set_density_and_surface(
             parts.surface[i] = s;
         }
     }
-    sparse
+    at_zero
 }
 
 /// The free-surface zone: `zone[i]` for fluid and inflow rows that are free-surface particles
@@ -532,9 +539,9 @@ pub struct Solver {
     lap_buffer: Vec<f32>,
     /// Wall bodies moved along a prescribed displacement (empty: every wall is at rest).
     pub moving_walls: Vec<MovingWall>,
-    /// Rows of the current configuration flagged free surface as sparse (crate::sparse), valid
-    /// when `fresh`: their Dirichlet value is 0.
-    sparse: Vec<usize>,
+    /// Rows of the current configuration flagged free surface at p = 0 (sparse rows, crate::sparse,
+    /// and sheets on steep walls, crate::sheets), valid when `fresh`.
+    at_zero: Vec<usize>,
 }
 
 impl Solver {
@@ -549,7 +556,7 @@ impl Solver {
             hierarchy: None,
             lap_buffer: Vec::new(),
             moving_walls: Vec::new(),
-            sparse: Vec::new(),
+            at_zero: Vec::new(),
         }
     }
 
@@ -559,7 +566,7 @@ impl Solver {
     pub fn refresh(&mut self, parts: &mut Particles) {
         if !self.fresh {
             let rho = self.nb.update_with_density(parts, &self.params);
-            self.sparse = set_density_and_surface(parts, &self.nb, &self.params, &rho);
+            self.at_zero = set_density_and_surface(parts, &self.nb, &self.params, &rho);
             self.fresh = true;
         }
     }
@@ -654,7 +661,7 @@ impl Solver {
             .collect();
         let mut surface_pressure =
             crate::ppe::surface_pressures(parts, &ctx, &lap_coeffs, prm.dx, two_d, |j| !dry[j]);
-        for &i in &self.sparse {
+        for &i in &self.at_zero {
             surface_pressure[i] = 0.0;
         }
         let sys = PpeSystem::assemble(PpeInputs {

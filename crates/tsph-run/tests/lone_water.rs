@@ -1,5 +1,6 @@
 //! Water alone on a wall is not held up by it: a single particle on a frictionless slope slides
-//! down at g sin(beta), a blob of 2 x 2 particles beside a vertical wall falls at g. (A blob on
+//! down at g sin(beta), a blob of 2 x 2 particles beside a vertical wall falls at g, a film one
+//! particle thick squeezed along a vertical wall is at p = 0 and gains g dt. (A blob on
 //! a slope spreads as it slides, a small dam break of its own, so its mean velocity is not the
 //! frictionless block's.) The walls' ghost pressure
 //! carries gravity hydrostatically only where a marker reaches the bulk of the water
@@ -101,4 +102,59 @@ max = [0.04, 0.44]
         "vertical speed {w} m/s, free fall {} m/s",
         -G * 0.2
     );
+}
+
+/// One step of a film one particle thick beside the x_min wall, 20 particles tall, falling at
+/// 2 m/s at its foot and faster above (w = -2 - 10 (z - z_foot) m/s: compressed along the wall
+/// at 10 1/s). Across a film on a vertical wall nothing holds the water but the air: every film
+/// row is free surface at p = 0 (tsph_core::sheets) and gains exactly g dt, however the film
+/// is squeezed. As a PPE row (the density test counts the wall as water) the compression became
+/// a pressure along the film that pushed it (the closed tank A at H/dx = 150).
+#[test]
+fn a_squeezed_film_on_a_vertical_wall_is_at_the_air_pressure() {
+    let text = format!(
+        "{HEAD}
+[tank]
+min = [0.0, 0.0]
+max = [0.5, 0.8]
+walls = [\"x_min\", \"x_max\", \"z_min\"]
+
+[[fluid]]
+name = \"film\"
+min = [0.0, 0.3]
+max = [0.02, 0.7]
+"
+    );
+    let case = validate::parse_case(&text, "lone_water.toml").unwrap_or_else(|e| panic!("{e}"));
+    let model = tsph_run::build::build(&case);
+    let mut parts = model.particles;
+    let z_foot = 0.31;
+    let mut before = std::collections::HashMap::new();
+    for i in 0..parts.len() {
+        if parts.is_fluid(i) {
+            parts.vel[i].z = -2.0 - 10.0 * (parts.pos[i].z - z_foot);
+            before.insert(parts.id[i], parts.vel[i]);
+        }
+    }
+    assert_eq!(before.len(), 20);
+    let mut solver = tsph_core::step::Solver::new(model.params.clone());
+    let st = solver.step(&mut parts).expect("a stable step");
+    let mut worst: f64 = 0.0;
+    for i in 0..parts.len() {
+        if let Some(u0) = before.get(&parts.id[i]) {
+            assert_eq!(
+                parts.p[i], 0.0,
+                "pressure {} Pa at z = {}",
+                parts.p[i], parts.pos[i].z
+            );
+            let du = parts.vel[i] - *u0;
+            let err = (du.z + G * st.dt).abs().max(du.x.abs());
+            worst = worst.max(err / (G * st.dt));
+        }
+    }
+    eprintln!(
+        "dt {:.3e} s: largest departure from g dt {worst:.2e} of g dt",
+        st.dt
+    );
+    assert!(worst < 1e-3, "{worst}");
 }
