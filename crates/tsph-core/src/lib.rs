@@ -16,6 +16,7 @@ pub mod normals;
 pub mod operators;
 pub mod params;
 pub mod particles;
+pub mod partition;
 pub mod penetration;
 pub mod ppe;
 pub mod probes;

@@ -210,6 +210,16 @@ impl CellGrid {
         grid
     }
 
+    /// Sorted Morton keys of the occupied cells (cell c has key `keys()[c]`).
+    pub(crate) fn keys(&self) -> &[u64] {
+        &self.keys
+    }
+
+    /// Particle index range of occupied cell c (sorted indices, as [`Self::build`] got them).
+    pub(crate) fn cell_range(&self, c: usize) -> std::ops::Range<usize> {
+        self.starts[c] as usize..self.starts[c + 1] as usize
+    }
+
     fn find(&self, key: u64) -> u32 {
         match self.keys.binary_search(&key) {
             Ok(c) => c as u32,
