@@ -398,8 +398,9 @@ def main(
     quick: bool = False, levels: list[int] | None = None, geometries: list[str] | None = None
 ) -> dict:
     """Run and analyse the requested geometries at the requested levels. The entries of
-    metrics.json of other runs are kept (so that one geometry and spacing can be run on its
-    own, e.g. A at H/dx = 150); the plots and the time-axis evidence take every run in it."""
+    metrics.json of other runs are kept when the same solver build ran them (so that one
+    geometry and spacing can be run on its own, e.g. A at H/dx = 150), and dropped otherwise;
+    the plots and the time-axis evidence take every run in the table."""
     exp = load_buchner()
     levels = levels or (QUICK_RESOLUTIONS if quick else RESOLUTIONS)
     names = geometries or list(GEOMETRIES)
@@ -418,15 +419,17 @@ def main(
     build = solver_build()["sha256"]
     for key in sorted(kept, key=lambda k: (k.split("_H")[0], int(k.split("_H")[1]))):
         gname, n = key.split("_H")[0], int(key.split("_H")[1])
-        metrics["runs"][key] = kept[key]
-        dirs[gname][n] = run_dir(GEOMETRIES[gname], n)
-        run_build = json.loads((dirs[gname][n] / "solver_build.json").read_text())["sha256"]
+        d = run_dir(GEOMETRIES[gname], n)
+        run_build = json.loads((d / "solver_build.json").read_text())["sha256"]
         if run_build != build:
-            raise SystemExit(
-                f"violent 2D: {key} in {old} was run by solver build {run_build}, not the "
-                f"current {build}: run it again (TSUNAMISPH_RERUN=1, --geometries "
-                f"{gname} --levels {n}) so that the table is of one build"
+            print(
+                f"violent 2D: {key} dropped from the table: run by solver build {run_build}, "
+                f"not the current {build} (run it again with --geometries {gname} --levels {n})",
+                flush=True,
             )
+            continue
+        metrics["runs"][key] = kept[key]
+        dirs[gname][n] = d
     metrics["time_axis"] = time_axis_evidence(exp, dirs["B"])
     print(f"violent 2D, Buchner time axis: {metrics['time_axis']}", flush=True)
     plots(dirs, metrics, exp)

@@ -25,10 +25,13 @@
 //! surface (half a support across it), 0.27 along an edge of two walls (2D: in the corner), 0.21
 //! in a corner of three walls, 0.40 in a sheet two particles thick and 0 across a sheet one
 //! particle thick; a sheet is a row with lambda below [`SHEET_EIGENVALUE`]. In 2D the tensor is
-//! the 2 x 2 block of x and z. The wall's orientation: the kernel-weighted mean of the wall
-//! neighbours' normals n; the wall is steep when |n . g| < [`STEEP_WALL_COS`] |g| (within 30
-//! degrees of vertical, so that a film in the corner of a wall and the floor, n at 45 degrees,
-//! stays a PPE row).
+//! the 2 x 2 block of x and z. The wall is steep when the normal n of every wall neighbour has
+//! |n . g| < [`STEEP_WALL_COS`] |g| (within 30 degrees of vertical): a film within the support
+//! of a floor or of the ground at the foot of a wall stays a PPE row, so that the Neumann rows
+//! of the ground slow it down before it reaches it. With the mean normal of the wall neighbours
+//! instead, films running down the faces of the demo town's buildings reached the seam of the
+//! building and the terrain at p = 0 and 64 particles left the model through the ground over
+//! 30 s (4 without the sheet rule).
 
 use crate::kernel::Kernel;
 use crate::neighbours::NeighbourList;
@@ -72,8 +75,8 @@ pub fn sheets_on_steep_walls(
         .collect()
 }
 
-/// Whether fluid row i with neighbours `nb` has wall neighbours whose mean normal is steep
-/// against the unit gravity `g_hat` and a fluid tensor below [`SHEET_EIGENVALUE`].
+/// Whether fluid row i with neighbours `nb` has wall neighbours, all of them steep against the
+/// unit gravity `g_hat`, and a fluid tensor below [`SHEET_EIGENVALUE`].
 pub fn is_sheet_on_steep_wall(
     parts: &Particles,
     nb: &[u32],
@@ -82,16 +85,14 @@ pub fn is_sheet_on_steep_wall(
     g_hat: Vec3,
     two_d: bool,
 ) -> bool {
-    let xi = parts.pos[i];
-    let mut n = Vec3::ZERO;
-    for &j in nb {
-        let j = j as usize;
-        if parts.kind[j] == Kind::Wall {
-            n += kernel.w((xi - parts.pos[j]).length()) * parts.normal[j];
-        }
+    let mut walls = nb
+        .iter()
+        .filter(|&&j| parts.kind[j as usize] == Kind::Wall)
+        .peekable();
+    if walls.peek().is_none() {
+        return false;
     }
-    let len = n.length();
-    if len == 0.0 || n.dot(g_hat).abs() >= STEEP_WALL_COS * len {
+    if !walls.all(|&j| parts.normal[j as usize].dot(g_hat).abs() < STEEP_WALL_COS) {
         return false;
     }
     smallest_eigenvalue(parts, kernel, i, nb, two_d) < SHEET_EIGENVALUE
@@ -247,9 +248,11 @@ mod tests {
     }
 
     /// A wall of three layers of particles along x = 0 (normal `n` = +x, vertical) or along
-    /// z = 0 (normal +z, a floor), with `layers` rows of water on it, 30 particles long (2D).
-    /// Returns the particles after the neighbour search and the flagged positions.
-    fn film(vertical: bool, layers: usize) -> (Vec<Vec3>, Vec<Vec3>) {
+    /// z = 0 (normal +z, a floor), with `layers` rows of water on it, 30 particles long (2D);
+    /// with `floor`, the vertical wall stands on a floor at z = 0 (three layers, normal +z) and
+    /// the film on it. Returns the particles after the neighbour search and the flagged
+    /// positions.
+    fn film_on(vertical: bool, layers: usize, floor: bool) -> (Vec<Vec3>, Vec<Vec3>) {
         use crate::dim::Dim;
         use crate::step::Neighbourhood;
         let dx = 0.01;
@@ -270,6 +273,15 @@ mod tests {
                 p.push_wall(x, x + n * (l as f64 + 0.5) * dx, n, 0, 1000.0, m);
             }
         }
+        if floor {
+            for a in -3..10 {
+                for l in 0..3 {
+                    let x = Vec3::new((a as f64 + 0.5) * dx, 0.0, -(l as f64 + 0.5) * dx);
+                    let w = Vec3::new(x.x, 0.0, 0.0);
+                    p.push_wall(x, w, Vec3::Z, 0, 1000.0, m);
+                }
+            }
+        }
         for a in 0..30 {
             for l in 0..layers {
                 p.push_fluid(at(a as f64 + 0.5, l as f64 + 0.5), Vec3::ZERO, 1000.0, m);
@@ -278,6 +290,10 @@ mod tests {
         let nl = Neighbourhood::rebuild(&mut p, prm.kernel().support(), &prm).fluid;
         let flagged = sheets_on_steep_walls(&p, &nl, &prm, &[]);
         (p.pos.clone(), flagged.iter().map(|&i| p.pos[i]).collect())
+    }
+
+    fn film(vertical: bool, layers: usize) -> (Vec<Vec3>, Vec<Vec3>) {
+        film_on(vertical, layers, false)
     }
 
     /// A film one particle thick on a vertical wall is flagged along its length; the same film
@@ -293,5 +309,20 @@ mod tests {
         assert!(on_floor.is_empty(), "{on_floor:?}");
         let (_, thick) = film(true, 3);
         assert!(thick.is_empty(), "{thick:?}");
+    }
+
+    /// A film on a vertical wall that stands on a floor: the rows that have a floor particle in
+    /// their support (z < 2.6 dx + 0.5 dx, the support reaching the floor's top layer at
+    /// -0.5 dx) stay PPE rows, those above are flagged.
+    #[test]
+    fn a_film_at_the_foot_of_a_wall_stays_a_ppe_row() {
+        let dx = 0.01;
+        let (_, flagged) = film_on(true, 1, true);
+        let lowest = flagged.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
+        assert!(
+            lowest > 2.6 * dx - 0.5 * dx && lowest < 2.6 * dx + 1.5 * dx,
+            "lowest flagged row at z = {lowest}"
+        );
+        assert_eq!(flagged.len(), 30 - (lowest / dx - 0.5).round() as usize);
     }
 }
