@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # One-shot set-up on a fresh Debian machine with Python 3.11 and Rust:
-# system libraries (apt), the report's three.js bundle (npm, scripts/vendor-js.sh), a virtual
-# environment in .venv, the Python package with its Rust extension (maturin, release build), its
-# dependencies and the test tools (the dev extra).
+# system libraries and Open MPI (apt), the report's three.js bundle (npm, scripts/vendor-js.sh),
+# a virtual environment in .venv, the Python package with its Rust extension (maturin, release
+# build), its dependencies and the test tools (the dev extra).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # System libraries: VTK's offscreen rendering needs libGL/EGL and X render libraries.
 # npm bundles the report's 3D viewer (scripts/vendor-js.sh).
-APT_PACKAGES=(libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libxrender1 libxext6 libsm6 libglu1-mesa libosmesa6 libxi6 libxxf86vm1 libxfixes3 libxkbcommon0)
+# Open MPI (mpirun, mpicc, headers) and libclang (bindgen of the `mpi` crate) build and run
+# tsph-mpi's `mpi` feature in the 2-rank tests (scripts/test-mpi.sh).
+APT_PACKAGES=(libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libxrender1 libxext6 libsm6 libglu1-mesa libosmesa6 libxi6 libxxf86vm1 libxfixes3 libxkbcommon0
+  openmpi-bin libopenmpi-dev libclang-dev)
 command -v npm >/dev/null || APT_PACKAGES+=(nodejs npm)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

@@ -5,6 +5,7 @@
 //! (one cell thick in y) know the dimension. See `docs/architecture.md` for the flow of one step.
 
 pub mod boundary;
+pub mod comm;
 pub mod diagnostics;
 pub mod dim;
 pub mod kernel;

@@ -1,0 +1,14 @@
+//! The communicator between ranks for tsunamisph: tsph-core's [`Comm`] trait and
+//! [`SerialComm`], and with the `mpi` feature [`MpiComm`] (Open MPI through the `mpi` crate) and
+//! [`init`]. Without the feature the crate is only the re-exports, so the default build needs
+//! no MPI installed.
+//!
+//! `src/bin/tsph_mpi_selftest.rs` (feature `mpi`) checks the communicator under
+//! `mpirun -np 2` (scripts/test-mpi.sh).
+
+pub use tsph_core::comm::{BlockLayout, Comm, SerialComm};
+
+#[cfg(feature = "mpi")]
+mod mpi_comm;
+#[cfg(feature = "mpi")]
+pub use mpi_comm::{init, MpiComm, PANIC_EXIT_CODE};

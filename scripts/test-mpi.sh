@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# The 2-rank tests (scripts/test.sh calls this): tsph-mpi's self-test under `mpirun -np 2`, built
+# with the crate's `mpi` feature. Skipped, with a note, when Open MPI is not installed
+# (scripts/setup.sh installs it). As root mpirun needs --allow-run-as-root; --oversubscribe lets
+# 2 ranks run on fewer cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if ! command -v mpirun >/dev/null || ! command -v mpicc >/dev/null; then
+  echo "test-mpi: Open MPI not installed (mpirun, mpicc): 2-rank tests skipped"
+  exit 0
+fi
+start=$SECONDS
+cargo build --release -q -p tsph-mpi --features mpi --bin tsph_mpi_selftest
+MPIRUN=(mpirun -np 2 --allow-run-as-root --oversubscribe)
+BIN=target/release/tsph_mpi_selftest
+timeout 120 "${MPIRUN[@]}" "$BIN"
+# A panic on one rank must end the whole job with a non-zero code, not hang it (timeout: 124).
+rc=0
+out=$(timeout 60 "${MPIRUN[@]}" "$BIN" --panic 2>&1) || rc=$?
+if [ "$rc" -eq 0 ] || [ "$rc" -eq 124 ]; then
+  echo "$out"
+  echo "FAIL panic on rank 1: exit code $rc (0: no failure reported, 124: the job hung)" >&2
+  exit 1
+fi
+echo "ok   panic on rank 1 ends the job: exit code $rc"
+echo "test-mpi: passed in $((SECONDS - start)) s"
