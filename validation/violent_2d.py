@@ -579,7 +579,8 @@ def plots(dirs: dict[str, dict[int, Path]], metrics: dict, exp) -> None:
     fig.savefig(PLOTS / "violent_2d_budget.png", dpi=110)
     plt.close(fig)
     for g, runs in dirs.items():
-        snapshot_figure(plt, GEOMETRIES[g], runs)
+        if runs:
+            snapshot_figure(plt, GEOMETRIES[g], runs)
 
 
 def snapshot_figure(plt, geom: Geometry, runs: dict[int, Path]) -> None:
