@@ -74,11 +74,10 @@ max = [0.30, 0.165]
     );
 }
 
-#[test]
-fn a_small_blob_beside_a_vertical_wall_falls_freely() {
-    // A 2 x 2 blob touching the x_min wall, 0.4 m above the floor: free fall for 0.2 s
-    // (0.2 m), the floor is not reached.
-    let text = format!(
+/// A case of the tank 0.5 x 0.8 m with walls at x_min, x_max and z_min and one block of water
+/// `name` from `min` to `max` (x, z, m), against the x_min wall when min[0] = 0.
+fn beside_the_x_min_wall(name: &str, min: [f64; 2], max: [f64; 2]) -> String {
+    format!(
         "{HEAD}
 [tank]
 min = [0.0, 0.0]
@@ -86,11 +85,19 @@ max = [0.5, 0.8]
 walls = [\"x_min\", \"x_max\", \"z_min\"]
 
 [[fluid]]
-name = \"blob\"
-min = [0.0, 0.4]
-max = [0.04, 0.44]
-"
-    );
+name = \"{name}\"
+min = [{:?}, {:?}]
+max = [{:?}, {:?}]
+",
+        min[0], min[1], max[0], max[1]
+    )
+}
+
+#[test]
+fn a_small_blob_beside_a_vertical_wall_falls_freely() {
+    // A 2 x 2 blob touching the x_min wall, 0.4 m above the floor: free fall for 0.2 s
+    // (0.2 m), the floor is not reached.
+    let text = beside_the_x_min_wall("blob", [0.0, 0.4], [0.04, 0.44]);
     let (u, w, n) = mean_velocity_at_end(&text, "lone-wall");
     assert_eq!(n, 4, "{n} fluid particles");
     eprintln!(
@@ -112,19 +119,7 @@ max = [0.04, 0.44]
 /// a pressure along the film that pushed it (the closed tank A at H/dx = 150).
 #[test]
 fn a_squeezed_film_on_a_vertical_wall_is_at_the_air_pressure() {
-    let text = format!(
-        "{HEAD}
-[tank]
-min = [0.0, 0.0]
-max = [0.5, 0.8]
-walls = [\"x_min\", \"x_max\", \"z_min\"]
-
-[[fluid]]
-name = \"film\"
-min = [0.0, 0.3]
-max = [0.02, 0.7]
-"
-    );
+    let text = beside_the_x_min_wall("film", [0.0, 0.3], [0.02, 0.7]);
     let case = validate::parse_case(&text, "lone_water.toml").unwrap_or_else(|e| panic!("{e}"));
     let model = tsph_run::build::build(&case);
     let mut parts = model.particles;
