@@ -27,5 +27,6 @@ pub mod sheets;
 pub mod shifting;
 pub mod sparse;
 pub mod step;
+pub mod wall_friction;
 
 pub use glam::DVec3 as Vec3;

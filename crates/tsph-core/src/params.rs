@@ -69,6 +69,9 @@ pub struct SolverParams {
     /// Particle shifting coefficient A in D = A h |u| dt (-); 0 switches shifting off
     /// (`shifting.rs`).
     pub shifting: f64,
+    /// Sand roughness k_s (m) of the walls for the log-law wall friction
+    /// (`wall_friction.rs`); None: no wall friction (the viscous term alone).
+    pub wall_roughness: Option<f64>,
 }
 
 impl SolverParams {
@@ -135,6 +138,7 @@ impl SolverParams {
             free_surface_density: Self::DEFAULT_FREE_SURFACE_DENSITY,
             wall_velocity: WallVelocity::NoSlip,
             shifting: Self::DEFAULT_SHIFTING,
+            wall_roughness: None,
         }
     }
 }

@@ -75,7 +75,10 @@ pub fn limit_wall_approach_in(
 }
 
 /// The mutable sub-slices of `v` at the increasing, disjoint `rows`, with their start indices.
-fn disjoint_pieces<'a, T>(mut v: &'a mut [T], rows: &[Range<usize>]) -> Vec<(usize, &'a mut [T])> {
+pub(crate) fn disjoint_pieces<'a, T>(
+    mut v: &'a mut [T],
+    rows: &[Range<usize>],
+) -> Vec<(usize, &'a mut [T])> {
     let mut pieces = Vec::with_capacity(rows.len());
     let mut at = 0;
     for r in rows {

@@ -633,6 +633,21 @@ impl Solver {
             })
             .collect();
         drop(u);
+        // 4b. Wall friction of the unresolved boundary layer (log-law wall function) on the
+        // layer next to the walls, implicit in the tangential velocity (wall_friction.rs).
+        if let Some(k_s) = prm.wall_roughness {
+            crate::wall_friction::apply_in(
+                parts,
+                &self.nb.fluid,
+                &mut u_star,
+                dt,
+                prm.dx,
+                k_s,
+                prm.nu,
+                &near_walls,
+                &motion,
+            );
+        }
         let t_pred = t0.elapsed().as_secs_f64();
         // 5. Wall velocities from u*, divergence of u*. The walls mirror u* - dt g and then
         // take dt g like the fluid: the gravity part of the predictor is held by the Neumann

@@ -189,6 +189,12 @@ pub struct Physics {
     pub nu: f64,
     /// Gravity magnitude |g| (m/s^2), acting along -z.
     pub gravity: f64,
+    /// Sand roughness k_s (m) of every wall for the log-law wall friction on the fluid layer
+    /// next to the walls (0: hydraulically smooth; from a Manning n: k_s = (8.1 sqrt(g) n)^6,
+    /// n = 0.025 gives 0.065 m). Absent: no wall friction, the viscous term alone (the
+    /// default; docs/boundaries.md, "Wall friction").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_roughness: Option<f64>,
 }
 
 impl Default for Physics {
@@ -197,6 +203,7 @@ impl Default for Physics {
             rho0: 1000.0,
             nu: 1.0e-6,
             gravity: 9.81,
+            wall_roughness: None,
         }
     }
 }

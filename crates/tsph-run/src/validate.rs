@@ -458,6 +458,20 @@ pub fn check_settings(c: &Case, file: &str) -> Result<(), CaseError> {
     if c.physics.nu.is_nan() || c.physics.nu < 0.0 {
         return Err(CaseError::new(file, "physics.nu", "must be >= 0", None));
     }
+    if let Some(k) = c.physics.wall_roughness {
+        if !k.is_finite() || k < 0.0 || k >= c.spacing {
+            return Err(CaseError::new(
+                file,
+                "physics.wall_roughness",
+                format!(
+                    "must be >= 0 and below the spacing ({} m): the log law needs the wall layer \
+                     thicker than the roughness",
+                    c.spacing
+                ),
+                None,
+            ));
+        }
+    }
     if c.physics.gravity.is_nan() || c.physics.gravity < 0.0 {
         return Err(CaseError::new(
             file,

@@ -74,6 +74,56 @@ max = [0.30, 0.165]
     );
 }
 
+#[test]
+fn a_lone_particle_on_a_rough_slope_slides_at_the_speed_of_the_wall_law() {
+    // The slope of the test above with a rough wall (k_s = 0.019 m, just below dx): the particle
+    // is the wall layer, du/dt = g sin(beta) - u*(u)^2 / dx (wall_friction.rs), integrated here
+    // with small steps; to 0.5 s the friction takes about a fifth of the frictionless speed.
+    let (k_s, dx, t_end) = (0.019, 0.02, 0.5);
+    let text = format!(
+        "{}
+[physics]
+wall_roughness = {k_s}
+
+[tank]
+min = [0.0, -0.1]
+max = [1.0, 0.4]
+walls = [\"x_min\", \"x_max\"]
+
+[bed]
+points = [[0.0, 0.2], [1.0, 0.0]]
+
+[[fluid]]
+name = \"blob\"
+min = [0.28, 0.145]
+max = [0.30, 0.165]
+",
+        HEAD.replace("end_time = 0.2", &format!("end_time = {t_end}"))
+    );
+    let (u, w, n) = mean_velocity_at_end(&text, "lone-rough-slope");
+    assert_eq!(n, 1, "{n} fluid particles");
+    let along = (5.0 * u - w) / 26f64.sqrt();
+    let g_along = G / 26f64.sqrt();
+    let (mut v, steps) = (0.0f64, 100_000);
+    let h = t_end / steps as f64;
+    for _ in 0..steps {
+        let us = tsph_core::wall_friction::friction_velocity(v, dx, k_s, 1e-6);
+        v += h * (g_along - us * us / dx);
+    }
+    let frictionless = g_along * t_end;
+    eprintln!(
+        "speed along the slope {along:.4} m/s, wall law {v:.4}, frictionless {frictionless:.4}"
+    );
+    assert!(
+        v < 0.85 * frictionless,
+        "the test needs friction to matter: {v} {frictionless}"
+    );
+    assert!(
+        (along - v).abs() < 0.05 * v,
+        "speed along the slope {along} m/s, wall law {v} m/s"
+    );
+}
+
 /// A case of the tank 0.5 x 0.8 m with walls at x_min, x_max and z_min and one block of water
 /// `name` from `min` to `max` (x, z, m), against the x_min wall when min[0] = 0.
 fn beside_the_x_min_wall(name: &str, min: [f64; 2], max: [f64; 2]) -> String {
