@@ -1,4 +1,5 @@
-//! The communicator between ranks: [`Comm`], with [`SerialComm`] (one rank, no MPI) here and
+//! The communicator between ranks: [`Comm`] (collectives, including the variable all-to-all
+//! of the halo exchange), with [`SerialComm`] (one rank, no MPI) here and
 //! `MpiComm` in the tsph-mpi crate (Open MPI, behind its `mpi` feature). Nothing of the solver
 //! uses it yet.
 //!
@@ -49,6 +50,12 @@ pub trait Comm: Send + Sync {
     /// The concatenation of every rank's `local` in rank order, on every rank; `counts[r]` is
     /// the length of rank r's `local` (the same `counts` on every rank).
     fn all_gather_f64(&self, local: &[f64], counts: &[usize]) -> Vec<f64>;
+    /// Variable all-to-all (`MPI_Alltoallv`): `send[s]` goes to rank s (`send.len() == size`,
+    /// any lengths, empty ones included); `result[s]` is what rank s sent to this rank. The
+    /// halo exchange (halo.rs) uses it for the requested cell keys and the particle data.
+    fn all_to_all_u64(&self, send: &[Vec<u64>]) -> Vec<Vec<u64>>;
+    /// [`Comm::all_to_all_u64`] of f64 values.
+    fn all_to_all_f64(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>>;
     /// End the whole job with exit code `code` after printing `message` (every rank stops, not
     /// only this one).
     fn abort(&self, code: i32, message: &str) -> !;
@@ -87,6 +94,14 @@ impl Comm for SerialComm {
     fn all_gather_f64(&self, local: &[f64], counts: &[usize]) -> Vec<f64> {
         assert_eq!(counts, [local.len()], "one rank");
         local.to_vec()
+    }
+    fn all_to_all_u64(&self, send: &[Vec<u64>]) -> Vec<Vec<u64>> {
+        assert_eq!(send.len(), 1, "one rank");
+        send.to_vec()
+    }
+    fn all_to_all_f64(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        assert_eq!(send.len(), 1, "one rank");
+        send.to_vec()
     }
     fn abort(&self, code: i32, message: &str) -> ! {
         eprintln!("{message}");
@@ -291,6 +306,11 @@ mod tests {
         assert_eq!(SerialComm.min(-1.0), -1.0);
         assert_eq!(SerialComm.sum_u64(7), 7);
         assert_eq!(SerialComm.all_gather_u64(3), vec![3]);
+        assert_eq!(SerialComm.all_to_all_u64(&[vec![4, 5]]), vec![vec![4, 5]]);
+        assert_eq!(
+            SerialComm.all_to_all_f64(&[vec![]]),
+            vec![Vec::<f64>::new()]
+        );
     }
 
     /// Uneven splits, ranks inside one block, empty ranks, boundaries on and off block edges:

@@ -1,6 +1,6 @@
 //! [`MpiComm`]: [`Comm`] over MPI_COMM_WORLD.
 
-use mpi::datatype::PartitionMut;
+use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::environment::Universe;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -77,6 +77,49 @@ fn count(n: usize) -> Count {
     Count::try_from(n).expect("an MPI message of more than 2^31 - 1 values")
 }
 
+/// Displacements of consecutive blocks of `counts` values (exclusive prefix sums).
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0, |d, &n| {
+            let here = *d;
+            *d = count(*d as usize + n as usize);
+            Some(here)
+        })
+        .collect()
+}
+
+impl MpiComm {
+    /// Variable all-to-all of `send[s]` to rank s: `MPI_Alltoall` of the lengths, then
+    /// `MPI_Alltoallv` of the values, both under the lock.
+    fn all_to_all_var<T: Equivalence + Copy + Default>(&self, send: &[Vec<T>]) -> Vec<Vec<T>> {
+        assert_eq!(send.len(), self.size, "one send buffer per rank");
+        let send_counts: Vec<Count> = send.iter().map(|v| count(v.len())).collect();
+        let send_displs = displacements(&send_counts);
+        let flat: Vec<T> = send.iter().flatten().copied().collect();
+        let mut recv_counts = vec![0 as Count; self.size];
+        let guard = self.locked();
+        self.world
+            .all_to_all_into(&send_counts[..], &mut recv_counts[..]);
+        let recv_displs = displacements(&recv_counts);
+        let total: usize = recv_counts.iter().map(|&n| n as usize).sum();
+        let mut recv = vec![T::default(); total];
+        {
+            let part_send = Partition::new(&flat[..], &send_counts[..], &send_displs[..]);
+            let mut part_recv =
+                PartitionMut::new(&mut recv[..], &recv_counts[..], &recv_displs[..]);
+            self.world
+                .all_to_all_varcount_into(&part_send, &mut part_recv);
+        }
+        drop(guard);
+        recv_counts
+            .iter()
+            .zip(&recv_displs)
+            .map(|(&n, &d)| recv[d as usize..(d + n) as usize].to_vec())
+            .collect()
+    }
+}
+
 impl Comm for MpiComm {
     fn rank(&self) -> usize {
         self.rank
@@ -113,6 +156,12 @@ impl Comm for MpiComm {
         self.world.all_gather_varcount_into(local, &mut part);
         drop(part);
         out
+    }
+    fn all_to_all_u64(&self, send: &[Vec<u64>]) -> Vec<Vec<u64>> {
+        self.all_to_all_var(send)
+    }
+    fn all_to_all_f64(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        self.all_to_all_var(send)
     }
     fn abort(&self, code: i32, message: &str) -> ! {
         eprintln!("rank {} of {}: {message}", self.rank, self.size);
