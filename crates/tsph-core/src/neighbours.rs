@@ -210,6 +210,21 @@ impl CellGrid {
         grid
     }
 
+    /// The grid origin (one cell below the lowest particle of the set it was built from).
+    pub fn origin(&self) -> Vec3 {
+        self.origin
+    }
+
+    /// The cell edge.
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    /// The dimension the grid was built for (None for the empty default grid).
+    pub fn dim(&self) -> Option<Dim> {
+        self.dim
+    }
+
     /// Sorted Morton keys of the occupied cells (cell c has key `keys()[c]`).
     pub(crate) fn keys(&self) -> &[u64] {
         &self.keys
