@@ -135,6 +135,8 @@ fn main() {
         format!("{s}"),
     );
 
+    all_to_all(&mut c);
+
     let failed = c.failed;
     drop(comm);
     if failed > 0 {
@@ -143,6 +145,55 @@ fn main() {
         }
         std::process::exit(1);
     }
+}
+
+/// The values rank `from` sends to rank `to` in the all-to-all checks: (from + 2 to) mod 4
+/// values (rank 0 sends rank 0 nothing, rank 0 sends rank 1 two, rank 1 sends rank 0 one, rank 1
+/// sends itself three), each naming the pair and its place.
+fn pair_values(from: usize, to: usize) -> Vec<u64> {
+    let n = (from + 2 * to) % 4;
+    (0..n as u64)
+        .map(|k| 1_000_000 * from as u64 + 1000 * to as u64 + k)
+        .collect()
+}
+
+/// `Comm::all_to_all_u64` and `all_to_all_f64`: every rank sends every rank (itself included)
+/// data of a length that depends on both, some of them empty, and checks what arrived from
+/// each; the f64 values carry a fraction and a sign so that a conversion would show.
+fn all_to_all(c: &mut Checks) {
+    let comm = c.comm;
+    let (rank, size) = (comm.rank(), comm.size());
+    let send: Vec<Vec<u64>> = (0..size).map(|to| pair_values(rank, to)).collect();
+    let got = comm.all_to_all_u64(&send);
+    let want: Vec<Vec<u64>> = (0..size).map(|from| pair_values(from, rank)).collect();
+    let lens: Vec<usize> = got.iter().map(Vec::len).collect();
+    let empty = (0..size).any(|to| send[to].is_empty()) || got.iter().any(Vec::is_empty);
+    c.check(
+        "all_to_all_u64",
+        got == want && comm.sum_u64(u64::from(empty)) > 0,
+        format!("rank {rank} received lengths {lens:?} (an empty message among them)"),
+    );
+    let f = |v: &[u64]| -> Vec<f64> { v.iter().map(|&x| -(x as f64) - 0.375).collect() };
+    let send_f: Vec<Vec<f64>> = send.iter().map(|v| f(v)).collect();
+    let got_f = comm.all_to_all_f64(&send_f);
+    let want_f: Vec<Vec<f64>> = want.iter().map(|v| f(v)).collect();
+    let bits = |v: &[Vec<f64>]| -> Vec<Vec<u64>> {
+        v.iter()
+            .map(|w| w.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    c.check(
+        "all_to_all_f64",
+        bits(&got_f) == bits(&want_f),
+        format!("rank {rank} received lengths {lens:?}, bit for bit"),
+    );
+    // Everything empty: lengths 0 everywhere.
+    let none = comm.all_to_all_f64(&vec![Vec::new(); size]);
+    c.check(
+        "all_to_all_f64, all empty",
+        none.len() == size && none.iter().all(Vec::is_empty),
+        format!("{size} empty messages"),
+    );
 }
 
 /// Rank 1 panics; the others wait in a barrier that it never reaches. Without init's panic hook
