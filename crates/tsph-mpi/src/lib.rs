@@ -3,8 +3,8 @@
 //! [`init`]. Without the feature the crate is only the re-exports, so the default build needs
 //! no MPI installed.
 //!
-//! `src/bin/tsph_mpi_selftest.rs` (feature `mpi`) checks the communicator under
-//! `mpirun -np 2` (scripts/test-mpi.sh).
+//! `src/bin/tsph_mpi_selftest.rs` (feature `mpi`) checks the communicator and the halo exchange
+//! (tsph-core halo.rs) under `mpirun -np 2` (scripts/test-mpi.sh).
 
 pub use tsph_core::comm::{BlockLayout, Comm, SerialComm};
 

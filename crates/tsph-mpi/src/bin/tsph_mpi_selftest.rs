@@ -3,7 +3,13 @@
 //! while the others wait in a barrier, and the job must end with a non-zero code instead of
 //! hanging (scripts/test-mpi.sh runs both under `timeout`).
 
+use tsph_core::dim::Dim;
+use tsph_core::halo::{send_lists, CellGeometry, HaloRequest};
+use tsph_core::neighbours::CellGrid;
+use tsph_core::particles::{Kind, Particles};
+use tsph_core::partition::{cell_weights, Partition};
 use tsph_core::reduce::{self, BLOCK};
+use tsph_core::Vec3;
 use tsph_mpi::{BlockLayout, Comm, MpiComm};
 
 /// A deterministic pseudo-random line (xorshift64), of many magnitudes and both signs.
@@ -136,6 +142,7 @@ fn main() {
     );
 
     all_to_all(&mut c);
+    halo(&mut c);
 
     let failed = c.failed;
     drop(comm);
@@ -193,6 +200,136 @@ fn all_to_all(c: &mut Checks) {
         "all_to_all_f64, all empty",
         none.len() == size && none.iter().all(Vec::is_empty),
         format!("{size} empty messages"),
+    );
+}
+
+/// A 2D tank (x-z plane): water 40 x 10 on a lattice of spacing `dx`, three layers of wall
+/// particles below the floor and beside it up to z = 14 dx, wall points the nearest points of
+/// the tank's surface; in Morton order of cells of edge `cell`. The same on every rank.
+fn tank(dx: f64, cell: f64) -> Particles {
+    let (nx, nz, layers, ntop) = (40i32, 10i32, 3i32, 14i32);
+    let mut p = Particles::default();
+    for k in -layers..ntop {
+        for i in -layers..nx + layers {
+            let x = Vec3::new((i as f64 + 0.5) * dx, 0.0, (k as f64 + 0.5) * dx);
+            if (0..nx).contains(&i) && (0..nz).contains(&k) {
+                p.push_fluid(x, Vec3::ZERO, 1000.0, 1000.0 * dx * dx);
+            } else if k < 0 || i < 0 || i >= nx {
+                let w = Vec3::new(x.x.clamp(0.0, nx as f64 * dx), 0.0, x.z.max(0.0));
+                p.push_wall(x, w, (w - x).normalize(), 0, 1000.0, 1000.0 * dx * dx);
+            }
+        }
+    }
+    let perm = CellGrid::sort_order(&p.pos, cell, Dim::Two);
+    p.permute(&perm);
+    p
+}
+
+/// The ids of the particles (only those that move if `fluid_only`) within `r` of x, sorted.
+fn near(pos: &[Vec3], kind: &[Kind], id: &[u64], x: Vec3, r: f64, fluid_only: bool) -> Vec<u64> {
+    let mut out: Vec<u64> = (0..pos.len())
+        .filter(|&j| (!fluid_only || kind[j].moves()) && (pos[j] - x).length() < r)
+        .map(|j| id[j])
+        .collect();
+    out.sort_unstable();
+    out
+}
+
+/// The halo through MPI: every rank keeps its cells of the tank, asks for its halo cells
+/// (`HaloRequest::exchange`), sends the particles asked of it (positions by
+/// `all_to_all_f64`, ids and kinds by `all_to_all_u64`), and checks that on its owned and
+/// received particles every owned row reads the neighbours (within the support) and every
+/// owned wall marker the fluid neighbours it has in the whole tank, and that every received
+/// particle is of a cell it asked for.
+fn halo(c: &mut Checks) {
+    let comm = c.comm;
+    let (rank, size) = (comm.rank(), comm.size());
+    let (dx, support) = (0.05, 2.6 * 0.05);
+    let global = tank(dx, support);
+    let grid = CellGrid::build(&global.pos, support, Dim::Two);
+    let geom = CellGeometry::global(comm, &global.pos, support, Dim::Two);
+    let mut keys: Vec<u64> = global.pos.iter().map(|&x| geom.key(x)).collect();
+    keys.dedup();
+    let w = cell_weights(&grid, &global.kind, &vec![true; global.len()]);
+    let part = Partition::balanced(&keys, &w, size).expect("a partition");
+    let mut owned = global.clone();
+    let keep: Vec<bool> = owned
+        .pos
+        .iter()
+        .map(|&x| part.rank_of(geom.key(x)) == rank)
+        .collect();
+    owned.retain(&keep);
+
+    let request = HaloRequest::build(&owned, &geom, &part, rank);
+    let asked = request.exchange(comm);
+    let lists = send_lists(&owned, &geom, &asked);
+    let send_pos: Vec<Vec<f64>> = lists
+        .iter()
+        .map(|l| l.iter().flat_map(|&i| owned.pos[i].to_array()).collect())
+        .collect();
+    let send_tag: Vec<Vec<u64>> = lists
+        .iter()
+        .map(|l| {
+            l.iter()
+                .flat_map(|&i| [owned.id[i], owned.kind[i] as u8 as u64])
+                .collect()
+        })
+        .collect();
+    let got_pos = comm.all_to_all_f64(&send_pos);
+    let got_tag = comm.all_to_all_u64(&send_tag);
+
+    let (mut pos, mut kind, mut id) = (owned.pos.clone(), owned.kind.clone(), owned.id.clone());
+    let mut in_asked_cells = true;
+    for s in 0..size {
+        for (x, t) in got_pos[s].chunks(3).zip(got_tag[s].chunks(2)) {
+            let x = Vec3::from_slice(x);
+            in_asked_cells &= request.per_rank[s].binary_search(&geom.key(x)).is_ok();
+            pos.push(x);
+            id.push(t[0]);
+            kind.push(match t[1] {
+                0 => Kind::Fluid,
+                1 => Kind::Wall,
+                2 => Kind::Inflow,
+                k => panic!("kind code {k}"),
+            });
+        }
+        in_asked_cells &= got_pos[s].len() == 3 * (got_tag[s].len() / 2);
+    }
+    let received = pos.len() - owned.len();
+    let (mut rows_wrong, mut markers_wrong, mut walls) = (0u64, 0u64, 0u64);
+    for i in 0..owned.len() {
+        let x = owned.pos[i];
+        if near(&pos, &kind, &id, x, support, false)
+            != near(&global.pos, &global.kind, &global.id, x, support, false)
+        {
+            rows_wrong += 1;
+        }
+        if owned.kind[i] == Kind::Wall {
+            walls += 1;
+            let xv = tsph_core::boundary::marker_position(&owned, i);
+            if near(&pos, &kind, &id, xv, support, true)
+                != near(&global.pos, &global.kind, &global.id, xv, support, true)
+            {
+                markers_wrong += 1;
+            }
+        }
+    }
+    let owned_all = comm.all_gather_u64(owned.len() as u64);
+    let received_all = comm.all_gather_u64(received as u64);
+    c.check(
+        "halo exchange",
+        in_asked_cells
+            && rows_wrong == 0
+            && markers_wrong == 0
+            && received > 0
+            && owned_all.iter().sum::<u64>() == global.len() as u64,
+        format!(
+            "2D tank of {} particles, owned {owned_all:?}, received {received_all:?}; \
+             {} rows and {} wall markers read their one-rank neighbours",
+            global.len(),
+            comm.sum_u64(owned.len() as u64 - rows_wrong),
+            comm.sum_u64(walls - markers_wrong),
+        ),
     );
 }
 
