@@ -468,7 +468,10 @@ pub fn check_settings(c: &Case, file: &str) -> Result<(), CaseError> {
                      thicker than the roughness",
                     c.spacing
                 ),
-                None,
+                Some(
+                    "give the sand roughness in metres (0 for a smooth wall; 0.065 for a Manning \
+                     n of 0.025), or leave the key out for no wall friction",
+                ),
             ));
         }
     }
@@ -966,6 +969,27 @@ mod tests {
         assert_eq!(e.field, "model.path", "{e}");
         assert!(e.message.contains(prepared.to_str().unwrap()), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_wall_roughness_outside_the_log_law_is_refused_with_the_key() {
+        let case = |physics: &str| format!("{HEAD}spacing = 0.05\n{BODY}\n[physics]\n{physics}");
+        let ok = parse_case(&case("wall_roughness = 0.01\n"), "case.toml").unwrap();
+        assert_eq!(ok.physics.wall_roughness, Some(0.01));
+        let d = parse_case(&format!("{HEAD}spacing = 0.05\n{BODY}"), "case.toml").unwrap();
+        assert_eq!(d.physics.wall_roughness, None);
+        for text in [
+            "wall_roughness = -0.01\n",
+            "wall_roughness = 0.05\n",
+            "wall_roughness = nan\n",
+        ] {
+            let e = err(&case(text));
+            assert_eq!(e.field, "physics.wall_roughness", "{e}");
+            assert!(
+                e.message.contains("below the spacing") && e.fix.is_some(),
+                "{e}"
+            );
+        }
     }
 
     #[test]
