@@ -28,6 +28,8 @@ pub mod sheets;
 pub mod shifting;
 pub mod sparse;
 pub mod step;
+#[cfg(test)]
+pub(crate) mod testing;
 pub mod wall_friction;
 
 pub use glam::DVec3 as Vec3;
