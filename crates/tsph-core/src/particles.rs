@@ -6,6 +6,7 @@
 //! arrays (`wall_point`, `normal`, `body`) are meaningful for walls only.
 
 use crate::dim::Dim;
+use crate::exchange::Wire;
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +27,13 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// The kind of code `c` (the `repr(u8)` value), if any.
+    pub fn from_code(c: u8) -> Option<Kind> {
+        [Kind::Fluid, Kind::Wall, Kind::Inflow]
+            .into_iter()
+            .find(|&k| k as u8 == c)
+    }
+
     /// Fluid or inflow buffer: the particles that move, carry neighbour lists and PPE fluid rows.
     #[inline]
     pub fn moves(self) -> bool {
@@ -69,23 +77,31 @@ pub struct Particles {
     pub next_id: u64,
 }
 
-/// Apply `$f(&mut array, $arg)` to every per-particle array (one list, so a new field cannot be
-/// forgotten by one of the reordering operations).
-macro_rules! for_each_array {
-    ($s:ident, $f:ident, $arg:expr) => {
-        $f(&mut $s.pos, $arg);
-        $f(&mut $s.vel, $arg);
-        $f(&mut $s.rho, $arg);
-        $f(&mut $s.p, $arg);
-        $f(&mut $s.p_rate, $arg);
-        $f(&mut $s.mass, $arg);
-        $f(&mut $s.kind, $arg);
-        $f(&mut $s.surface, $arg);
-        $f(&mut $s.id, $arg);
-        $f(&mut $s.wall_point, $arg);
-        $f(&mut $s.normal, $arg);
-        $f(&mut $s.body, $arg);
+/// The per-particle arrays, named once: `each_array!(parts, visitor)` destructures `parts` (a
+/// `&Particles` or `&mut Particles`) exhaustively and calls `visitor.visit(name, array)` for
+/// every array in this order, the field order of the halo messages (exchange.rs). A field
+/// added to [`Particles`] fails to compile here until it is listed (the pattern has no `..`),
+/// and a listed field that is not visited is an unused variable; so the reordering operations
+/// and the exchange between ranks cannot forget it.
+macro_rules! each_array {
+    ($s:expr, $v:expr) => {
+        each_array!(@ $s, $v; pos, vel, rho, p, p_rate, mass, kind, surface, id, wall_point,
+            normal, body)
     };
+    (@ $s:expr, $v:expr; $($f:ident),*) => {{
+        let Particles { $($f,)* n_owned: _, next_id: _ } = $s;
+        $( $v.visit(stringify!($f), $f); )*
+    }};
+}
+
+/// Reads every per-particle array of a [`Particles`] ([`Particles::visit_arrays`]).
+pub trait ArrayVisitor {
+    fn visit<T: Wire>(&mut self, name: &'static str, array: &[T]);
+}
+
+/// Changes every per-particle array of a [`Particles`] ([`Particles::visit_arrays_mut`]).
+pub trait ArrayVisitorMut {
+    fn visit<T: Wire>(&mut self, name: &'static str, array: &mut Vec<T>);
 }
 
 impl Particles {
@@ -215,11 +231,36 @@ impl Particles {
 
     /// New arrays made of the particles `idx` (in that order).
     fn gather(&mut self, idx: &[usize]) {
-        fn take<T: Clone + Send + Sync>(v: &mut Vec<T>, idx: &[usize]) {
-            use rayon::prelude::*;
-            *v = idx.par_iter().map(|&i| v[i].clone()).collect();
+        struct Take<'a>(&'a [usize]);
+        impl ArrayVisitorMut for Take<'_> {
+            fn visit<T: Wire>(&mut self, _: &'static str, v: &mut Vec<T>) {
+                use rayon::prelude::*;
+                *v = self.0.par_iter().map(|&i| v[i]).collect();
+            }
         }
-        for_each_array!(self, take, idx);
+        self.visit_arrays_mut(&mut Take(idx));
+    }
+
+    /// Drop the halo copies (`n_owned..len()`), keep the owned particles.
+    pub fn drop_halo(&mut self) {
+        struct Truncate(usize);
+        impl ArrayVisitorMut for Truncate {
+            fn visit<T: Wire>(&mut self, _: &'static str, v: &mut Vec<T>) {
+                v.truncate(self.0);
+            }
+        }
+        self.visit_arrays_mut(&mut Truncate(self.n_owned));
+    }
+
+    /// Call `v.visit(name, array)` for every per-particle array, in the fixed order of
+    /// `each_array!` (the halo message order).
+    pub fn visit_arrays<V: ArrayVisitor>(&self, v: &mut V) {
+        each_array!(self, v)
+    }
+
+    /// [`Self::visit_arrays`] with mutable arrays (they must keep one common length).
+    pub fn visit_arrays_mut<V: ArrayVisitorMut>(&mut self, v: &mut V) {
+        each_array!(self, v)
     }
 
     /// Bytes held per particle by the arrays above.
