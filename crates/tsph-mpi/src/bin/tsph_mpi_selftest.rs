@@ -3,8 +3,10 @@
 //! while the others wait in a barrier, and the job must end with a non-zero code instead of
 //! hanging (scripts/test-mpi.sh runs both under `timeout`).
 
+use std::collections::HashMap;
 use tsph_core::dim::Dim;
-use tsph_core::halo::{send_lists, CellGeometry, HaloRequest};
+use tsph_core::exchange::{migrate, pack, words_per_particle, Halo};
+use tsph_core::halo::CellGeometry;
 use tsph_core::neighbours::CellGrid;
 use tsph_core::particles::{Kind, Particles};
 use tsph_core::partition::{cell_weights, Partition};
@@ -235,100 +237,177 @@ fn near(pos: &[Vec3], kind: &[Kind], id: &[u64], x: Vec3, r: f64, fluid_only: bo
     out
 }
 
-/// The halo through MPI: every rank keeps its cells of the tank, asks for its halo cells
-/// (`HaloRequest::exchange`), sends the particles asked of it (positions by
-/// `all_to_all_f64`, ids and kinds by `all_to_all_u64`), and checks that on its owned and
-/// received particles every owned row reads the neighbours (within the support) and every
-/// owned wall marker the fluid neighbours it has in the whole tank, and that every received
-/// particle is of a cell it asked for.
+/// Every particle's message record ([`pack`] of it alone) as bits: equal records are equal
+/// particles in every field, bit for bit.
+fn record(p: &Particles, i: usize) -> Vec<u64> {
+    let mut w = Vec::new();
+    pack(p, &[i], &mut w);
+    w.into_iter().map(f64::to_bits).collect()
+}
+
+/// The value of p the refresh check gives particle `id`, and of vel.
+fn p_of(id: u64) -> f64 {
+    0.5 * id as f64 - 7.25
+}
+fn vel_of(id: u64) -> Vec3 {
+    Vec3::new(id as f64, 0.0, -1.0 / (id as f64 + 1.0))
+}
+
+/// A displacement of particle `id` of up to one cell edge in x and z (xorshift of the id).
+fn shift(id: u64, cell: f64) -> Vec3 {
+    let mut s = id.wrapping_mul(0x9e3779b97f4a7c15) | 1;
+    let mut u = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * cell
+    };
+    Vec3::new(u(), 0.0, u())
+}
+
+/// The halo and the migration through MPI with the library (exchange.rs): every rank keeps its
+/// cells of the tank and builds its halo (`Halo::build`): every owned row then reads the
+/// neighbours (within the support) and every owned wall marker the fluid neighbours it has in
+/// the whole tank, and every halo copy is of another rank's cell and equals the global particle
+/// in every field. Then p and vel set from the ids on the owners reach every copy
+/// (`refresh_f64`, `refresh_vec3`), and after a shift of every particle by up to a cell
+/// `migrate` leaves each particle on the rank of its cell, once, unchanged.
 fn halo(c: &mut Checks) {
     let comm = c.comm;
     let (rank, size) = (comm.rank(), comm.size());
     let (dx, support) = (0.05, 2.6 * 0.05);
-    let global = tank(dx, support);
+    let mut global = tank(dx, support);
+    for i in 0..global.len() {
+        let k = global.id[i];
+        global.p[i] = -(k as f64);
+        global.surface[i] = k.is_multiple_of(3);
+        global.vel[i] = Vec3::new(0.0, 0.0, k as f64 * 1e-3);
+    }
     let grid = CellGrid::build(&global.pos, support, Dim::Two);
     let geom = CellGeometry::global(comm, &global.pos, support, Dim::Two);
     let mut keys: Vec<u64> = global.pos.iter().map(|&x| geom.key(x)).collect();
     keys.dedup();
     let w = cell_weights(&grid, &global.kind, &vec![true; global.len()]);
     let part = Partition::balanced(&keys, &w, size).expect("a partition");
-    let mut owned = global.clone();
-    let keep: Vec<bool> = owned
+    let at: HashMap<u64, usize> = global.id.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+    let mut local = global.clone();
+    let keep: Vec<bool> = local
         .pos
         .iter()
         .map(|&x| part.rank_of(geom.key(x)) == rank)
         .collect();
-    owned.retain(&keep);
+    local.retain(&keep);
+    let n_owned = local.len();
 
-    let request = HaloRequest::build(&owned, &geom, &part, rank);
-    let asked = request.exchange(comm);
-    let lists = send_lists(&owned, &geom, &asked);
-    let send_pos: Vec<Vec<f64>> = lists
-        .iter()
-        .map(|l| l.iter().flat_map(|&i| owned.pos[i].to_array()).collect())
-        .collect();
-    let send_tag: Vec<Vec<u64>> = lists
-        .iter()
-        .map(|l| {
-            l.iter()
-                .flat_map(|&i| [owned.id[i], owned.kind[i] as u8 as u64])
-                .collect()
-        })
-        .collect();
-    let got_pos = comm.all_to_all_f64(&send_pos);
-    let got_tag = comm.all_to_all_u64(&send_tag);
-
-    let (mut pos, mut kind, mut id) = (owned.pos.clone(), owned.kind.clone(), owned.id.clone());
-    let mut in_asked_cells = true;
-    for s in 0..size {
-        for (x, t) in got_pos[s].chunks(3).zip(got_tag[s].chunks(2)) {
-            let x = Vec3::from_slice(x);
-            in_asked_cells &= request.per_rank[s].binary_search(&geom.key(x)).is_ok();
-            pos.push(x);
-            id.push(t[0]);
-            kind.push(match t[1] {
-                0 => Kind::Fluid,
-                1 => Kind::Wall,
-                2 => Kind::Inflow,
-                k => panic!("kind code {k}"),
-            });
-        }
-        in_asked_cells &= got_pos[s].len() == 3 * (got_tag[s].len() / 2);
+    let h = Halo::build(&mut local, &geom, &part, comm);
+    let received = h.n_halo();
+    let mut copies_exact = local.n_owned == n_owned && local.len() == n_owned + received;
+    for i in n_owned..local.len() {
+        copies_exact &= part.rank_of(geom.key(local.pos[i])) != rank
+            && record(&local, i) == record(&global, at[&local.id[i]]);
     }
-    let received = pos.len() - owned.len();
+    let (pos, kind, id) = (&local.pos, &local.kind, &local.id);
     let (mut rows_wrong, mut markers_wrong, mut walls) = (0u64, 0u64, 0u64);
-    for i in 0..owned.len() {
-        let x = owned.pos[i];
-        if near(&pos, &kind, &id, x, support, false)
+    for i in 0..n_owned {
+        let x = local.pos[i];
+        if near(pos, kind, id, x, support, false)
             != near(&global.pos, &global.kind, &global.id, x, support, false)
         {
             rows_wrong += 1;
         }
-        if owned.kind[i] == Kind::Wall {
+        if local.kind[i] == Kind::Wall {
             walls += 1;
-            let xv = tsph_core::boundary::marker_position(&owned, i);
-            if near(&pos, &kind, &id, xv, support, true)
+            let xv = tsph_core::boundary::marker_position(&local, i);
+            if near(pos, kind, id, xv, support, true)
                 != near(&global.pos, &global.kind, &global.id, xv, support, true)
             {
                 markers_wrong += 1;
             }
         }
     }
-    let owned_all = comm.all_gather_u64(owned.len() as u64);
+    let owned_all = comm.all_gather_u64(n_owned as u64);
     let received_all = comm.all_gather_u64(received as u64);
     c.check(
-        "halo exchange",
-        in_asked_cells
+        "halo build",
+        copies_exact
             && rows_wrong == 0
             && markers_wrong == 0
             && received > 0
             && owned_all.iter().sum::<u64>() == global.len() as u64,
         format!(
-            "2D tank of {} particles, owned {owned_all:?}, received {received_all:?}; \
-             {} rows and {} wall markers read their one-rank neighbours",
+            "2D tank of {} particles, owned {owned_all:?}, halo copies {received_all:?} \
+             ({} words a particle), each equal to its owner in every field; {} rows and {} \
+             wall markers read their one-rank neighbours",
             global.len(),
-            comm.sum_u64(owned.len() as u64 - rows_wrong),
+            words_per_particle(),
+            comm.sum_u64(n_owned as u64 - rows_wrong),
             comm.sum_u64(walls - markers_wrong),
+        ),
+    );
+
+    for i in 0..local.len() {
+        let owner = i < n_owned;
+        local.p[i] = if owner { p_of(local.id[i]) } else { f64::NAN };
+        local.vel[i] = if owner {
+            vel_of(local.id[i])
+        } else {
+            Vec3::NAN
+        };
+    }
+    h.refresh_f64(comm, &mut local.p);
+    h.refresh_vec3(comm, &mut local.vel);
+    let wrong = (0..local.len())
+        .filter(|&i| {
+            local.p[i].to_bits() != p_of(local.id[i]).to_bits()
+                || local.vel[i] != vel_of(local.id[i])
+        })
+        .count();
+    c.check(
+        "halo refresh",
+        wrong == 0,
+        format!(
+            "p and vel of the owners on {} halo copies, {} sent",
+            comm.sum_u64(received as u64),
+            comm.sum_u64(h.n_sent() as u64)
+        ),
+    );
+
+    // The same values and the same shift on the global set, for the comparison.
+    for i in 0..global.len() {
+        let k = global.id[i];
+        global.p[i] = p_of(k);
+        global.vel[i] = vel_of(k);
+        global.pos[i] += shift(k, geom.cell);
+    }
+    for i in 0..n_owned {
+        let k = local.id[i];
+        local.pos[i] += shift(k, geom.cell);
+    }
+    let m = migrate(&mut local, &geom, &part, comm);
+    let in_cells = (0..local.len()).all(|i| part.rank_of(geom.key(local.pos[i])) == rank);
+    let unchanged =
+        (0..local.len()).all(|i| record(&local, i) == record(&global, at[&local.id[i]]));
+    let counts: Vec<usize> = comm
+        .all_gather_u64(local.len() as u64)
+        .into_iter()
+        .map(|n| n as usize)
+        .collect();
+    let ids: Vec<f64> = local.id.iter().map(|&k| k as f64).collect();
+    let mut all_ids: Vec<u64> = comm
+        .all_gather_f64(&ids, &counts)
+        .into_iter()
+        .map(|k| k as u64)
+        .collect();
+    all_ids.sort_unstable();
+    let mut want: Vec<u64> = global.id.clone();
+    want.sort_unstable();
+    let sent = comm.sum_u64(m.sent.iter().sum::<usize>() as u64);
+    c.check(
+        "migration",
+        in_cells && unchanged && local.n_owned == local.len() && all_ids == want && sent > 0,
+        format!(
+            "after a shift of up to a cell: {sent} particles changed rank, owned {counts:?}, \
+             each particle once, on the rank of its cell, every field as shifted"
         ),
     );
 }
