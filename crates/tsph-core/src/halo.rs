@@ -1,6 +1,6 @@
 //! The halo of a rank: which particles of other ranks it must receive so that every row it
-//! owns reads the same neighbours as on one rank (domain decomposition, partition.rs; the data
-//! exchange itself is not built yet).
+//! owns reads the same neighbours as on one rank (domain decomposition, partition.rs; the
+//! particle data is shipped and refreshed by exchange.rs's `Halo`).
 //!
 //! # The rule
 //! The cell edge `cell` is at least the kernel support r_s (it is the support in `CellGrid`), so

@@ -1,7 +1,8 @@
 //! Particles as a structure of arrays.
 //!
-//! Layout for domain decomposition (MPI comes later): indices `0..n_owned` are the particles this
-//! rank steps; `n_owned..len()` are halo copies received from neighbours, read-only during a step.
+//! Layout for domain decomposition: indices `0..n_owned` are the particles this rank steps;
+//! `n_owned..len()` are halo copies received from neighbours (exchange.rs), read-only during a
+//! step.
 //! On one rank `n_owned == len()`. Every array has one entry per particle, fluid or wall; the wall
 //! arrays (`wall_point`, `normal`, `body`) are meaningful for walls only.
 
