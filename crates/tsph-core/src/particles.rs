@@ -82,8 +82,8 @@ pub struct Particles {
 /// `&Particles` or `&mut Particles`) exhaustively and calls `visitor.visit(name, array)` for
 /// every array in this order, the field order of the halo messages (exchange.rs). A field
 /// added to [`Particles`] fails to compile here until it is listed (the pattern has no `..`),
-/// and a listed field that is not visited is an unused variable; so the reordering operations
-/// and the exchange between ranks cannot forget it.
+/// and every listed field is both destructured and visited; so the reordering operations and
+/// the exchange between ranks cannot forget it.
 macro_rules! each_array {
     ($s:expr, $v:expr) => {
         each_array!(@ $s, $v; pos, vel, rho, p, p_rate, mass, kind, surface, id, wall_point,
