@@ -1,6 +1,6 @@
 //! The halo of a rank: which particles of other ranks it must receive so that every row it
-//! owns reads the same neighbours as on one rank (domain decomposition, partition.rs; the data
-//! exchange itself is not built yet).
+//! owns reads the same neighbours as on one rank (domain decomposition, partition.rs; the
+//! particle data is shipped and refreshed by exchange.rs's `Halo`).
 //!
 //! # The rule
 //! The cell edge `cell` is at least the kernel support r_s (it is the support in `CellGrid`), so
@@ -230,89 +230,7 @@ pub fn send_lists(
 mod tests {
     use super::*;
     use crate::comm::SerialComm;
-    use crate::kernel::{Kernel, KernelKind};
-    use crate::partition::cell_weights;
-
-    /// A box tank: water nx x ny x nz (2D: nx x nz in the x-z plane, ny unused) on a lattice of
-    /// spacing dx, slightly jittered, in [0, nx dx] x [0, ny dx] x [0, inf), and `layers` layers
-    /// of wall particles below the floor and outside the side walls up to z = ntop dx. Wall
-    /// points are the nearest points of the box surface (the clamp into the box), the way the
-    /// tank of boundary.rs's tests sets them.
-    fn tank(dim: Dim, n: [i32; 3], ntop: i32, layers: i32, dx: f64) -> Particles {
-        let rho0 = 1000.0;
-        let mass = rho0 * dim.cell_volume(dx);
-        let [nx, ny, nz] = n;
-        let ys: Vec<i32> = match dim {
-            Dim::Two => vec![0],
-            Dim::Three => (-layers..ny + layers).collect(),
-        };
-        let mut p = Particles::default();
-        let mut s: u64 = 0x853c49e6748fea9b;
-        let mut jitter = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2 * dx
-        };
-        let (lx, ly) = (nx as f64 * dx, ny as f64 * dx);
-        for k in -layers..ntop {
-            for &j in &ys {
-                for i in -layers..nx + layers {
-                    let y = if dim == Dim::Two {
-                        0.0
-                    } else {
-                        (j as f64 + 0.5) * dx
-                    };
-                    let x = Vec3::new((i as f64 + 0.5) * dx, y, (k as f64 + 0.5) * dx);
-                    let inside_x = (0..nx).contains(&i);
-                    let inside_y = dim == Dim::Two || (0..ny).contains(&j);
-                    if inside_x && inside_y && (0..nz).contains(&k) {
-                        let mut jit = Vec3::new(jitter(), jitter(), jitter());
-                        if dim == Dim::Two {
-                            jit.y = 0.0;
-                        }
-                        p.push_fluid(x + jit, Vec3::ZERO, rho0, mass);
-                    } else if k < 0 || !inside_x || !inside_y {
-                        let w = Vec3::new(
-                            x.x.clamp(0.0, lx),
-                            if dim == Dim::Two {
-                                0.0
-                            } else {
-                                x.y.clamp(0.0, ly)
-                            },
-                            x.z.max(0.0),
-                        );
-                        p.push_wall(x, w, (w - x).normalize(), 0, rho0, mass);
-                    }
-                }
-            }
-        }
-        p
-    }
-
-    /// The 2D and the 3D tank with the support of a cubic spline of h = 1.3 dx, in Morton order.
-    fn cases() -> Vec<(&'static str, Particles, CellGrid, f64)> {
-        let dx = 0.05;
-        let mut out = Vec::new();
-        for (name, dim, n, ntop) in [
-            ("2D", Dim::Two, [80, 1, 10], 14),
-            ("3D", Dim::Three, [12, 8, 6], 8),
-        ] {
-            let support = Kernel::new(KernelKind::CubicSpline, 1.3 * dx, dim).support();
-            let mut p = tank(dim, n, ntop, 3, dx);
-            let perm = CellGrid::sort_order(&p.pos, support, dim);
-            p.permute(&perm);
-            let grid = CellGrid::build(&p.pos, support, dim);
-            out.push((name, p, grid, support));
-        }
-        out
-    }
-
-    /// The partition of the tank's cells among `n_ranks` (one unit per fluid and wall particle).
-    fn partition(p: &Particles, grid: &CellGrid, n_ranks: usize) -> Partition {
-        let w = cell_weights(grid, &p.kind, &vec![true; p.len()]);
-        Partition::balanced(grid.keys(), &w, n_ranks).unwrap()
-    }
+    use crate::testing::{cases, partition};
 
     /// The ids of the particles (fluid ones only if `fluid_only`) within `r` of x, sorted.
     fn near(

@@ -8,6 +8,7 @@ pub mod boundary;
 pub mod comm;
 pub mod diagnostics;
 pub mod dim;
+pub mod exchange;
 pub mod halo;
 pub mod kernel;
 pub mod linalg;
@@ -28,6 +29,8 @@ pub mod sheets;
 pub mod shifting;
 pub mod sparse;
 pub mod step;
+#[cfg(test)]
+pub(crate) mod testing;
 pub mod wall_friction;
 
 pub use glam::DVec3 as Vec3;
