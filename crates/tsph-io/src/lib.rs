@@ -6,6 +6,7 @@
 //! - [`atomic`]: write-to-temporary, fsync, rename.
 //! - [`vtu`]: particle snapshots as VTK XML unstructured grids (and a reader for tests / post).
 //! - [`pvd`]: the ParaView time-series index of the snapshots.
+//! - [`pvtu`]: the parallel snapshot index naming one `.vtu` piece per rank.
 //! - [`table`]: in-memory time-series tables (probes, steps) written as CSV.
 //! - [`checkpoint`]: versioned, CRC-checked binary restart files.
 //! - [`json`]: pretty-printed JSON (summaries, reports).
@@ -17,6 +18,7 @@ pub mod checkpoint;
 pub mod json;
 pub mod memory;
 pub mod pvd;
+pub mod pvtu;
 pub mod results;
 pub mod table;
 pub mod vtu;

@@ -20,6 +20,18 @@ use tsph_core::particles::Particles;
 /// VTK cell type code of a single point.
 const VTK_VERTEX: u8 = 1;
 
+/// The point arrays of a snapshot in the order [`write_snapshot`] writes them: (name, VTK type,
+/// components). The parallel index (`pvtu.rs`) declares the same list.
+pub const POINT_ARRAYS: [(&str, &str, usize); 7] = [
+    ("velocity", "Float64", 3),
+    ("pressure", "Float64", 1),
+    ("density", "Float64", 1),
+    ("free_surface", "UInt8", 1),
+    ("kind", "UInt8", 1),
+    ("body", "Int32", 1),
+    ("id", "UInt64", 1),
+];
+
 /// Write the owned particles `0..parts.n_owned` of `parts` to `path` (atomically), with field data
 /// `TIME` (simulated seconds) and `STEP`.
 pub fn write_snapshot(path: &Path, parts: &Particles, time: f64, step: u64) -> io::Result<()> {
@@ -362,6 +374,32 @@ mod tests {
         p.surface[1] = true;
         p.n_owned = 4;
         p
+    }
+
+    #[test]
+    fn the_point_arrays_are_the_declared_list() {
+        let d = tempfile::tempdir().unwrap();
+        let path = d.path().join("snap.vtu");
+        write_snapshot(&path, &sample(), 0.0, 0).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let body = &text[text.find("<PointData").unwrap()..text.find("</PointData>").unwrap()];
+        let got: Vec<(String, String, usize)> = xml::tags(body, "DataArray")
+            .unwrap()
+            .iter()
+            .map(|t| {
+                let comps = t.get("NumberOfComponents").unwrap().parse().unwrap();
+                (
+                    t.get("Name").unwrap().into(),
+                    t.get("type").unwrap().into(),
+                    comps,
+                )
+            })
+            .collect();
+        let want: Vec<(String, String, usize)> = POINT_ARRAYS
+            .iter()
+            .map(|&(n, t, c)| (n.into(), t.into(), c))
+            .collect();
+        assert_eq!(got, want);
     }
 
     #[test]
