@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import time
 from collections.abc import Sequence
@@ -164,6 +165,17 @@ def _toml_value(v: Any) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
+#: Manning coefficient of the demo's ground (s/m^(1/3)): the usual value for tsunami
+#: inundation over built-up land without a land-use map.
+MANNING_N = 0.025
+
+
+def manning_roughness(n: float, g: float = 9.81) -> float:
+    """Sand roughness k_s (m) of a Manning coefficient n, Strickler's n = k_s^(1/6) / (8.1
+    sqrt(g)) (the `physics.wall_roughness` of a case, docs/boundaries.md)."""
+    return (8.1 * math.sqrt(g) * n) ** 6
+
+
 def write_case(
     path: Path,
     prep: Path,
@@ -198,6 +210,10 @@ def write_case(
         "[model]",
         f"path = {_toml_value(str(prep.resolve()))}",
         "fluid = true",
+        "",
+        "[physics]",
+        f"wall_roughness = {_toml_value(round(manning_roughness(MANNING_N), 4))}"
+        f"   # m, ground and buildings: Manning n = {MANNING_N} (docs/boundaries.md)",
         "",
         "[tank]",
         f"min = {_toml_value(tank_min)}",
