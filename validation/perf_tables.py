@@ -159,3 +159,34 @@ def column(records: list[dict]) -> str:
             f"{_build(r)} |"
         )
     return "\n".join(rows)
+
+
+def mpi_bench(records: list[dict]) -> str:
+    """docs/scaling.md: the latest ``tsph_mpi_bench`` record of each rank count
+    (validation/results/scaling/mpi_bench.jsonl): the time per call of the communicator's
+    all-to-all by message size, of a global max and of a global sum."""
+    latest: dict[int, dict] = {}
+    for r in records:
+        latest[r["ranks"]] = r
+    rows = [
+        "| `mpirun -np N tsph_mpi_bench` | values to each other rank | time per call (us) | "
+        "bytes sent per rank / time (GB/s) |",
+        "|---|---|---|---|",
+    ]
+    for n, r in sorted(latest.items()):
+        for e in r["all_to_all_f64"]:
+            rows.append(
+                f"| N = {n}, `all_to_all_f64` | {e['values']:,} | {e['seconds'] * 1e6:.2f} | "
+                f"{e['bytes_per_second'] / 1e9:.3f} |"
+            )
+        rows.append(f"| N = {n}, `max` of one f64 | 1 | {r['max_seconds'] * 1e6:.2f} | |")
+        rows.append(
+            f"| N = {n}, `BlockLayout::sum` (the rank's own `reduce::sum`) | "
+            f"{r['block_sum_values']:,} in all | {r['block_sum_seconds'] * 1e6:.1f} "
+            f"({r['local_sum_seconds'] * 1e6:.1f}) | |"
+        )
+    loads = ", ".join(
+        f"N = {n}: {r['load_before']:.2f} / {r['load_after']:.2f}"
+        for n, r in sorted(latest.items())
+    )
+    return "\n".join([*rows, "", f"Load average before / after the run: {loads}."])

@@ -706,6 +706,12 @@ SECTIONS = {
         Section(
             "town_models", "docs/kochi-reference.md", _metrics("town_models"), town_models.table
         ),
+        Section(
+            "mpi_bench",
+            "docs/scaling.md",
+            "validation/results/scaling/mpi_bench.jsonl",
+            perf_tables.mpi_bench,
+        ),
     ]
 }
 #: Names for several sections at once.
