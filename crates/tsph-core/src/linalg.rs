@@ -7,6 +7,10 @@
 //! - [`cg`]: Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952) for SPD systems.
 //!
 //! Both start from the given `x` (warm start) and stop at |b - A x| <= tol |b|.
+//!
+//! The inner products and norms of BiCGSTAB go through [`Reductions`]: [`Serial`] sums the
+//! whole vector with `reduce` (one rank); `dppe::GlobalSums` sums the owned rows of every rank
+//! to the same bits (`comm::BlockLayout`), so [`bicgstab_in`] is the one algorithm for both.
 
 use crate::reduce;
 use rayon::prelude::*;
@@ -26,8 +30,58 @@ pub struct SolveStats {
     pub converged: bool,
 }
 
+/// The reductions of a Krylov solve over the rows it holds: the whole vector on one rank
+/// ([`Serial`]), or the owned rows of each rank summed over all ranks (`dppe::GlobalSums`).
+/// Every rank gets the same values, so every rank takes the same branches.
+pub trait Reductions: Sync {
+    /// a . b
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64;
+    /// (t . t, t . r) in one pass.
+    fn dot2(&self, t: &[f64], r: &[f64]) -> (f64, f64);
+    /// x += a y and r -= a v in place, then (r . r, w . r) of the updated r
+    /// ([`reduce::update_and_dots`]).
+    fn update_and_dots(
+        &self,
+        a: f64,
+        y: &[f64],
+        v: &[f64],
+        x: &mut [f64],
+        r: &mut [f64],
+        w: &[f64],
+    ) -> (f64, f64);
+    /// |v| = sqrt(v . v)
+    fn norm(&self, v: &[f64]) -> f64 {
+        self.dot(v, v).sqrt()
+    }
+}
+
+/// The reductions of one rank: `reduce`'s fixed blocks over the whole vector.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Serial;
+
+impl Reductions for Serial {
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        reduce::dot(a, b)
+    }
+    fn dot2(&self, t: &[f64], r: &[f64]) -> (f64, f64) {
+        debug_assert_eq!(t.len(), r.len());
+        reduce::sum2(t.len(), |i| (t[i] * t[i], t[i] * r[i]))
+    }
+    fn update_and_dots(
+        &self,
+        a: f64,
+        y: &[f64],
+        v: &[f64],
+        x: &mut [f64],
+        r: &mut [f64],
+        w: &[f64],
+    ) -> (f64, f64) {
+        reduce::update_and_dots(a, y, v, x, r, w)
+    }
+}
+
 fn norm(v: &[f64]) -> f64 {
-    reduce::dot(v, v).sqrt()
+    Serial.norm(v)
 }
 
 /// y = a x + y
@@ -82,8 +136,14 @@ struct Begin {
 
 /// How a solve begins: `Err` with the final stats when there is nothing to do (b = 0, or the
 /// warm start already meets the tolerance), else the state to iterate from.
-fn start(a: &dyn LinearOperator, b: &[f64], x: &mut [f64], tol: f64) -> Result<Begin, SolveStats> {
-    let bnorm = norm(b);
+fn start(
+    a: &dyn LinearOperator,
+    red: &dyn Reductions,
+    b: &[f64],
+    x: &mut [f64],
+    tol: f64,
+) -> Result<Begin, SolveStats> {
+    let bnorm = red.norm(b);
     if bnorm == 0.0 {
         x.par_iter_mut().for_each(|v| *v = 0.0);
         return Err(SolveStats {
@@ -94,7 +154,7 @@ fn start(a: &dyn LinearOperator, b: &[f64], x: &mut [f64], tol: f64) -> Result<B
     }
     let mut r = vec![0.0; a.n_rows()];
     residual(a, b, x, &mut r);
-    let rel = norm(&r) / bnorm;
+    let rel = red.norm(&r) / bnorm;
     if rel <= tol {
         return Err(SolveStats {
             iterations: 0,
@@ -125,12 +185,27 @@ pub fn bicgstab_with(
     tol: f64,
     max_iter: usize,
 ) -> SolveStats {
+    bicgstab_in(a, m, &Serial, b, x, tol, max_iter)
+}
+
+/// BiCGSTAB with right preconditioning by `m` and the inner products of `red`: [`Serial`]
+/// for one rank ([`bicgstab_with`]), `dppe::GlobalSums` for the owned rows of a rank (then `a`
+/// is the rank's `dppe::DistributedPpe` and every vector holds the owned rows only).
+pub fn bicgstab_in(
+    a: &dyn LinearOperator,
+    m: &dyn Preconditioner,
+    red: &dyn Reductions,
+    b: &[f64],
+    x: &mut [f64],
+    tol: f64,
+    max_iter: usize,
+) -> SolveStats {
     let n = a.n_rows();
     let Begin {
         bnorm,
         mut r,
         mut rel,
-    } = match start(a, b, x, tol) {
+    } = match start(a, red, b, x, tol) {
         Ok(begin) => begin,
         Err(done) => return done,
     };
@@ -142,7 +217,7 @@ pub fn bicgstab_with(
     let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
     // Each pass over the vectors does as much as it can: the updates of x and r carry the
     // reductions that follow them (reduce::update_and_dots), t . t and t . r go together.
-    let mut rho_new = reduce::dot(&r_hat, &r);
+    let mut rho_new = red.dot(&r_hat, &r);
     for it in 1..=max_iter {
         if rho_new == 0.0 || omega == 0.0 {
             return SolveStats {
@@ -158,7 +233,7 @@ pub fn bicgstab_with(
             .for_each(|(p, (r, v))| *p = r + beta * (*p - omega * v));
         m.apply(&p, &mut y);
         a.apply(&y, &mut v);
-        let rv = reduce::dot(&r_hat, &v);
+        let rv = red.dot(&r_hat, &v);
         if rv == 0.0 {
             return SolveStats {
                 iterations: it,
@@ -168,7 +243,7 @@ pub fn bicgstab_with(
         }
         alpha = rho / rv;
         // x += alpha y; r -= alpha v (r is now s).
-        let (rr, _) = reduce::update_and_dots(alpha, &y, &v, x, &mut r, &r_hat);
+        let (rr, _) = red.update_and_dots(alpha, &y, &v, x, &mut r, &r_hat);
         rel = rr.sqrt() / bnorm;
         if rel <= tol {
             return SolveStats {
@@ -179,10 +254,10 @@ pub fn bicgstab_with(
         }
         m.apply(&r, &mut y);
         a.apply(&y, &mut t);
-        let (tt, tr) = reduce::sum2(n, |i| (t[i] * t[i], t[i] * r[i]));
+        let (tt, tr) = red.dot2(&t, &r);
         omega = if tt > 0.0 { tr / tt } else { 0.0 };
         // x += omega y; r -= omega t; and r_hat . r for the next iteration.
-        let (rr, rh) = reduce::update_and_dots(omega, &y, &t, x, &mut r, &r_hat);
+        let (rr, rh) = red.update_and_dots(omega, &y, &t, x, &mut r, &r_hat);
         rho_new = rh;
         rel = rr.sqrt() / bnorm;
         if rel <= tol {
@@ -195,7 +270,7 @@ pub fn bicgstab_with(
     }
     // Report the true residual, not the recurrence's.
     residual(a, b, x, &mut r);
-    rel = norm(&r) / bnorm;
+    rel = red.norm(&r) / bnorm;
     SolveStats {
         iterations: max_iter,
         residual: rel,
@@ -216,7 +291,7 @@ pub fn cg(
         bnorm,
         mut r,
         mut rel,
-    } = match start(a, b, x, tol) {
+    } = match start(a, &Serial, b, x, tol) {
         Ok(begin) => begin,
         Err(done) => return done,
     };

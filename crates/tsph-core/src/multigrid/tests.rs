@@ -306,3 +306,45 @@ fn the_dense_cell_table_finds_what_the_key_search_finds() {
     assert_eq!(sparse.find([1000, 1000, 1000]), 1);
     assert_eq!(sparse.find([5, 5, 5]), NONE);
 }
+
+/// FNV-1a of the bits of a vector.
+fn fingerprint(x: &[f64]) -> u64 {
+    x.iter().fold(0xcbf29ce484222325u64, |h, v| {
+        (h ^ v.to_bits()).wrapping_mul(0x100000001b3)
+    })
+}
+
+/// The one-rank BiCGSTAB (Jacobi and multigrid) on the tank's PPE gives the bits it gave before
+/// its reductions went through `linalg::Reductions` (the fingerprints were recorded then).
+#[test]
+fn one_rank_bicgstab_results_are_unchanged_bit_for_bit() {
+    let t = tank();
+    let kernel = t.params.kernel();
+    let sys = system(&t, &kernel);
+    let mut xj = vec![0.0; sys.rows.len()];
+    let sj = bicgstab(&sys, &sys.rhs, &mut xj, 1e-9, 500);
+    let h = hierarchy(&sys, &t);
+    let mg = Multigrid::new(&sys, &h, &t.parts.pos);
+    let mut xm = vec![0.0; sys.rows.len()];
+    let sm = bicgstab_with(&sys, &mg, &sys.rhs, &mut xm, 1e-9, 500);
+    let got = (
+        sj.iterations,
+        sj.residual.to_bits(),
+        fingerprint(&xj),
+        sm.iterations,
+        sm.residual.to_bits(),
+        fingerprint(&xm),
+    );
+    assert!(sj.converged && sm.converged);
+    assert_eq!(
+        got,
+        (
+            47,
+            4469336714300968052,
+            4629440143241783821,
+            9,
+            4472100303838872597,
+            15116771395735261521
+        )
+    );
+}
