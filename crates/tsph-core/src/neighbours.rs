@@ -130,7 +130,14 @@ impl CellGrid {
     /// Morton order of the particles at `pos` for cells of edge `cell`: returns the permutation
     /// (new index k holds old index perm[k]).
     pub fn sort_order(pos: &[Vec3], cell: f64, dim: Dim) -> Vec<usize> {
-        let origin = Self::origin_of(pos, cell);
+        Self::sort_order_at(Self::origin_of(pos, cell), pos, cell, dim)
+    }
+
+    /// [`Self::sort_order`] for the cells from `origin` (not the set's own): a rank's owned
+    /// particles and halo copies sorted in the cells of the whole particle set
+    /// (`halo::CellGeometry`), which keeps them in their one-rank order. Ties in a cell keep
+    /// the index order.
+    pub fn sort_order_at(origin: Vec3, pos: &[Vec3], cell: f64, dim: Dim) -> Vec<usize> {
         let mut keyed: Vec<(u64, usize)> = pos
             .par_iter()
             .enumerate()
@@ -163,7 +170,12 @@ impl CellGrid {
 
     /// Build the cells of particles at `pos`, which must already be in [`Self::sort_order`].
     pub fn build(pos: &[Vec3], cell: f64, dim: Dim) -> CellGrid {
-        let origin = Self::origin_of(pos, cell);
+        Self::build_at(Self::origin_of(pos, cell), pos, cell, dim)
+    }
+
+    /// [`Self::build`] with the cells from `origin`; the particles must be in
+    /// [`Self::sort_order_at`] of the same origin.
+    pub fn build_at(origin: Vec3, pos: &[Vec3], cell: f64, dim: Dim) -> CellGrid {
         let pkeys: Vec<u64> = pos
             .par_iter()
             .map(|&x| morton(Self::coord(origin, cell, dim, x)))

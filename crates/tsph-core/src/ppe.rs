@@ -210,6 +210,22 @@ impl<'a> PpeSystem<'a> {
         }
     }
 
+    /// Make every row i with `!keep(i)` a Dirichlet row p_i = 0 (diagonal 1, right-hand side
+    /// 0). A rank's system over its owned particles and halo copies keeps its owned rows: the
+    /// copies' rows belong to their owners (`dppe.rs`), and as Dirichlet rows they are outside
+    /// the aggregates of a multigrid built on this rank's system.
+    pub fn keep_rows(&mut self, keep: impl Fn(usize) -> bool + Sync) {
+        (&mut self.rows, &mut self.diag, &mut self.rhs)
+            .into_par_iter()
+            .enumerate()
+            .filter(|(i, _)| !keep(*i))
+            .for_each(|(_, (row, d, b))| {
+                *row = Row::Dirichlet;
+                *d = 1.0;
+                *b = 0.0;
+            });
+    }
+
     /// The matrix values' storage, for the next step's [`PairContext::laplacian_coefficients_into`].
     pub fn into_buffer(self) -> Vec<f32> {
         self.fluid_vals
