@@ -8,6 +8,7 @@ pub mod boundary;
 pub mod comm;
 pub mod diagnostics;
 pub mod dim;
+pub mod dppe;
 pub mod exchange;
 pub mod halo;
 pub mod kernel;
