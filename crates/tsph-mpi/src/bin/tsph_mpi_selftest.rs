@@ -4,13 +4,23 @@
 //! hanging (scripts/test-mpi.sh runs both under `timeout`).
 
 use std::collections::HashMap;
+use tsph_core::boundary::Markers;
 use tsph_core::dim::Dim;
+use tsph_core::dppe::{bicgstab_in, BlockJacobi, DistributedPpe, GlobalSums};
 use tsph_core::exchange::{migrate, pack, words_per_particle, Halo};
 use tsph_core::halo::CellGeometry;
-use tsph_core::neighbours::CellGrid;
+use tsph_core::kernel::Kernel;
+use tsph_core::linalg::{bicgstab_with, Jacobi, SolveStats};
+use tsph_core::moving_walls::WallMotion;
+use tsph_core::multigrid::{Hierarchy, Multigrid, MultigridOptions};
+use tsph_core::neighbours::{CellGrid, NeighbourList};
+use tsph_core::operators::PairContext;
+use tsph_core::params::{SolverParams, WallVelocity};
 use tsph_core::particles::{Kind, Particles};
 use tsph_core::partition::{cell_weights, Partition};
+use tsph_core::ppe::{surface_pressures, PpeInputs, PpeSystem, Row};
 use tsph_core::reduce::{self, BLOCK};
+use tsph_core::step::{update_density_and_surface, Neighbourhood};
 use tsph_core::Vec3;
 use tsph_mpi::{BlockLayout, Comm, MpiComm};
 
@@ -145,6 +155,7 @@ fn main() {
 
     all_to_all(&mut c);
     halo(&mut c);
+    ppe(&mut c);
 
     let failed = c.failed;
     drop(comm);
@@ -408,6 +419,250 @@ fn halo(c: &mut Checks) {
         format!(
             "after a shift of up to a cell: {sent} particles changed rank, owned {counts:?}, \
              each particle once, on the rank of its cell, every field as shifted"
+        ),
+    );
+}
+
+/// What steps 3-6 of `Solver::step` build over a particle set before the PPE assembly (cells
+/// from `origin`): neighbour structures, markers, <div u*>, the L_ij and the surface pressures.
+/// `refresh` overwrites the halo copies' entries of the mirrored u^n, of u* and of the mirrored
+/// u* with their owners' values (on one rank: nothing to do).
+struct Prepared {
+    nb: Neighbourhood,
+    markers: Markers,
+    div: Vec<f64>,
+    lap: Vec<f32>,
+    surface: Vec<f64>,
+}
+
+const PPE_DT: f64 = 1e-3;
+const PPE_TOL: f64 = 1e-8;
+
+fn prepare(
+    parts: &Particles,
+    origin: Vec3,
+    prm: &SolverParams,
+    refresh: &dyn Fn(&mut [Vec3]),
+) -> Prepared {
+    let kernel = prm.kernel();
+    let support = kernel.support();
+    let grid = CellGrid::build_at(origin, &parts.pos, support, prm.dim);
+    let fluid = NeighbourList::build(&grid, &parts.pos, support, |i| parts.kind[i].moves());
+    let markers = Markers::build(parts, &grid, &fluid, &kernel);
+    let motion = WallMotion::over_step(&[], 0.0, PPE_DT);
+    let mut u = parts.vel.clone();
+    markers.mirror_velocity(parts, prm.wall_velocity, &mut u, Vec3::ZERO, &motion);
+    refresh(&mut u);
+    let ctx = PairContext::of(parts, &fluid, &kernel);
+    let lap = ctx.laplacian_coefficients();
+    let mut u_star: Vec<Vec3> = (0..parts.len())
+        .map(|i| {
+            if parts.kind[i] == Kind::Fluid {
+                u[i] + (ctx.laplacian_vec_at(i, &lap, &u) * prm.nu + prm.gravity) * PPE_DT
+            } else {
+                u[i]
+            }
+        })
+        .collect();
+    refresh(&mut u_star);
+    let g_dt = prm.gravity * PPE_DT;
+    markers.mirror_velocity(parts, WallVelocity::Slip, &mut u_star, g_dt, &motion);
+    refresh(&mut u_star);
+    let div = ctx.divergence(&lap, &u_star);
+    let dry: Vec<bool> = (0..parts.len())
+        .map(|j| parts.kind[j] == Kind::Wall && !markers.is_wet(j))
+        .collect();
+    let surface = surface_pressures(parts, &ctx, &lap, prm.dx, true, |j| !dry[j]);
+    Prepared {
+        nb: Neighbourhood { grid, fluid },
+        markers,
+        div,
+        lap,
+        surface,
+    }
+}
+
+fn assemble<'a>(
+    parts: &'a Particles,
+    a: &'a Prepared,
+    prm: &SolverParams,
+    kernel: &'a Kernel,
+) -> PpeSystem<'a> {
+    let ctx = PairContext::of(parts, &a.nb.fluid, kernel);
+    PpeSystem::assemble(PpeInputs {
+        parts,
+        ctx,
+        markers: &a.markers,
+        div_u_star: &a.div,
+        laplacian: a.lap.clone(),
+        dt: PPE_DT,
+        rho0: prm.rho0,
+        alpha: prm.alpha,
+        gravity: prm.gravity,
+        surface_pressure: a.surface.clone(),
+    })
+}
+
+/// The solve's start: the Dirichlet values, 0 elsewhere.
+fn ppe_start(sys: &PpeSystem) -> Vec<f64> {
+    (0..sys.rows.len())
+        .map(|i| {
+            if sys.rows[i] == Row::Dirichlet {
+                sys.rhs[i]
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// The distributed PPE (tsph_core::dppe) on 2 ranks against the one-rank solve on rank 0: the
+/// 2D tank with a hydrostatic pressure under a surface tilted by 1/20 and a smooth velocity
+/// field (the state of a step's start), split by cells; each rank builds its halo, assembles
+/// the PPE over its owned particles and copies (sorted in the global cells) as `Solver::step`
+/// does, keeps its owned rows and solves with BiCGSTAB (global reductions, halo refresh of the
+/// product's input). Jacobi: the one-rank solve bit for bit, iterations included; the
+/// multigrid per rank (block Jacobi across ranks): the one-rank solution to the tolerance, in
+/// fewer iterations than Jacobi.
+fn ppe(c: &mut Checks) {
+    let comm = c.comm;
+    let rank = comm.rank();
+    let dx = 0.02;
+    let prm = SolverParams::defaults(Dim::Two, dx);
+    let support = prm.kernel().support();
+    let mut global = tank(dx, support);
+    let (lx, h) = (40.0 * dx, 10.0 * dx);
+    for i in 0..global.len() {
+        if global.kind[i] == Kind::Fluid {
+            let x = global.pos[i];
+            let depth = (h + 0.05 * (x.x - 0.5 * lx) - x.z).max(0.0);
+            global.p[i] = prm.rho0 * 9.81 * depth;
+            let a = std::f64::consts::PI * x.x / lx;
+            global.vel[i] = Vec3::new(0.05 * a.sin(), 0.0, 0.03 * a.cos() * x.z / h);
+        }
+    }
+    let grid = CellGrid::build(&global.pos, support, Dim::Two);
+    let nb = Neighbourhood {
+        grid: CellGrid::build(&global.pos, support, Dim::Two),
+        fluid: NeighbourList::build(&grid, &global.pos, support, |i| global.kind[i].moves()),
+    };
+    update_density_and_surface(&mut global, &nb, &prm);
+    let geom = CellGeometry::of_grid(&grid);
+    let w = cell_weights(&grid, &global.kind, &vec![true; global.len()]);
+    let mut keys: Vec<u64> = global.pos.iter().map(|&x| geom.key(x)).collect();
+    keys.dedup();
+    let part = Partition::balanced(&keys, &w, comm.size()).expect("a partition");
+    let kernel = prm.kernel();
+
+    // This rank's set: owned cells, halo, sorted in the global cells.
+    let mut local = global.clone();
+    let keep: Vec<bool> = local
+        .pos
+        .iter()
+        .map(|&x| part.rank_of(geom.key(x)) == rank)
+        .collect();
+    local.retain(&keep);
+    let halo = Halo::build(&mut local, &geom, &part, comm);
+    let n_owned = halo.n_owned();
+    let perm = CellGrid::sort_order_at(geom.origin, &local.pos, geom.cell, Dim::Two);
+    let mut sorted = local.clone();
+    sorted.permute(&perm);
+    let mut at = vec![0; perm.len()];
+    for (s, &k) in perm.iter().enumerate() {
+        at[k] = s;
+    }
+    let refresh = |v: &mut [Vec3]| {
+        let mut hv: Vec<Vec3> = at.iter().map(|&s| v[s]).collect();
+        halo.refresh_vec3(comm, &mut hv);
+        for (k, &s) in at.iter().enumerate() {
+            v[s] = hv[k];
+        }
+    };
+    let prep = prepare(&sorted, geom.origin, &prm, &refresh);
+    let mut sys = assemble(&sorted, &prep, &prm, &kernel);
+    sys.keep_rows(|s| perm[s] < n_owned);
+    let op = DistributedPpe::new(&sys, &halo, comm, at.clone());
+    let red = GlobalSums::new(comm, n_owned);
+    let b = op.rhs();
+    let opts = MultigridOptions::default();
+
+    // The one-rank system and solves, on rank 0.
+    let serial = (rank == 0).then(|| {
+        let gprep = prepare(&global, geom.origin, &prm, &|_| {});
+        let gsys = assemble(&global, &gprep, &prm, &kernel);
+        let mut xj = ppe_start(&gsys);
+        let sj = bicgstab_with(&gsys, &Jacobi::of(&gsys), &gsys.rhs, &mut xj, PPE_TOL, 5000);
+        let (hier, map) = Hierarchy::build_mapped(&gsys, &global.pos, dx, Dim::Two, opts);
+        let mg = Multigrid::with_map(&gsys, &hier, map);
+        let mut xm = ppe_start(&gsys);
+        let sm = bicgstab_with(&gsys, &mg, &gsys.rhs, &mut xm, PPE_TOL, 5000);
+        (xj, sj, xm, sm)
+    });
+
+    // The distributed solution by particle id on rank 0.
+    let gathered = |x: &[f64]| -> HashMap<u64, f64> {
+        let counts: Vec<usize> = comm
+            .all_gather_u64(n_owned as u64)
+            .into_iter()
+            .map(|n| n as usize)
+            .collect();
+        let ids: Vec<f64> = local.id[..n_owned].iter().map(|&k| k as f64).collect();
+        let all_ids = comm.all_gather_f64(&ids, &counts);
+        let all_x = comm.all_gather_f64(x, &counts);
+        all_ids.iter().map(|&k| k as u64).zip(all_x).collect()
+    };
+    // max |x_N - x_1| / max |x_1|, whether all bits agree, and the one-rank stats.
+    let compare = |x: &[f64], one: &[f64]| -> (f64, bool) {
+        let got = gathered(x);
+        let pmax = one.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut diff = 0.0f64;
+        let mut bits = got.len() == one.len();
+        for (i, &v) in one.iter().enumerate() {
+            let d = got.get(&global.id[i]).copied().unwrap_or(f64::NAN);
+            diff = diff.max((d - v).abs());
+            bits &= d.to_bits() == v.to_bits();
+        }
+        (diff / pmax, bits)
+    };
+
+    let mut xj = op.owned_of(&ppe_start(&sys));
+    let sj = bicgstab_in(&op, &Jacobi::of(&op), &red, &b, &mut xj, PPE_TOL, 5000);
+    let (diff_j, bits_j) = compare(&xj, serial.as_ref().map_or(&[][..], |s| &s.0));
+    let one_j = serial.as_ref().map_or(SolveStats::default(), |s| s.1);
+    c.check(
+        "distributed PPE, Jacobi",
+        rank != 0 || (bits_j && sj == one_j && sj.converged),
+        format!(
+            "{} ranks: {} iterations (1 rank: {}), solution bit-identical to the one-rank \
+             solve: {bits_j} (max difference {diff_j:.1e} of max |p|), halo copies {:?}",
+            comm.size(),
+            sj.iterations,
+            one_j.iterations,
+            comm.all_gather_u64(halo.n_halo() as u64),
+        ),
+    );
+
+    let (hier, map) = Hierarchy::build_mapped(&sys, &sorted.pos, dx, Dim::Two, opts);
+    let mg = Multigrid::with_map(&sys, &hier, map);
+    let bj = BlockJacobi::new(&mg, &op);
+    let mut xm = op.owned_of(&ppe_start(&sys));
+    let sm = bicgstab_in(&op, &bj, &red, &b, &mut xm, PPE_TOL, 5000);
+    let (diff_m, _) = compare(&xm, serial.as_ref().map_or(&[][..], |s| &s.2));
+    let one_m = serial.as_ref().map_or(SolveStats::default(), |s| s.3);
+    c.check(
+        "distributed PPE, multigrid per rank",
+        rank != 0
+            || (sm.converged
+                && diff_m < 1e-7
+                && 2 * sm.iterations <= 7 * one_m.iterations
+                && 2 * sm.iterations < sj.iterations),
+        format!(
+            "{} ranks: {} iterations (1 rank: {}, Jacobi {}), max difference from the \
+             one-rank solution {diff_m:.1e} of max |p|",
+            comm.size(),
+            sm.iterations,
+            one_m.iterations,
+            sj.iterations,
         ),
     );
 }
