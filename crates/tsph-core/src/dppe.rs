@@ -23,6 +23,20 @@
 //!   rows. The halo covers every neighbour of an owned row and of an owned wall's marker
 //!   (halo.rs), so each owned row reads the values it reads on one rank.
 //!
+//! # The rows of a rank
+//! A rank assembles over its owned particles and halo copies sorted in the cells of the whole
+//! set (`CellGrid::sort_order_at` / `build_at` with the `halo::CellGeometry` origin): the local
+//! order is then a subsequence of the one-rank order, every neighbour row comes out in the
+//! one-rank order, and the owned rows equal the one-rank rows bit for bit (the tests check
+//! kind, diagonal, right-hand side and every off-diagonal by particle id), provided that what
+//! the rows read at a copy is its owner's value. That includes fields that a copy cannot
+//! compute itself because its own neighbourhood reaches beyond the halo: rho and the
+//! free-surface flags, the mirrored u^n, u* and the mirrored u* (refreshed from the owners
+//! before the next operator reads them; without the u refreshes 104 of the 1962 rows of the
+//! test tank on 2 ranks had another <div u*>). The wall rows' `Markers::bulk` flag reads the
+//! kernel sums of the marker's fluid neighbours, i.e. their neighbours too; it came out the
+//! same on every split of the test tank, but a run must take it from the owners as well.
+//!
 //! # Preconditioners
 //! - Jacobi (`linalg::Jacobi::of` the [`DistributedPpe`]): the owned diagonal, local.
 //! - Multigrid per rank ([`BlockJacobi`] around `multigrid::Multigrid`): each rank builds the
