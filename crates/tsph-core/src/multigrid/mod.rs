@@ -396,7 +396,7 @@ impl Hierarchy {
         let cell = 2.0 * dx;
         let origin = CellGrid::origin_of(pos, 0.5 * dx);
         let coords = fluid_coords(sys, pos, origin, cell, dim);
-        let (fine, mut ccoords) = Transfer::of(&coords);
+        let (fine, ccoords) = Transfer::of(&coords);
         drop(coords);
         let cells = CellIndex::of(&ccoords);
         let nl = sys.fluid_nl;
@@ -418,32 +418,7 @@ impl Hierarchy {
                 }
             }
         });
-        let mut levels = vec![Level { a: a1, down: None }];
-        loop {
-            let cur = levels.last_mut().expect("one level at least");
-            let n = cur.a.n();
-            if n <= COARSEST {
-                break;
-            }
-            let halved: Vec<Option<[u32; 3]>> = ccoords
-                .iter()
-                .map(|c| Some([c[0] >> 1, c[1] >> 1, c[2] >> 1]))
-                .collect();
-            let (t, next_coords) = Transfer::of(&halved);
-            if t.n_coarse() as f64 > MIN_REDUCTION * n as f64 {
-                break;
-            }
-            let a = cur.a.coarsen(&t);
-            cur.down = Some(t);
-            ccoords = next_coords;
-            levels.push(Level { a, down: None });
-        }
-        let bottom = &levels.last().expect("one level at least").a;
-        let last = if bottom.n() <= COARSEST {
-            LastSolve::Lu(DenseLu::of(bottom))
-        } else {
-            LastSolve::Jacobi
-        };
+        let (levels, last) = coarse_levels(a1, ccoords);
         let hier = Hierarchy {
             origin,
             cell,
@@ -456,6 +431,59 @@ impl Hierarchy {
         (hier, FineMap { fine, wall })
     }
 
+    /// The first coarse level by aggregate: (row cell's Morton key, column cell's key, value),
+    /// row by row in the coarse order, the diagonal first, then the off-diagonals in stored
+    /// order.
+    pub fn first_level_entries(&self) -> Vec<(u64, u64, f64)> {
+        let a = &self.levels[0].a;
+        let keys = &self.cells.keys;
+        let mut out = Vec::with_capacity(a.n() + a.idx.len());
+        for i in 0..a.n() {
+            out.push((keys[i], keys[i], a.diag[i]));
+            for k in a.off[i]..a.off[i + 1] {
+                out.push((keys[i], keys[a.idx[k] as usize], a.val[k] as f64));
+            }
+        }
+        out
+    }
+
+    /// x ~ A_k^-1 b on coarse level k (a cycle of index `gamma` from a zero guess: one Jacobi
+    /// sweep, then `gamma` times a coarse-grid correction followed by a Jacobi sweep); `work`
+    /// starts at level k.
+    fn cycle(&self, k: usize, work: &mut [[Vec<f64>; 3]]) {
+        let (here, below) = work.split_at_mut(1);
+        let [b, x, t] = &mut here[0];
+        let lvl = &self.levels[k];
+        let a = &lvl.a;
+        let omega = self.opts.omega;
+        let Some(down) = &lvl.down else {
+            match &self.last {
+                LastSolve::Lu(lu) => lu.solve(b, x),
+                LastSolve::Jacobi => {
+                    x.iter_mut().for_each(|v| *v = 0.0);
+                    for _ in 0..LAST_LEVEL_SWEEPS {
+                        jacobi_sweep(a, b, x, t, omega);
+                    }
+                }
+            }
+            return;
+        };
+        x.par_iter_mut()
+            .zip(b.par_iter().zip(a.diag.par_iter()))
+            .for_each(|(x, (b, d))| *x = omega * b * inv(*d));
+        for _ in 0..self.opts.gamma.max(1) {
+            residual(a, b, x, t);
+            down.restrict(t, &mut below[0][0]);
+            self.cycle(k + 1, below);
+            let xc = &below[0][1];
+            let s = self.opts.coarse_scale;
+            x.par_iter_mut()
+                .zip(down.agg.par_iter())
+                .for_each(|(x, &c)| *x += s * xc[c as usize]);
+            jacobi_sweep(a, b, x, t, omega);
+        }
+    }
+
     /// Heap bytes of the coarse levels.
     pub fn bytes(&self) -> usize {
         let t = |t: &Transfer| (t.agg.len() + t.off.len() + t.members.len()) * 4;
@@ -466,6 +494,40 @@ impl Hierarchy {
         }
         b
     }
+}
+
+/// The levels below the first, from the first level's matrix `a1` and its aggregates' cell
+/// coordinates (Morton order): 2^d cells of the level below per aggregate, A_{k+1} = P^T A_k P,
+/// until at most [`COARSEST`] rows remain or the aggregation stops reducing the size; and the
+/// solve of the last level.
+fn coarse_levels(a1: Csr, mut ccoords: Vec<[u32; 3]>) -> (Vec<Level>, LastSolve) {
+    let mut levels = vec![Level { a: a1, down: None }];
+    loop {
+        let cur = levels.last_mut().expect("one level at least");
+        let n = cur.a.n();
+        if n <= COARSEST {
+            break;
+        }
+        let halved: Vec<Option<[u32; 3]>> = ccoords
+            .iter()
+            .map(|c| Some([c[0] >> 1, c[1] >> 1, c[2] >> 1]))
+            .collect();
+        let (t, next_coords) = Transfer::of(&halved);
+        if t.n_coarse() as f64 > MIN_REDUCTION * n as f64 {
+            break;
+        }
+        let a = cur.a.coarsen(&t);
+        cur.down = Some(t);
+        ccoords = next_coords;
+        levels.push(Level { a, down: None });
+    }
+    let bottom = &levels.last().expect("one level at least").a;
+    let last = if bottom.n() <= COARSEST {
+        LastSolve::Lu(DenseLu::of(bottom))
+    } else {
+        LastSolve::Jacobi
+    };
+    (levels, last)
 }
 
 /// The cell coordinate of every fluid row (None for the other rows).
@@ -566,43 +628,6 @@ impl<'a> Multigrid<'a> {
         b += w.off.len() * 4 + w.agg.len() * 12;
         b + self.hier.bytes() + self.sys.rows.len() * 8
     }
-
-    /// x ~ A_k^-1 b on coarse level k (a cycle of index `gamma` from a zero guess: one Jacobi
-    /// sweep, then `gamma` times a coarse-grid correction followed by a Jacobi sweep); `work`
-    /// starts at level k.
-    fn cycle(&self, k: usize, work: &mut [[Vec<f64>; 3]]) {
-        let (here, below) = work.split_at_mut(1);
-        let [b, x, t] = &mut here[0];
-        let lvl = &self.hier.levels[k];
-        let a = &lvl.a;
-        let omega = self.hier.opts.omega;
-        let Some(down) = &lvl.down else {
-            match &self.hier.last {
-                LastSolve::Lu(lu) => lu.solve(b, x),
-                LastSolve::Jacobi => {
-                    x.iter_mut().for_each(|v| *v = 0.0);
-                    for _ in 0..LAST_LEVEL_SWEEPS {
-                        jacobi_sweep(a, b, x, t, omega);
-                    }
-                }
-            }
-            return;
-        };
-        x.par_iter_mut()
-            .zip(b.par_iter().zip(a.diag.par_iter()))
-            .for_each(|(x, (b, d))| *x = omega * b * inv(*d));
-        for _ in 0..self.hier.opts.gamma.max(1) {
-            residual(a, b, x, t);
-            down.restrict(t, &mut below[0][0]);
-            self.cycle(k + 1, below);
-            let xc = &below[0][1];
-            let s = self.hier.opts.coarse_scale;
-            x.par_iter_mut()
-                .zip(down.agg.par_iter())
-                .for_each(|(x, &c)| *x += s * xc[c as usize]);
-            jacobi_sweep(a, b, x, t, omega);
-        }
-    }
 }
 
 /// 1/d for the Jacobi smoother; 0 (the row is not smoothed) where the diagonal is not positive:
@@ -651,7 +676,7 @@ impl Preconditioner for Multigrid<'_> {
             .for_each(|(i, t)| *t = r[i] - sys.row_times(i, z));
         // Coarse correction.
         self.fine.restrict(t, &mut work.coarse[0][0]);
-        self.cycle(0, &mut work.coarse);
+        self.hier.cycle(0, &mut work.coarse);
         let ec = &work.coarse[0][1];
         let s = self.hier.opts.coarse_scale;
         let (agg, wall) = (&self.fine.agg, &self.wall);
