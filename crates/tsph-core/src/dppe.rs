@@ -55,10 +55,16 @@
 //!   corrected by the Krylov iteration only and the iteration count grows with N: on the
 //!   2D tank of the tests (1416 fluid rows) 8 iterations on 1 rank, 17, 22 and 24 on 2, 3 and
 //!   4 ranks (Jacobi: 62 on any N). Leaving the cut couplings out of the diagonal as well (a
-//!   Neumann instead of a Dirichlet cut) was no better (18, 23, 27). Issue 17 asks for more: aggregation on each rank with
-//!   the coarse levels gathered where they get small (a coarse operator with the couplings
-//!   between ranks' aggregates, gathered to one rank or replicated when its size is a few
-//!   hundred rows, solved there), so that the iteration count does not grow with N.
+//!   Neumann instead of a Dirichlet cut) was no better (18, 23, 27).
+//! - Multigrid across ranks ([`DistributedMultigrid`], `multigrid/across.rs`, issue 17): the
+//!   first coarse level is the one-rank first level, assembled from every rank's owned rows
+//!   (the aggregates are cells of a grid fixed by position, so every rank names them by the
+//!   same key) and all-gathered; every rank runs the one-rank coarse levels and dense LU on it
+//!   redundantly; the fine level keeps the per-rank Jacobi smoothing of the owned rows after a
+//!   halo refresh. Two collectives per application (the halo refresh of the smoothed z, the
+//!   all-gather of the coarse residual), eight in the set-up. On one rank it is the one-rank
+//!   multigrid bit for bit; on N ranks its iteration count is the one-rank count (the tests:
+//!   8 on 1-4 ranks on the tank above).
 
 use crate::comm::{BlockLayout, Comm};
 use crate::exchange::Halo;
@@ -68,6 +74,7 @@ use rayon::prelude::*;
 use std::sync::Mutex;
 
 pub use crate::linalg::bicgstab_in;
+pub use crate::multigrid::DistributedMultigrid;
 
 /// The inner products of the owned rows of every rank, global and bit-identical to the
 /// one-rank `reduce` sums ([`BlockLayout`]). Each call is a collective (one all-gather).

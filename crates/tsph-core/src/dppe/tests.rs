@@ -8,7 +8,7 @@ use crate::halo::CellGeometry;
 use crate::kernel::Kernel;
 use crate::linalg::{bicgstab_with, Jacobi, SolveStats};
 use crate::moving_walls::WallMotion;
-use crate::multigrid::{Hierarchy, Multigrid, MultigridOptions};
+use crate::multigrid::{DistributedMultigrid, Hierarchy, Multigrid, MultigridOptions};
 use crate::neighbours::{CellGrid, NeighbourList};
 use crate::operators::PairContext;
 use crate::params::{SolverParams, WallVelocity};
@@ -172,6 +172,8 @@ fn global() -> Global {
 enum Pre {
     Jacobi,
     Multigrid,
+    /// `multigrid::DistributedMultigrid`: the first coarse level assembled across ranks.
+    Across,
 }
 
 /// One rank's solve and what it found.
@@ -186,6 +188,15 @@ struct RankResult {
     rows: usize,
     /// Halo copies of this rank.
     n_halo: usize,
+    /// `Pre::Across`: the first coarse level by aggregate key (`Hierarchy::first_level_entries`)
+    /// and the preconditioner applied to [`probe`] of the owned ids (empty otherwise).
+    coarse: Vec<(u64, u64, f64)>,
+    probe: Vec<f64>,
+}
+
+/// A fixed residual of particle `id`, of both signs.
+fn probe(id: u64) -> f64 {
+    ((id as f64 * 0.618_033_988_749_895).fract() - 0.5) * 1e3
 }
 
 /// The bits of row `i` of `sys` over `parts`: kind, diagonal, right-hand side and the
@@ -269,6 +280,7 @@ fn rank_solve(
     let red = GlobalSums::new(comm, n_owned);
     let b = op.rhs();
     let mut x = op.owned_of(&start(&sys));
+    let (mut coarse, mut probed) = (Vec::new(), Vec::new());
     let stats = match pre {
         Pre::Jacobi => bicgstab_in(&op, &Jacobi::of(&op), &red, &b, &mut x, TOL, MAX_ITER),
         Pre::Multigrid => {
@@ -278,6 +290,24 @@ fn rank_solve(
             let bj = BlockJacobi::new(&mg, &op);
             bicgstab_in(&op, &bj, &red, &b, &mut x, TOL, MAX_ITER)
         }
+        Pre::Across => {
+            let opts = MultigridOptions::default();
+            let dm = DistributedMultigrid::build(
+                &sys,
+                &halo,
+                comm,
+                op.at(),
+                &sorted.pos,
+                prm.dx,
+                prm.dim,
+                opts,
+            );
+            coarse = dm.hierarchy().first_level_entries();
+            let r: Vec<f64> = local.id[..n_owned].iter().map(|&k| probe(k)).collect();
+            probed = vec![0.0; n_owned];
+            dm.apply(&r, &mut probed);
+            bicgstab_in(&op, &dm, &red, &b, &mut x, TOL, MAX_ITER)
+        }
     };
     RankResult {
         ids: local.id[..n_owned].to_vec(),
@@ -286,6 +316,8 @@ fn rank_solve(
         rows_wrong: wrong,
         rows: n_owned,
         n_halo: halo.n_halo(),
+        coarse,
+        probe: probed,
     }
 }
 
@@ -294,7 +326,7 @@ fn serial_solve(g: &Global, gsys: &PpeSystem, pre: Pre) -> (Vec<f64>, SolveStats
     let mut x = start(gsys);
     let stats = match pre {
         Pre::Jacobi => bicgstab_with(gsys, &Jacobi::of(gsys), &gsys.rhs, &mut x, TOL, MAX_ITER),
-        Pre::Multigrid => {
+        Pre::Multigrid | Pre::Across => {
             let opts = MultigridOptions::default();
             let (hier, map) =
                 Hierarchy::build_mapped(gsys, &g.parts.pos, g.prm.dx, g.prm.dim, opts);
@@ -398,7 +430,7 @@ fn n_ranks_solve_the_one_rank_system() {
                     assert_eq!(s, s1, "{n} ranks");
                     jacobi_iters.push(s.iterations);
                 }
-                Pre::Multigrid => {
+                Pre::Multigrid | Pre::Across => {
                     // Another preconditioner, the same system: the one-rank solution to the
                     // tolerance (measured: at most 1.3e-8 of max |p|).
                     assert!(diff / pmax < 1e-7, "{n} ranks: {:e}", diff / pmax);
@@ -413,5 +445,134 @@ fn n_ranks_solve_the_one_rank_system() {
                 }
             }
         }
+    }
+}
+
+/// The one-rank multigrid: its first coarse level by key, and its output on [`probe`].
+fn serial_multigrid(g: &Global, gsys: &PpeSystem) -> (Vec<(u64, u64, f64)>, Vec<f64>) {
+    let opts = MultigridOptions::default();
+    let (hier, map) = Hierarchy::build_mapped(gsys, &g.parts.pos, g.prm.dx, g.prm.dim, opts);
+    let mg = Multigrid::with_map(gsys, &hier, map);
+    let r: Vec<f64> = g.parts.id.iter().map(|&k| probe(k)).collect();
+    let mut z = vec![0.0; r.len()];
+    mg.apply(&r, &mut z);
+    (hier.first_level_entries(), z)
+}
+
+/// On one rank (`SerialComm`) the multigrid across ranks is the one-rank multigrid bit for bit
+/// (c): the same first coarse level, entry by entry and in the stored order (d), the same
+/// output of one application, and the same solve (stats and solution bits).
+#[test]
+fn across_ranks_multigrid_on_one_rank_is_the_multigrid_bit_for_bit() {
+    let g = global();
+    let kernel = g.prm.kernel();
+    let asm = prepare(&g.parts, g.geom.origin, &g.prm, &|_| {});
+    let gsys = system(&g.parts, &asm, &g.prm, &kernel);
+    let (coarse1, probe1) = serial_multigrid(&g, &gsys);
+    let (x1, s1) = serial_solve(&g, &gsys, Pre::Multigrid);
+    let one = partition(&g.parts, &g.grid, 1);
+    let r = rank_solve(&SerialComm, &g, &gsys, &one, Pre::Across);
+    assert_eq!(r.ids, g.parts.id);
+    let bits = |v: &[(u64, u64, f64)]| -> Vec<(u64, u64, u64)> {
+        v.iter().map(|&(a, b, x)| (a, b, x.to_bits())).collect()
+    };
+    assert_eq!(bits(&r.coarse), bits(&coarse1));
+    assert!(r
+        .probe
+        .iter()
+        .zip(&probe1)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert_eq!(r.stats, s1);
+    assert!(r.x.iter().zip(&x1).all(|(a, b)| a.to_bits() == b.to_bits()));
+}
+
+/// The tank split among 1-4 ranks with the multigrid across ranks: the solution is the
+/// one-rank solution to the tolerance (a), in at most the one-rank multigrid count + 2
+/// iterations on every N (b), every rank holds the same first coarse level, and that level is
+/// the one-rank level entry by entry by aggregate key, to the rounding of the sums split among
+/// ranks and of the single-precision off-diagonals (d).
+#[test]
+fn across_ranks_multigrid_keeps_the_one_rank_iteration_count() {
+    let g = global();
+    let kernel = g.prm.kernel();
+    let asm = prepare(&g.parts, g.geom.origin, &g.prm, &|_| {});
+    let gsys = system(&g.parts, &asm, &g.prm, &kernel);
+    let index: HashMap<u64, usize> = g
+        .parts
+        .id
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| (k, i))
+        .collect();
+    let (x1, s1) = serial_solve(&g, &gsys, Pre::Multigrid);
+    let (coarse1, _) = serial_multigrid(&g, &gsys);
+    let pmax = x1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let dmax = coarse1
+        .iter()
+        .filter(|e| e.0 == e.1)
+        .fold(0.0f64, |m, e| m.max(e.2.abs()));
+    let mut sorted1 = coarse1.clone();
+    sorted1.sort_by_key(|e| (e.0, e.1));
+    for n in 1..=4 {
+        let part = partition(&g.parts, &g.grid, n);
+        let out = run_ranks(n, |c| rank_solve(c, &g, &gsys, &part, Pre::Across));
+        let mut diff = 0.0f64;
+        for r in &out {
+            assert_eq!(r.stats, out[0].stats, "every rank the same stats");
+            let same = r.coarse.len() == out[0].coarse.len()
+                && r.coarse
+                    .iter()
+                    .zip(&out[0].coarse)
+                    .all(|(a, b)| (a.0, a.1, a.2.to_bits()) == (b.0, b.1, b.2.to_bits()));
+            assert!(same, "{n} ranks: every rank the same coarse level");
+            for (k, &id) in r.ids.iter().enumerate() {
+                diff = diff.max((r.x[k] - x1[index[&id]]).abs());
+            }
+        }
+        let mut sorted = out[0].coarse.clone();
+        sorted.sort_by_key(|e| (e.0, e.1));
+        assert_eq!(
+            sorted.len(),
+            sorted1.len(),
+            "{n} ranks: the one-rank pattern"
+        );
+        let (mut coarse_diff, mut same_bits) = (0.0f64, 0);
+        for (a, b) in sorted.iter().zip(&sorted1) {
+            assert_eq!((a.0, a.1), (b.0, b.1), "{n} ranks: the one-rank pattern");
+            // Off-diagonals are stored in f32: a split sum may round to the neighbouring
+            // single-precision value.
+            let d = (a.2 - b.2).abs();
+            assert!(
+                d <= 2.4e-7 * b.2.abs() + 1e-12 * dmax,
+                "{n} ranks: A_1 entry ({}, {}) {} vs one rank {}",
+                a.0,
+                a.1,
+                a.2,
+                b.2
+            );
+            coarse_diff = coarse_diff.max(d / dmax);
+            same_bits += usize::from(a.2.to_bits() == b.2.to_bits());
+        }
+        let s = out[0].stats;
+        println!(
+            "across ranks, {n} ranks: {} iterations (1-rank multigrid: {}), residual {:.2e}, \
+             max |p_N - p_1| / max |p_1| = {:.2e}, A_1: {} entries, {same_bits} bit-identical, \
+             max difference {coarse_diff:.1e} of max diagonal",
+            s.iterations,
+            s1.iterations,
+            s.residual,
+            diff / pmax,
+            sorted.len(),
+        );
+        assert!(s.converged, "{n} ranks: {s:?}");
+        // The solver tolerance bounds it by about 1e-8; the iterates are the one-rank ones to
+        // rounding (measured: at most 6.1e-16 of max |p|).
+        assert!(diff / pmax < 1e-10, "{n} ranks: {:e}", diff / pmax);
+        assert!(
+            s.iterations <= s1.iterations + 2,
+            "{n} ranks: {} iterations, 1 rank {}",
+            s.iterations,
+            s1.iterations
+        );
     }
 }

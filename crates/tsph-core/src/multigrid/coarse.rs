@@ -18,7 +18,7 @@ pub(super) struct Accumulator {
 }
 
 impl Accumulator {
-    fn new(n: usize) -> Accumulator {
+    pub(super) fn new(n: usize) -> Accumulator {
         Accumulator {
             sum: vec![0.0; n],
             seen: vec![false; n],
@@ -35,6 +35,17 @@ impl Accumulator {
             self.touched.push(j);
         }
         self.sum[ju] += v;
+    }
+
+    /// Visit the current row's (column, sum) in the order first met, and clear the row.
+    pub(super) fn drain(&mut self, mut f: impl FnMut(u32, f64)) {
+        for &j in &self.touched {
+            let ju = j as usize;
+            f(j, self.sum[ju]);
+            self.sum[ju] = 0.0;
+            self.seen[ju] = false;
+        }
+        self.touched.clear();
     }
 }
 

@@ -49,7 +49,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
 
+mod across;
 mod coarse;
+
+pub use across::DistributedMultigrid;
 
 /// Not in any aggregate.
 const NONE: u32 = u32::MAX;
