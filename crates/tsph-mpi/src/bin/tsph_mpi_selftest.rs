@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 use tsph_core::boundary::Markers;
 use tsph_core::dim::Dim;
-use tsph_core::dppe::{bicgstab_in, BlockJacobi, DistributedPpe, GlobalSums};
+use tsph_core::dppe::{bicgstab_in, BlockJacobi, DistributedMultigrid, DistributedPpe, GlobalSums};
 use tsph_core::exchange::{migrate, pack, words_per_particle, Halo};
 use tsph_core::halo::CellGeometry;
 use tsph_core::kernel::Kernel;
@@ -663,6 +663,24 @@ fn ppe(c: &mut Checks) {
             sm.iterations,
             one_m.iterations,
             sj.iterations,
+        ),
+    );
+
+    let dm = DistributedMultigrid::build(&sys, &halo, comm, &at, &sorted.pos, dx, Dim::Two, opts);
+    let mut xa = op.owned_of(&ppe_start(&sys));
+    let sa = bicgstab_in(&op, &dm, &red, &b, &mut xa, PPE_TOL, 5000);
+    let (diff_a, _) = compare(&xa, serial.as_ref().map_or(&[][..], |s| &s.2));
+    c.check(
+        "distributed PPE, multigrid across ranks",
+        rank != 0 || (sa.converged && diff_a < 1e-7 && sa.iterations <= one_m.iterations + 2),
+        format!(
+            "{} ranks: {} iterations (1 rank: {}, multigrid per rank {}), max difference from \
+             the one-rank solution {diff_a:.1e} of max |p|, coarse levels {:?}",
+            comm.size(),
+            sa.iterations,
+            one_m.iterations,
+            sm.iterations,
+            dm.coarse_sizes(),
         ),
     );
 }
