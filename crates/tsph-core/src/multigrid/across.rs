@@ -121,7 +121,8 @@ impl<'a> DistributedMultigrid<'a> {
     /// The preconditioner of `sys`, assembled over this rank's set (owned particles
     /// `0..halo.n_owned()` then the copies of `halo`), `at[k]` the system row of particle k of
     /// that set, `pos` the positions by system row, `dx` the particle spacing. The copies' rows
-    /// of `sys` are not read (they may be made Dirichlet, `PpeSystem::keep_rows`). A collective.
+    /// of `sys` are not used (they may be made Dirichlet, `PpeSystem::keep_rows`): the copies'
+    /// kinds and wall prolongations come from their owners. A collective.
     #[allow(clippy::too_many_arguments)]
     pub fn build(
         sys: &'a PpeSystem<'a>,
