@@ -64,21 +64,41 @@ pub fn limit_wall_approach_in(
     rows: &[Range<usize>],
     motion: &WallMotion,
 ) {
+    for_each_in_rows(vel, rows, |i, u| limit_one(parts, nl, i, u, dt, dx, motion));
+}
+
+/// `f(i, &mut vel[i])` for every index i of `rows` (increasing, disjoint ranges), in parallel
+/// over the ranges.
+pub(crate) fn for_each_in_rows<F>(vel: &mut [Vec3], rows: &[Range<usize>], f: F)
+where
+    F: Fn(usize, &mut Vec3) + Sync,
+{
     disjoint_pieces(vel, rows)
         .into_par_iter()
         .with_min_len(16)
         .for_each(|(start, piece)| {
             for (k, u) in piece.iter_mut().enumerate() {
-                limit_one(parts, nl, start + k, u, dt, dx, motion);
+                f(start + k, u);
             }
         });
 }
 
+/// The wall neighbour of particle i nearest to it (None: no wall neighbour).
+pub(crate) fn nearest_wall(parts: &Particles, nl: &NeighbourList, i: usize) -> Option<usize> {
+    let xi = parts.pos[i];
+    nl.of(i)
+        .iter()
+        .map(|&j| j as usize)
+        .filter(|&j| parts.kind[j] == Kind::Wall)
+        .min_by(|&a, &b| {
+            (xi - parts.pos[a])
+                .length_squared()
+                .total_cmp(&(xi - parts.pos[b]).length_squared())
+        })
+}
+
 /// The mutable sub-slices of `v` at the increasing, disjoint `rows`, with their start indices.
-pub(crate) fn disjoint_pieces<'a, T>(
-    mut v: &'a mut [T],
-    rows: &[Range<usize>],
-) -> Vec<(usize, &'a mut [T])> {
+fn disjoint_pieces<'a, T>(mut v: &'a mut [T], rows: &[Range<usize>]) -> Vec<(usize, &'a mut [T])> {
     let mut pieces = Vec::with_capacity(rows.len());
     let mut at = 0;
     for r in rows {
@@ -114,11 +134,7 @@ fn limit_one(
             .map(|&j| j as usize)
             .filter(|&j| parts.kind[j] == Kind::Wall)
     };
-    let Some(nearest) = walls().min_by(|&a, &b| {
-        (xi - parts.pos[a])
-            .length_squared()
-            .total_cmp(&(xi - parts.pos[b]).length_squared())
-    }) else {
+    let Some(nearest) = nearest_wall(parts, nl, i) else {
         return;
     };
     for d in walls() {

@@ -36,9 +36,8 @@
 use crate::moving_walls::WallMotion;
 use crate::neighbours::NeighbourList;
 use crate::particles::{Kind, Particles};
-use crate::penetration::disjoint_pieces;
+use crate::penetration::{for_each_in_rows, nearest_wall};
 use crate::Vec3;
-use rayon::prelude::*;
 use std::ops::Range;
 
 /// von Karman constant.
@@ -89,17 +88,11 @@ pub fn apply_in(
     rows: &[Range<usize>],
     motion: &WallMotion,
 ) {
-    disjoint_pieces(vel, rows)
-        .into_par_iter()
-        .with_min_len(16)
-        .for_each(|(start, piece)| {
-            for (k, u) in piece.iter_mut().enumerate() {
-                let i = start + k;
-                if parts.kind[i] == Kind::Fluid {
-                    *u = rubbed(parts, nl, i, *u, dt, dx, k_s, nu, motion);
-                }
-            }
-        });
+    for_each_in_rows(vel, rows, |i, u| {
+        if parts.kind[i] == Kind::Fluid {
+            *u = rubbed(parts, nl, i, *u, dt, dx, k_s, nu, motion);
+        }
+    });
 }
 
 /// The velocity of fluid particle i with `u` after the friction of its nearest wall.
@@ -116,22 +109,11 @@ fn rubbed(
     nu: f64,
     motion: &WallMotion,
 ) -> Vec3 {
-    let xi = parts.pos[i];
-    let nearest = nl
-        .of(i)
-        .iter()
-        .map(|&j| j as usize)
-        .filter(|&j| parts.kind[j] == Kind::Wall)
-        .min_by(|&a, &b| {
-            (xi - parts.pos[a])
-                .length_squared()
-                .total_cmp(&(xi - parts.pos[b]).length_squared())
-        });
-    let Some(d) = nearest else {
+    let Some(d) = nearest_wall(parts, nl, i) else {
         return u;
     };
     let n = parts.normal[d];
-    if (xi - parts.wall_point[d]).dot(n) >= dx {
+    if (parts.pos[i] - parts.wall_point[d]).dot(n) >= dx {
         return u;
     }
     let uw = motion.velocity(parts.body[d]).unwrap_or(Vec3::ZERO);

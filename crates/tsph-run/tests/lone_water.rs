@@ -43,11 +43,11 @@ output_interval = 0.1
 wall_velocity = "slip"
 "#;
 
-#[test]
-fn a_lone_particle_slides_down_a_frictionless_slope() {
-    // Slope 1:5 falling towards +x; one particle resting on it at x = 0.29.
-    let text = format!(
-        "{HEAD}
+/// The case `head` (top-level keys and [numerics]), then `physics` (a [physics] table or ""),
+/// then a 1:5 slope falling towards +x with one particle resting on it at x = 0.29.
+fn on_the_slope(head: &str, physics: &str) -> String {
+    format!(
+        "{head}{physics}
 [tank]
 min = [0.0, -0.1]
 max = [1.0, 0.4]
@@ -61,11 +61,20 @@ name = \"blob\"
 min = [0.28, 0.145]
 max = [0.30, 0.165]
 "
-    );
-    let (u, w, n) = mean_velocity_at_end(&text, "lone-slope");
+    )
+}
+
+/// Speed along the slope (down = (5, -1) / sqrt(26)) of the velocity (u, w).
+fn along_the_slope(u: f64, w: f64) -> f64 {
+    (5.0 * u - w) / 26f64.sqrt()
+}
+
+#[test]
+fn a_lone_particle_slides_down_a_frictionless_slope() {
+    let (u, w, n) = mean_velocity_at_end(&on_the_slope(HEAD, ""), "lone-slope");
     assert_eq!(n, 1, "{n} fluid particles");
-    // Along the slope (down = (5, -1) / sqrt(26)): g sin(beta) t, sin(beta) = 1 / sqrt(26).
-    let along = (5.0 * u - w) / 26f64.sqrt();
+    // g sin(beta) t, sin(beta) = 1 / sqrt(26).
+    let along = along_the_slope(u, w);
     let expected = G / 26f64.sqrt() * 0.2;
     eprintln!("{n} particles: speed along the slope {along:.4} m/s, frictionless {expected:.4}");
     assert!(
@@ -80,29 +89,11 @@ fn a_lone_particle_on_a_rough_slope_slides_at_the_speed_of_the_wall_law() {
     // is the wall layer, du/dt = g sin(beta) - u*(u)^2 / dx (wall_friction.rs), integrated here
     // with small steps; to 0.5 s the friction takes about a fifth of the frictionless speed.
     let (k_s, dx, t_end) = (0.019, 0.02, 0.5);
-    let text = format!(
-        "{}
-[physics]
-wall_roughness = {k_s}
-
-[tank]
-min = [0.0, -0.1]
-max = [1.0, 0.4]
-walls = [\"x_min\", \"x_max\"]
-
-[bed]
-points = [[0.0, 0.2], [1.0, 0.0]]
-
-[[fluid]]
-name = \"blob\"
-min = [0.28, 0.145]
-max = [0.30, 0.165]
-",
-        HEAD.replace("end_time = 0.2", &format!("end_time = {t_end}"))
-    );
-    let (u, w, n) = mean_velocity_at_end(&text, "lone-rough-slope");
+    let head = HEAD.replace("end_time = 0.2", &format!("end_time = {t_end}"));
+    let physics = format!("\n[physics]\nwall_roughness = {k_s}\n");
+    let (u, w, n) = mean_velocity_at_end(&on_the_slope(&head, &physics), "lone-rough-slope");
     assert_eq!(n, 1, "{n} fluid particles");
-    let along = (5.0 * u - w) / 26f64.sqrt();
+    let along = along_the_slope(u, w);
     let g_along = G / 26f64.sqrt();
     let (mut v, steps) = (0.0f64, 100_000);
     let h = t_end / steps as f64;
