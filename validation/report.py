@@ -265,6 +265,62 @@ def solitary_runup(m: dict) -> str:
     return "\n".join(rows)
 
 
+def monai_valley(m: dict) -> str:
+    """Runs, gauges and run-up of validation/monai_valley.py (mm, s, m)."""
+    runs = sorted(
+        (r for k, r in m.items() if k.startswith("dx") and isinstance(r, dict)),
+        key=lambda r: -r["dx"],
+    )
+
+    def mm(v: float) -> str:
+        return "-" if v != v else f"{1000 * v:+.1f}"
+
+    def s(v: float) -> str:
+        return "-" if v != v else f"{v:.2f}"
+
+    rows = [
+        "| dx (m) | status | t reached (s) | fluid at start / end | wall | injected / withdrawn "
+        "| steps | wall clock (s) | abs volume drift max | u_max (m/s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        rows.append(
+            f"| {r['dx']:g} | {r['status']} | {r['t_reached']:.2f} | {r['n_fluid_start']:,} / "
+            f"{r['n_fluid']:,} | {r['n_wall']:,} | {r['injected']:,} / {r['withdrawn']:,} | "
+            f"{r['steps']:,} | {r['wall_clock_s']:.0f} | {100 * r['volume_drift_maxabs']:.2f} % "
+            f"| {r['u_max']:.2f} |"
+        )
+    rows += [
+        "",
+        "| dx (m) | gauge | initial eta (mm) | first wet (s) | first trough (mm) at (s) | "
+        "main peak (mm) at (s) | 0.1 s mean: trough (mm) at (s) | 0.1 s mean: peak (mm) at (s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        for g, c in r["gauges"].items():
+            rows.append(
+                f"| {r['dx']:g} | {g} | {mm(c['initial'])} | {s(c['first_wet_t'])} | "
+                f"{mm(c['trough'])} at {s(c['trough_t'])} | {mm(c['peak'])} at "
+                f"{s(c['peak_t'])} | {mm(c['trough_mean'])} at {s(c['trough_t_mean'])} | "
+                f"{mm(c['peak_mean'])} at {s(c['peak_t_mean'])} |"
+            )
+    rows += [
+        "",
+        "| dx (m) | wet threshold (mm) | run-up (mm) at (x, y) (m) | wet cells above z = 0 | "
+        "in the valley box: run-up (mm) at (x, y) | wet cells above z = 0 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        a, v = r["runup"], r["runup_valley"]
+        b = r["valley_box"]
+        rows.append(
+            f"| {r['dx']:g} | {1000 * r['threshold']:g} | {mm(a['z'])} at ({s(a['x'])}, "
+            f"{s(a['y'])}) | {a['cells']} | {mm(v['z'])} at ({s(v['x'])}, {s(v['y'])}) "
+            f"(x {b[0]:g}-{b[1]:g}, y {b[2]:g}-{b[3]:g}) | {v['cells']} |"
+        )
+    return "\n".join(rows)
+
+
 def alpha(m: dict) -> str:
     rows = [
         "| alpha | still water: volume drift final / max abs | floor p std (Pa) | floor p error | "
@@ -638,6 +694,7 @@ SECTIONS = {
             _metrics("solitary_runup"),
             solitary_runup,
         ),
+        Section("monai_valley", VAL + "monai-valley.md", _metrics("monai_valley"), monai_valley),
         Section(
             "ppe_tolerance", VAL + "ppe-tolerance.md", _metrics("ppe_tolerance"), ppe_tolerance
         ),

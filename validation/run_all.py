@@ -20,6 +20,7 @@ CHECKS = [
     "violent_2d",
     "demo_long",
     "solitary_runup",
+    "monai_valley",
 ]
 
 
