@@ -58,7 +58,7 @@ monai_valley --write`` puts the table into docs/validation/monai-valley.md).
 
 ``--spacings`` selects a subset (it updates its entries of metrics.json and keeps the others);
 ``--t-end`` (or ``--quick``: ``QUICK_T_END`` at 0.05 m) makes a short run into
-validation/results/monai_valley_t<t_end>/ with its own metrics and figures (figures into that
+validation/results/monai_valley/t<t_end>/ with its own metrics and figures (figures into that
 folder, not docs/).
 """
 
@@ -104,9 +104,10 @@ MAP_X0 = 2.5
 
 
 def results_dir(t_end: float) -> Path:
-    """The full runs' folder; a shorter run (smoke) goes to a folder of its own."""
-    name = "monai_valley" if t_end >= T_END else f"monai_valley_t{t_end:g}"
-    return RESULTS / name
+    """The full runs' folder; a shorter run (smoke) goes to a folder of its own inside it (whose
+    metrics.json git ignores)."""
+    full = RESULTS / "monai_valley"
+    return full if t_end >= T_END else full / f"t{t_end:g}"
 
 
 def run_dir(dx: float, t_end: float) -> Path:
@@ -391,7 +392,7 @@ def main(
         spacings, t_end = (0.05,), QUICK_T_END if t_end is None else t_end
     t_end = T_END if t_end is None else t_end
     # A subset updates the runs it made and keeps the others of metrics.json.
-    name = results_dir(t_end).name
+    name = str(results_dir(t_end).relative_to(RESULTS))
     path = RESULTS / name / "metrics.json"
     metrics = {}
     if path.is_file():
