@@ -22,7 +22,8 @@ from the signal as written (every step, not smoothed):
 - the initial reading eta(0): the ground at the gauge when the gauge starts dry (its still water
   is thinner than the spacing can hold), else the still level;
 - the main peak: the maximum of eta over the run, and its time t_p (the first sample that
-  attains it);
+  attains it; a record constant to within ``FLAT`` = 1e-9 m, a gauge dry throughout, has its
+  peak at t = 0);
 - the first trough: the minimum of eta over t < t_p (before the main peak; the first sample that
   attains it), and its time; none when the peak is the first sample. A gauge that stays dry
   before the peak reads its ground there, so its trough is its ground;
@@ -32,7 +33,13 @@ from the signal as written (every step, not smoothed):
 - the same peak and trough of the centred running mean over ``SMOOTH`` = 0.1 s
   (validation/signals.py ``running_mean``: the time mean of the piecewise-linear signal), which
   removes the step-to-step flicker of a column reading dry and wet; both are kept, the raw one
-  is the prediction.
+  is the prediction;
+- from the hazard maps (below), the maximum depth and the arrival time of the land-grid cell
+  that holds the gauge (x - dx/2 <= gauge < x + dx/2 of the cell centre x, same in y): the gauge
+  reads the level of its vertical line like a level probe, which takes water of about 1.3
+  spacings to read wet (docs/boundaries.md), while the cell counts the water standing there
+  (0.1 s means of the column's water, wet above the threshold), so a thin sheet passing the
+  gauge shows in the cell and not in eta.
 
 Run-up (the run's hazard maps, docs/post.md: hazard/max_depth.npy, the largest 0.1 s mean of the
 standing-water depth of each land-grid cell over the run, on the grid of
@@ -49,12 +56,13 @@ Also per run: status, time reached, particles (fluid at the start and at the end
 steps, wall clock, the largest |volume drift| of steps.csv, u_max, the inlet's injected and
 withdrawn particles.
 
-Figures: docs/validation/monai_valley_gauges.png (eta(t) of ch5, ch7, ch9, one panel each, every
-spacing, with the gauge's ground), docs/validation/monai_valley_hazard.png (per spacing: the
-maximum depth of the wet cells and the arrival time of the cells dry at t = 0, over the
-hillshade and contours of the benchmark DEM read with rasterio, the gauges and the run-up point
-marked). Metrics: validation/results/monai_valley/metrics.json (``python -m validation.report
-monai_valley --write`` puts the table into docs/validation/monai-valley.md).
+Figures: docs/validation/monai_valley_gauges.png (eta(t) of ch5, ch7, ch9, one panel each,
+every spacing, with the initial reading and the arrival at the gauge's cell),
+docs/validation/monai_valley_hazard.png (per spacing: the maximum depth of the wet cells and the
+arrival time of the cells dry at t = 0, over the hillshade and contours of the benchmark DEM read
+with rasterio, the gauges and the run-up point marked). Metrics:
+validation/results/monai_valley/metrics.json (``python -m validation.report monai_valley
+--write`` puts the table into docs/validation/monai-valley.md).
 
 ``--spacings`` selects a subset (it updates its entries of metrics.json and keeps the others);
 ``--t-end`` (or ``--quick``: ``QUICK_T_END`` at 0.05 m) makes a short run into
@@ -97,6 +105,9 @@ QUICK_T_END = 0.5
 GAUGES = ("ch5", "ch7", "ch9")
 #: The running-mean window of the smoothed gauge signal (s).
 SMOOTH = 0.1
+#: A gauge record varying by no more than this (m) is constant (a dry gauge reading its ground;
+#: the running mean of a constant differs from it by rounding only).
+FLAT = 1e-9
 #: The box of the valley's run-up: (x_min, x_max, y_min, y_max), m.
 VALLEY = (5.0, 5.4, 1.6, 2.2)
 #: The hazard maps show x >= MAP_X0 (m): the coast, the gauges and the valley.
@@ -147,9 +158,10 @@ def threshold() -> float:
 
 def trough_and_peak(t: np.ndarray, eta: np.ndarray) -> dict:
     """The main peak (maximum of eta, first sample attaining it) and the first trough (minimum
-    of eta over t < t_peak, first sample attaining it; NaN when the peak is the first sample)."""
+    of eta over t < t_peak, first sample attaining it; NaN when the peak is the first sample).
+    A record that varies by no more than ``FLAT`` is constant: its peak is its first sample."""
     t, eta = np.asarray(t, float), np.asarray(eta, float)
-    p = int(np.argmax(eta))
+    p = 0 if float(np.ptp(eta)) <= FLAT else int(np.argmax(eta))
     out = {"peak": float(eta[p]), "peak_t": float(t[p])}
     if p == 0:
         out.update(trough=math.nan, trough_t=math.nan)
@@ -206,6 +218,13 @@ def runup(
     return {"z": float(ground[j, i]), "x": float(x[i]), "y": float(y[j]), "cells": n}
 
 
+def cell_at(grid: dict, x: float, y: float) -> tuple[int, int]:
+    """(j, i) of the land-grid cell that holds (x, y)."""
+    ox, oy = grid["origin"]
+    c = grid["cell_size"]
+    return int(math.floor((y - oy) / c)), int(math.floor((x - ox) / c))
+
+
 def run_one(dx: float, t_end: float) -> dict:
     out = run_dir(dx, t_end)
     summary = run_case(case_sources(dx, t_end), out, spacing=dx, t_end=t_end)
@@ -239,6 +258,14 @@ def run_one(dx: float, t_end: float) -> dict:
     m["runup"] = runup(ground, hmax, x, y, depth)
     m["runup_valley"] = runup(ground, hmax, x, y, depth, VALLEY)
     m["valley_box"] = list(VALLEY)
+    arrival = np.load(out / "hazard" / "arrival_time.npy")
+    for name, (gx, gy) in gauge_positions().items():
+        j, i = cell_at(grid, gx, gy)
+        m["gauges"][name].update(
+            cell_max_depth=float(hmax[j, i]),
+            cell_arrival_t=float(arrival[j, i]),
+            cell_ground=float(ground[j, i]),
+        )
     g = m["gauges"]
     print(
         f"Monai dx={dx} ({m['n_fluid_start']} fluid at start, {m['n_wall']} wall): "
@@ -298,13 +325,16 @@ def plots(metrics: dict, t_end: float, where: Path) -> None:
             (line,) = ax.plot(pr["time"], 1000 * pr[g], lw=0.8, label=f"dx = {r['dx']:g} m")
             c = r["gauges"][g]
             ax.axhline(1000 * c["initial"], color=line.get_color(), lw=0.6, ls="--")
+            if c["cell_arrival_t"] == c["cell_arrival_t"]:
+                ax.axvline(c["cell_arrival_t"], color=line.get_color(), lw=0.6, ls=":")
             ax.plot(c["peak_t"], 1000 * c["peak"], "^", color=line.get_color(), ms=5)
             if c["trough_t"] == c["trough_t"]:
                 ax.plot(c["trough_t"], 1000 * c["trough"], "v", color=line.get_color(), ms=5)
         ax.axhline(0.0, color="0.5", lw=0.6, ls=":")
         ax.set_ylabel("eta (mm)")
         ax.set_title(
-            f"{g}: first trough (v), main peak (^), initial reading (dashed), raw signal",
+            f"{g}: first trough (v), main peak (^), initial reading (dashed), arrival at the "
+            "gauge's cell (dotted); raw signal",
             fontsize=9,
         )
         ax.grid(alpha=0.3)

@@ -293,8 +293,9 @@ def monai_valley(m: dict) -> str:
     rows += [
         "",
         "| dx (m) | gauge | initial eta (mm) | first wet (s) | first trough (mm) at (s) | "
-        "main peak (mm) at (s) | 0.1 s mean: trough (mm) at (s) | 0.1 s mean: peak (mm) at (s) |",
-        "|---|---|---|---|---|---|---|---|",
+        "main peak (mm) at (s) | 0.1 s mean: trough (mm) at (s) | 0.1 s mean: peak (mm) at (s) "
+        "| the gauge's cell: ground (mm), max depth (mm), arrival (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         for g, c in r["gauges"].items():
@@ -302,7 +303,8 @@ def monai_valley(m: dict) -> str:
                 f"| {r['dx']:g} | {g} | {mm(c['initial'])} | {s(c['first_wet_t'])} | "
                 f"{mm(c['trough'])} at {s(c['trough_t'])} | {mm(c['peak'])} at "
                 f"{s(c['peak_t'])} | {mm(c['trough_mean'])} at {s(c['trough_t_mean'])} | "
-                f"{mm(c['peak_mean'])} at {s(c['peak_t_mean'])} |"
+                f"{mm(c['peak_mean'])} at {s(c['peak_t_mean'])} | {mm(c['cell_ground'])}, "
+                f"{1000 * c['cell_max_depth']:.1f}, {s(c['cell_arrival_t'])} |"
             )
     rows += [
         "",

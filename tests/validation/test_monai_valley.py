@@ -73,3 +73,21 @@ def test_runup_is_the_highest_wet_ground_above_still_water():
     assert boxed == pytest.approx({"z": 0.02, "x": 0.1, "y": 0.1, "cells": 2})
     dry = mv.runup(ground, np.zeros_like(ground), x, y, 0.005)
     assert dry["cells"] == 0 and math.isnan(dry["z"])
+
+
+def test_cell_at_holds_the_point():
+    grid = {"origin": [-0.025, -0.025], "cell_size": 0.05, "nx": 111, "ny": 69}
+    j, i = mv.cell_at(grid, 4.521, 1.196)
+    x, y = mv.cell_centres(grid)
+    assert abs(x[i] - 4.521) <= 0.025 and abs(y[j] - 1.196) <= 0.025
+    assert mv.cell_at(grid, 0.024, 0.026) == (1, 0)
+
+
+def test_a_constant_record_peaks_at_its_first_sample_even_after_rounding():
+    t = np.linspace(0.0, 1.0, 11)
+    eta = np.full_like(t, -0.003)
+    eta[7] += 1e-18
+    m = mv.trough_and_peak(t, eta)
+    assert m["peak_t"] == 0.0 and math.isnan(m["trough"])
+    eta[7] += 1e-6  # a real rise is not constant
+    assert mv.trough_and_peak(t, eta)["peak_t"] == pytest.approx(0.7)
