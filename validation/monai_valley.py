@@ -49,18 +49,23 @@ max_depth > ``[hazard] arrival_threshold`` (0.005 m, the threshold of post's ``i
 map). The run-up is the highest ground z of a wet cell with z > 0 (above still water), and its
 cell centre (x, y): over the whole grid, and within ``VALLEY`` (x 5.0-5.4 m, y 1.6-2.2 m, the
 valley where BP07 reports its largest run-up); none when no cell above still water got wet. The
-number of wet cells above still water is kept too. Cells next to the side walls are included
-(water thrown up a wall wets the cells below it).
+number of wet cells above still water and the arrival time of the run-up cell
+(hazard/arrival_time.npy) are kept too. Cells next to the side walls are included (water thrown
+up a wall wets the cells below it). The same is taken over the cells first wet at or after the
+time the incident crest enters (the time of the largest eta_I of the hydrograph, 12.25 s): land
+that water reached before the crest entered was not wetted by the crest; this is a lower bound
+of the crest's run-up (a cell wetted earlier and again by the crest is left out, its maximum
+depth being over the whole run).
 
 Also per run: status, time reached, particles (fluid at the start and at the end, wall),
 steps, wall clock, the largest |volume drift| of steps.csv, u_max, the inlet's injected and
-withdrawn particles.
+withdrawn particles and the particles removed as lost (summary.json ``mass_balance``).
 
 Figures: docs/validation/monai_valley_gauges.png (eta(t) of ch5, ch7, ch9, one panel each,
 every spacing, with the initial reading and the arrival at the gauge's cell),
 docs/validation/monai_valley_hazard.png (per spacing: the maximum depth of the wet cells and the
 arrival time of the cells dry at t = 0, over the hillshade and contours of the benchmark DEM read
-with rasterio, the gauges and the run-up point marked). Metrics:
+with rasterio, the gauges and the two run-up points marked). Metrics:
 validation/results/monai_valley/metrics.json (``python -m validation.report monai_valley
 --write`` puts the table into docs/validation/monai-valley.md).
 
@@ -201,21 +206,40 @@ def runup(
     y: np.ndarray,
     depth: float,
     box: tuple[float, float, float, float] | None = None,
+    arrival: np.ndarray | None = None,
+    after: float | None = None,
 ) -> dict:
     """The highest ground z of a cell with max_depth > ``depth`` and z > 0 (ground, max_depth:
     (ny, nx), row j at y[j]), its cell centre, and the number of such cells; within ``box``
-    (x_min, x_max, y_min, y_max) when given."""
+    (x_min, x_max, y_min, y_max) when given; with ``arrival`` (the arrival-time map) also the
+    arrival time of that cell, and with ``after`` only the cells first wet at t >= ``after``."""
     xx, yy = np.meshgrid(x, y)
     with np.errstate(invalid="ignore"):
         wet = np.isfinite(ground) & (max_depth > depth) & (ground > 0.0)
+        if after is not None:
+            wet &= np.nan_to_num(arrival, nan=-np.inf) >= after
     if box is not None:
         wet &= (xx >= box[0]) & (xx <= box[1]) & (yy >= box[2]) & (yy <= box[3])
     n = int(wet.sum())
+    out = {"z": math.nan, "x": math.nan, "y": math.nan, "cells": n}
+    if arrival is not None:
+        out["arrival_t"] = math.nan
     if n == 0:
-        return {"z": math.nan, "x": math.nan, "y": math.nan, "cells": 0}
+        return out
     z = np.where(wet, ground, -np.inf)
     j, i = np.unravel_index(int(np.argmax(z)), z.shape)
-    return {"z": float(ground[j, i]), "x": float(x[i]), "y": float(y[j]), "cells": n}
+    out.update(z=float(ground[j, i]), x=float(x[i]), y=float(y[j]))
+    if arrival is not None:
+        out["arrival_t"] = float(arrival[j, i])
+    return out
+
+
+def crest_entry() -> float:
+    """The time of the incident wave's crest at the inlet: the time of the largest eta_I of the
+    case's hydrograph (s)."""
+    (inlet,) = tomllib.loads(CASE.read_text())["inlet"]
+    d = np.loadtxt(shared_data() / SITE / Path(inlet["hydrograph"]).name, skiprows=1)
+    return float(d[int(np.argmax(d[:, 1])), 0])
 
 
 def cell_at(grid: dict, x: float, y: float) -> tuple[int, int]:
@@ -243,6 +267,7 @@ def run_one(dx: float, t_end: float) -> dict:
         "n_wall": int(summary["n_wall"]),
         "injected": int(mb.get("injected", -1)),
         "withdrawn": int(mb.get("withdrawn", -1)),
+        "removed_lost": int(mb.get("removed_lost", -1)),
         "steps": int(summary["steps"]),
         "wall_clock_s": float(summary["wall_clock_seconds"]),
         "volume_drift_maxabs": float(np.max(np.abs(st["volume_drift"]))),
@@ -254,11 +279,17 @@ def run_one(dx: float, t_end: float) -> dict:
     grid = json.loads((model / "land_grid.json").read_text())
     ground = np.load(model / "ground.npy")
     hmax = np.load(out / "hazard" / "max_depth.npy")
-    x, y = cell_centres(grid)
-    m["runup"] = runup(ground, hmax, x, y, depth)
-    m["runup_valley"] = runup(ground, hmax, x, y, depth, VALLEY)
-    m["valley_box"] = list(VALLEY)
     arrival = np.load(out / "hazard" / "arrival_time.npy")
+    x, y = cell_centres(grid)
+    crest = crest_entry()
+    m["crest_entry_t"] = crest
+    m["runup"] = runup(ground, hmax, x, y, depth, arrival=arrival)
+    m["runup_valley"] = runup(ground, hmax, x, y, depth, VALLEY, arrival=arrival)
+    m["runup_after_crest"] = runup(ground, hmax, x, y, depth, arrival=arrival, after=crest)
+    m["runup_valley_after_crest"] = runup(
+        ground, hmax, x, y, depth, VALLEY, arrival=arrival, after=crest
+    )
+    m["valley_box"] = list(VALLEY)
     for name, (gx, gy) in gauge_positions().items():
         j, i = cell_at(grid, gx, gy)
         m["gauges"][name].update(
@@ -392,9 +423,10 @@ def plots(metrics: dict, t_end: float, where: Path) -> None:
                     fontsize=7,
                     color="w",
                 )
-            ru = r["runup"]
-            if ru["z"] == ru["z"]:
-                ax.plot(ru["x"], ru["y"], "r*", ms=10, mec="k", mew=0.5)
+            for key, colour in (("runup", "r"), ("runup_after_crest", "c")):
+                ru = r[key]
+                if ru["z"] == ru["z"]:
+                    ax.plot(ru["x"], ru["y"], "*", color=colour, ms=10, mec="k", mew=0.5)
             b = r["valley_box"]
             ax.add_patch(
                 plt.Rectangle(
@@ -405,7 +437,7 @@ def plots(metrics: dict, t_end: float, where: Path) -> None:
             ax.set_title(f"dx = {r['dx']:g} m: {title}", fontsize=9)
     fig.suptitle(
         "Monai valley: hazard maps over the DEM (shoreline z = 0 black, contours every 2 cm; "
-        "run-up * , valley box dashed)",
+        "valley box dashed)\nrun-up: red *, of the cells first wet after the crest's entry: cyan *",
         fontsize=9,
     )
     fig.tight_layout()

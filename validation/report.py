@@ -280,13 +280,14 @@ def monai_valley(m: dict) -> str:
 
     rows = [
         "| dx (m) | status | t reached (s) | fluid at start / end | wall | injected / withdrawn "
-        "| steps | wall clock (s) | abs volume drift max | u_max (m/s) |",
+        "/ lost | steps | wall clock (s) | abs volume drift max | u_max (m/s) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         rows.append(
             f"| {r['dx']:g} | {r['status']} | {r['t_reached']:.2f} | {r['n_fluid_start']:,} / "
-            f"{r['n_fluid']:,} | {r['n_wall']:,} | {r['injected']:,} / {r['withdrawn']:,} | "
+            f"{r['n_fluid']:,} | {r['n_wall']:,} | {r['injected']:,} / {r['withdrawn']:,} / "
+            f"{r['removed_lost']:,} | "
             f"{r['steps']:,} | {r['wall_clock_s']:.0f} | {100 * r['volume_drift_maxabs']:.2f} % "
             f"| {r['u_max']:.2f} |"
         )
@@ -308,18 +309,25 @@ def monai_valley(m: dict) -> str:
             )
     rows += [
         "",
-        "| dx (m) | wet threshold (mm) | run-up (mm) at (x, y) (m) | wet cells above z = 0 | "
-        "in the valley box: run-up (mm) at (x, y) | wet cells above z = 0 |",
+        "| dx (m) | cells | wet threshold (mm) | run-up (mm) at (x, y) (m) | its arrival (s) | "
+        "wet cells above z = 0 |",
         "|---|---|---|---|---|---|",
     ]
     for r in runs:
-        a, v = r["runup"], r["runup_valley"]
         b = r["valley_box"]
-        rows.append(
-            f"| {r['dx']:g} | {1000 * r['threshold']:g} | {mm(a['z'])} at ({s(a['x'])}, "
-            f"{s(a['y'])}) | {a['cells']} | {mm(v['z'])} at ({s(v['x'])}, {s(v['y'])}) "
-            f"(x {b[0]:g}-{b[1]:g}, y {b[2]:g}-{b[3]:g}) | {v['cells']} |"
-        )
+        box = f"x {b[0]:g}-{b[1]:g}, y {b[2]:g}-{b[3]:g}"
+        crest = f"first wet at t >= {r['crest_entry_t']:g} s (the crest's entry)"
+        for key, what in (
+            ("runup", "all"),
+            ("runup_valley", f"valley box ({box})"),
+            ("runup_after_crest", crest),
+            ("runup_valley_after_crest", f"valley box, {crest}"),
+        ):
+            a = r[key]
+            rows.append(
+                f"| {r['dx']:g} | {what} | {1000 * r['threshold']:g} | {mm(a['z'])} at "
+                f"({s(a['x'])}, {s(a['y'])}) | {s(a['arrival_t'])} | {a['cells']} |"
+            )
     return "\n".join(rows)
 
 

@@ -91,3 +91,14 @@ def test_a_constant_record_peaks_at_its_first_sample_even_after_rounding():
     assert m["peak_t"] == 0.0 and math.isnan(m["trough"])
     eta[7] += 1e-6  # a real rise is not constant
     assert mv.trough_and_peak(t, eta)["peak_t"] == pytest.approx(0.7)
+
+
+def test_runup_after_a_time_keeps_only_the_cells_first_wet_then():
+    x, y = np.array([0.0, 0.05, 0.1]), np.array([0.0])
+    ground = np.array([[0.01, 0.03, 0.02]])
+    depth = np.full_like(ground, 0.02)
+    arrival = np.array([[13.0, 4.0, 15.0]])  # the highest cell was wet early
+    r = mv.runup(ground, depth, x, y, 0.005, arrival=arrival)
+    assert r == pytest.approx({"z": 0.03, "x": 0.05, "y": 0.0, "cells": 3, "arrival_t": 4.0})
+    late = mv.runup(ground, depth, x, y, 0.005, arrival=arrival, after=12.25)
+    assert late == pytest.approx({"z": 0.02, "x": 0.1, "y": 0.0, "cells": 2, "arrival_t": 15.0})
