@@ -52,10 +52,10 @@ valley where BP07 reports its largest run-up); none when no cell above still wat
 number of wet cells above still water and the arrival time of the run-up cell
 (hazard/arrival_time.npy) are kept too. Cells next to the side walls are included (water thrown
 up a wall wets the cells below it). The same is taken over the cells first wet at or after the
-time the incident crest enters (the time of the largest eta_I of the hydrograph, 12.25 s): land
-that water reached before the crest entered was not wetted by the crest; this is a lower bound
-of the crest's run-up (a cell wetted earlier and again by the crest is left out, its maximum
-depth being over the whole run).
+time the incident crest enters (the time of the largest eta_I of the hydrograph, 12.25 s): the
+water that reached those cells came after the crest entered. It is a lower bound of the crest's
+run-up: a cell first wet earlier (by the still water's edge spreading, say) is left out even if
+the crest wets it again, its maximum depth being over the whole run.
 
 Also per run: status, time reached, particles (fluid at the start and at the end, wall),
 steps, wall clock, the largest |volume drift| of steps.csv, u_max, the inlet's injected and
