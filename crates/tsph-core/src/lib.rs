@@ -6,6 +6,7 @@
 
 pub mod boundary;
 pub mod comm;
+pub mod compression;
 pub mod diagnostics;
 pub mod dim;
 pub mod dppe;

@@ -69,6 +69,9 @@ pub struct SolverParams {
     /// Particle shifting coefficient A in D = A h |u| dt (-); 0 switches shifting off
     /// (`shifting.rs`).
     pub shifting: f64,
+    /// Relaxation beta (-) of the position correction of compressed water
+    /// (`compression.rs`); 0 switches it off.
+    pub position_correction: f64,
     /// Sand roughness k_s (m) of the walls for the log-law wall friction
     /// (`wall_friction.rs`); None: no wall friction (the viscous term alone).
     pub wall_roughness: Option<f64>,
@@ -115,6 +118,11 @@ impl SolverParams {
     /// Default particle shifting coefficient A (`shifting.rs`).
     pub const DEFAULT_SHIFTING: f64 = 2.0;
 
+    /// Default relaxation of the position correction of compressed water (`compression.rs`):
+    /// off until the full validation has been run with it (docs/architecture.md, "Violent
+    /// flows", position correction).
+    pub const DEFAULT_POSITION_CORRECTION: f64 = 0.0;
+
     /// Defaults of the validated configuration for a given dimension and spacing.
     pub fn defaults(dim: Dim, dx: f64) -> SolverParams {
         let gravity = Vec3::new(0.0, 0.0, -9.81);
@@ -138,6 +146,7 @@ impl SolverParams {
             free_surface_density: Self::DEFAULT_FREE_SURFACE_DENSITY,
             wall_velocity: WallVelocity::NoSlip,
             shifting: Self::DEFAULT_SHIFTING,
+            position_correction: Self::DEFAULT_POSITION_CORRECTION,
             wall_roughness: None,
         }
     }

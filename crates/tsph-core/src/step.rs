@@ -754,6 +754,19 @@ impl Solver {
             let zone = surface_zone(parts, &self.nb.fluid);
             crate::shifting::shifts(parts, &new_vel, &zone, &self.nb.fluid, prm, dt)
         });
+        // Position correction of compressed water (none when switched off; compression.rs).
+        let shift = if prm.position_correction > 0.0 {
+            let c = crate::compression::compression_shifts(parts, &self.nb.fluid, prm);
+            Some(match shift {
+                Some(mut s) => {
+                    s.iter_mut().zip(&c).for_each(|(a, b)| *a += *b);
+                    s
+                }
+                None => c,
+            })
+        } else {
+            shift
+        };
 
         // 8. Move.
         update_pressure_rate(&mut parts.p_rate, &p, &parts.p, dt, self.step == 0);

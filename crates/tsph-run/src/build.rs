@@ -106,6 +106,7 @@ pub fn solver_params(case: &Case) -> SolverParams {
         free_surface_density: n.free_surface_density,
         wall_velocity: n.wall_velocity,
         shifting: n.shifting,
+        position_correction: n.position_correction,
         wall_roughness: case.physics.wall_roughness,
     }
 }

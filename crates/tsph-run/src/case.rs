@@ -263,6 +263,11 @@ pub struct Numerics {
     /// tangential to the surface), at most 0.1 dx; 0 switches shifting off
     /// (docs/architecture.md).
     pub shifting: f64,
+    /// Position correction of compressed water (-, in [0, 1]): each step the interior rows
+    /// away from walls whose summation density exceeds rho0 are moved apart by beta times
+    /// one Jacobi step of the density constraint (positions only; no pressure, no momentum);
+    /// 0 switches it off (docs/architecture.md, "Violent flows").
+    pub position_correction: f64,
 }
 
 impl Default for Numerics {
@@ -283,6 +288,7 @@ impl Default for Numerics {
             free_surface_density: tsph_core::params::SolverParams::DEFAULT_FREE_SURFACE_DENSITY,
             wall_velocity: WallVelocity::NoSlip,
             shifting: tsph_core::params::SolverParams::DEFAULT_SHIFTING,
+            position_correction: tsph_core::params::SolverParams::DEFAULT_POSITION_CORRECTION,
         }
     }
 }

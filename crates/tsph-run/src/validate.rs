@@ -490,7 +490,29 @@ pub fn check_settings(c: &Case, file: &str) -> Result<(), CaseError> {
             file,
             "numerics.alpha",
             format!("must be in [0, 1], got {}", n.alpha),
-            Some("0.01 is the validated default"),
+            Some(&format!(
+                "{} is the validated default",
+                tsph_core::params::SolverParams::DEFAULT_ALPHA
+            )),
+        ));
+    }
+    if !(n.shifting.is_finite() && n.shifting >= 0.0) {
+        return Err(CaseError::new(
+            file,
+            "numerics.shifting",
+            format!("must be >= 0, got {}", n.shifting),
+            Some(&format!(
+                "{} is the validated default; 0 switches shifting off",
+                tsph_core::params::SolverParams::DEFAULT_SHIFTING
+            )),
+        ));
+    }
+    if !(0.0..=1.0).contains(&n.position_correction) {
+        return Err(CaseError::new(
+            file,
+            "numerics.position_correction",
+            format!("must be in [0, 1], got {}", n.position_correction),
+            Some("1 takes one full Jacobi step of the density constraint; 0 switches it off"),
         ));
     }
     positive(file, "numerics.cfl", n.cfl)?;
@@ -989,6 +1011,33 @@ mod tests {
                 e.message.contains("below the spacing") && e.fix.is_some(),
                 "{e}"
             );
+        }
+    }
+
+    #[test]
+    fn shifting_and_position_correction_out_of_range_are_refused_with_the_key() {
+        let case = |numerics: &str| format!("{HEAD}spacing = 0.05\n{BODY}\n[numerics]\n{numerics}");
+        let ok = parse_case(&case("position_correction = 1.0\n"), "case.toml").unwrap();
+        assert_eq!(ok.numerics.position_correction, 1.0);
+        for (text, field) in [
+            (
+                "position_correction = -0.5\n",
+                "numerics.position_correction",
+            ),
+            (
+                "position_correction = 1.5\n",
+                "numerics.position_correction",
+            ),
+            (
+                "position_correction = nan\n",
+                "numerics.position_correction",
+            ),
+            ("shifting = -1.0\n", "numerics.shifting"),
+            ("shifting = inf\n", "numerics.shifting"),
+        ] {
+            let e = err(&case(text));
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.fix.is_some(), "{e}");
         }
     }
 

@@ -1,0 +1,213 @@
+//! Position correction of compressed water: one Jacobi step of the density constraint
+//! C_i = rho_i / rho0 - 1 = 0, taken on the positions only (the constraint projection of
+//! Macklin & Mueller 2013, "Position based fluids", ACM Trans. Graph. 32(4), Eqs. 7-12), kept
+//! unilateral: only compressed interior rows away from walls carry a constraint.
+//!
+//! With the summation density rho_i = sum_j m_j W_ij, the gradients of C_i are
+//! grad_i C_i = (1/rho0) sum_j m_j grad_i W_ij and grad_j C_i = -(m_j/rho0) grad_i W_ij
+//! (j a moving neighbour; walls do not move), and
+//!
+//!   lambda_i = -C_i / (|grad_i C_i|^2 + sum_j |grad_j C_i|^2),
+//!   dr_i = beta sum_j (m_j / rho0) (lambda_i + lambda_j) grad_i W_ij,
+//!
+//! with lambda = 0 for walls, inflow buffer particles, free-surface rows (their summation
+//! density is cut by the surface, not compressed), rows with C_i <= 0 and rows with a wall
+//! neighbour. Every fluid particle is moved by its compressed neighbours (so the surface layer
+//! over a compressed layer moves out), capped at `shifting::MAX_SHIFT` dx.
+//!
+//! Why: the density term of the PPE, alpha (rho0 - rho)/dt^2, removes a fraction alpha of the
+//! density error per step through the pressure, so a larger alpha holds the volume of violent
+//! flows but sharpens their impact pressures (docs/validation/alpha.md). The correction removes
+//! the compression of the layer under a splash-down through the positions, adding no pressure
+//! and no momentum. Rows next to walls carry no constraint: with them, the floor rows under the
+//! SPHERIC test 2 front were lifted and the front hit the box later and blunter (figures in
+//! docs/architecture.md, "Violent flows").
+
+use crate::kernel::Kernel;
+use crate::neighbours::NeighbourList;
+use crate::params::SolverParams;
+use crate::particles::{Kind, Particles};
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// lambda_i of the module doc (0 where row i carries no constraint).
+fn lambda(parts: &Particles, nl: &NeighbourList, kernel: &Kernel, rho0: f64, i: usize) -> f64 {
+    if parts.kind[i] != Kind::Fluid || parts.surface[i] || nl.of(i).is_empty() {
+        return 0.0;
+    }
+    let c = parts.rho[i] / rho0 - 1.0;
+    if c <= 0.0
+        || nl
+            .of(i)
+            .iter()
+            .any(|&j| parts.kind[j as usize] == Kind::Wall)
+    {
+        return 0.0;
+    }
+    let (mut gi, mut sum) = (Vec3::ZERO, 0.0);
+    nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
+        let g = d * (parts.mass[j] / rho0 * kernel.dw(r) / r);
+        gi += g;
+        if parts.kind[j].moves() {
+            sum += g.length_squared();
+        }
+    });
+    sum += gi.length_squared();
+    if sum > 0.0 {
+        -c / sum
+    } else {
+        0.0
+    }
+}
+
+/// The displacements dr_i of the module doc with beta = `params.position_correction` (zero for
+/// walls and inflow buffer particles and far from compressed rows).
+pub fn compression_shifts(
+    parts: &Particles,
+    nl: &NeighbourList,
+    params: &SolverParams,
+) -> Vec<Vec3> {
+    let (kernel, rho0, beta) = (&params.kernel(), params.rho0, params.position_correction);
+    let lambda: Vec<f64> = (0..parts.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|i| lambda(parts, nl, kernel, rho0, i))
+        .collect();
+    let cap = crate::shifting::MAX_SHIFT * params.dx;
+    (0..parts.len())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|i| {
+            if parts.kind[i] != Kind::Fluid {
+                return Vec3::ZERO;
+            }
+            let mut dr = Vec3::ZERO;
+            nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
+                let l = lambda[i]
+                    + if parts.kind[j] == Kind::Fluid {
+                        lambda[j]
+                    } else {
+                        0.0
+                    };
+                if l != 0.0 {
+                    dr += d * (beta * l * parts.mass[j] / rho0 * kernel.dw(r) / r);
+                }
+            });
+            let l = dr.length();
+            if l > cap {
+                dr *= cap / l;
+            }
+            dr
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dim::Dim;
+    use crate::neighbours::CellGrid;
+
+    const DX: f64 = 0.01;
+
+    /// A 2D square lattice of n x n fluid particles (y = 0) with the outer ring flagged free
+    /// surface, the rows squeezed towards the centre line z = c by `squeeze` (0: none) within
+    /// two spacings of it, sorted, with its neighbour lists and summation densities.
+    fn block(n: usize, squeeze: f64, wall_row: bool) -> (Particles, NeighbourList, SolverParams) {
+        let prm = SolverParams::defaults(Dim::Two, DX);
+        let kernel = prm.kernel();
+        let mut p = Particles::default();
+        let c = 0.5 * n as f64 * DX;
+        for k in 0..n {
+            for i in 0..n {
+                let mut z = (k as f64 + 0.5) * DX;
+                if (z - c).abs() < 2.0 * DX {
+                    z = c + (z - c) * (1.0 - squeeze);
+                }
+                let x = Vec3::new((i as f64 + 0.5) * DX, 0.0, z);
+                p.push_fluid(x, Vec3::ZERO, prm.rho0, prm.rho0 * DX * DX);
+                let last = p.len() - 1;
+                p.surface[last] = i == 0 || k == 0 || i == n - 1 || k == n - 1;
+                if wall_row && k == n / 2 {
+                    p.kind[last] = Kind::Wall;
+                }
+            }
+        }
+        let order = CellGrid::sort_order(&p.pos, kernel.support(), Dim::Two);
+        p.permute(&order);
+        let grid = CellGrid::build(&p.pos, kernel.support(), Dim::Two);
+        let nl = NeighbourList::build(&grid, &p.pos, kernel.support(), |_| true);
+        let ctx = crate::operators::PairContext::of(&p, &nl, &kernel);
+        p.rho = ctx.density();
+        (p, nl, prm)
+    }
+
+    fn largest_interior_density(p: &Particles, nl: &NeighbourList, prm: &SolverParams) -> f64 {
+        let kernel = prm.kernel();
+        let rho = crate::operators::PairContext::of(p, nl, &kernel).density();
+        (0..p.len())
+            .filter(|&i| !p.surface[i] && p.kind[i] == Kind::Fluid)
+            .map(|i| rho[i])
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn a_squeezed_layer_is_moved_apart_and_its_density_falls() {
+        let (mut p, nl, mut prm) = block(16, 0.15, false);
+        prm.position_correction = 1.0;
+        let before = largest_interior_density(&p, &nl, &prm);
+        assert!(before > 1.05 * prm.rho0, "the squeeze compresses: {before}");
+        let dr = compression_shifts(&p, &nl, &prm);
+        for (x, d) in p.pos.iter_mut().zip(&dr) {
+            *x += *d;
+        }
+        let after = largest_interior_density(&p, &nl, &prm);
+        // Half the excess gone in one step (the Jacobi step of a dense layer overlaps).
+        assert!(
+            after - prm.rho0 < 0.5 * (before - prm.rho0),
+            "{before} -> {after}"
+        );
+        assert!(dr.iter().all(|d| d.length() <= 0.1 * DX * (1.0 + 1e-12)));
+    }
+
+    #[test]
+    fn nothing_moves_without_compression_or_when_switched_off() {
+        // An unsqueezed lattice: the interior density is the lattice sum; whatever it is, a
+        // layer stretched apart (squeeze < 0) has C <= 0 in its rows, and beta = 0 moves nothing.
+        let (p, nl, mut prm) = block(16, -0.15, false);
+        prm.position_correction = 1.0;
+        let c = 0.5 * 16.0 * DX;
+        let dr = compression_shifts(&p, &nl, &prm);
+        for i in 0..p.len() {
+            if (p.pos[i].z - c).abs() < 0.5 * DX {
+                assert_eq!(dr[i], Vec3::ZERO, "the stretched rows carry no constraint");
+            }
+        }
+        let (p, nl, mut prm) = block(16, 0.15, false);
+        prm.position_correction = 0.0;
+        assert!(compression_shifts(&p, &nl, &prm)
+            .iter()
+            .all(|d| *d == Vec3::ZERO));
+    }
+
+    #[test]
+    fn rows_beside_a_wall_carry_no_constraint_and_walls_never_move() {
+        // The squeezed rows on both sides of a wall row: every compressed row touches the wall.
+        let (p, nl, mut prm) = block(16, 0.15, true);
+        prm.position_correction = 1.0;
+        let kernel = prm.kernel();
+        let c = 0.5 * 16.0 * DX;
+        for i in 0..p.len() {
+            let near = nl.of(i).iter().any(|&j| p.kind[j as usize] == Kind::Wall);
+            if near || p.kind[i] == Kind::Wall {
+                assert_eq!(lambda(&p, &nl, &kernel, prm.rho0, i), 0.0);
+            }
+        }
+        let dr = compression_shifts(&p, &nl, &prm);
+        for i in 0..p.len() {
+            if p.kind[i] == Kind::Wall || (p.pos[i].z - c).abs() < 2.0 * DX {
+                assert_eq!(dr[i], Vec3::ZERO, "at z = {}", p.pos[i].z);
+            }
+        }
+    }
+}
