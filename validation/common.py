@@ -289,6 +289,27 @@ def save_metrics(check: str, metrics: dict) -> None:
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float) + "\n")
 
 
+def kept_runs(check: str, prefix: str) -> dict:
+    """The runs (entries whose key starts with ``prefix``) of ``validation/results/<check>/
+    metrics.json``, each with the solver build that made it: a run saved before runs carried
+    their own build gets the file's. A subset of a check's runs updates these and keeps the
+    others, and the generated tables name every build they come from."""
+    path = RESULTS / check / "metrics.json"
+    if not path.is_file():
+        return {}
+    data = json.loads(path.read_text())
+    runs = {k: v for k, v in data.items() if k.startswith(prefix) and isinstance(v, dict)}
+    for v in runs.values():
+        if not v.get("solver_build") and data.get("solver_build"):
+            v["solver_build"] = data["solver_build"]
+    return runs
+
+
+def with_build(run: dict) -> dict:
+    """``run`` with the current solver build (see :func:`kept_runs`)."""
+    return {**run, "solver_build": solver_build()}
+
+
 def figure():
     """matplotlib.pyplot with the Agg backend."""
     import matplotlib

@@ -91,11 +91,13 @@ from validation.common import (
     PLOTS,
     RESULTS,
     figure,
+    kept_runs,
     read_csv,
     run_case,
     save_metrics,
     set_keys,
     shared_data,
+    with_build,
 )
 
 CASE = CASES / "monai_valley.toml"
@@ -455,12 +457,9 @@ def main(
     t_end = T_END if t_end is None else t_end
     # A subset updates the runs it made and keeps the others of metrics.json.
     name = str(results_dir(t_end).relative_to(RESULTS))
-    path = RESULTS / name / "metrics.json"
-    metrics = {}
-    if path.is_file():
-        metrics = {k: v for k, v in json.loads(path.read_text()).items() if k.startswith("dx")}
+    metrics = kept_runs(name, "dx")
     for dx in spacings:
-        metrics[f"dx{dx:g}"] = run_one(dx, t_end)
+        metrics[f"dx{dx:g}"] = with_build(run_one(dx, t_end))
     plots(metrics, t_end, PLOTS if t_end >= T_END else results_dir(t_end))
     save_metrics(name, metrics)
     return metrics

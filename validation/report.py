@@ -819,9 +819,10 @@ def _provenance(section: Section, data: Any) -> str:
     files = ", ".join(str(p.relative_to(REPO)) for p in section.paths())
     if isinstance(data, dict):
         # The check's build, else those of its entries (the tests' metrics: one per test).
+        # The check's build and those of its entries (runs saved by a subset of the check,
+        # common.kept_runs; the tests' metrics: one per test).
         found = [data.get("solver_build")]
-        if not found[0]:
-            found = [v.get("solver_build") for v in data.values() if isinstance(v, dict)]
+        found += [v.get("solver_build") for v in data.values() if isinstance(v, dict)]
     else:
         found = [r.get("solver_build") for r in data]
     builds = sorted({b["sha256"] for b in found if b})

@@ -41,11 +41,13 @@ from validation.common import (
     RESULTS,
     G,
     figure,
+    kept_runs,
     read_csv,
     read_snapshot,
     run_case,
     save_metrics,
     snapshots,
+    with_build,
 )
 
 CASE = CASES / "solitary_runup_2d.toml"
@@ -203,14 +205,9 @@ def main(
 ) -> dict:
     runs = QUICK if quick else [(h, n) for n in per_height for h in sorted(heights, reverse=True)]
     # A subset updates the runs it made and keeps the others of metrics.json.
-    path = RESULTS / "solitary_runup" / "metrics.json"
-    metrics = {}
-    if not quick and path.is_file():
-        import json
-
-        metrics = {k: v for k, v in json.loads(path.read_text()).items() if k.startswith("H")}
+    metrics = {} if quick else kept_runs("solitary_runup", "H")
     for h, n in runs:
-        metrics[f"H{h}_n{n}"] = run_one(h, n)
+        metrics[f"H{h}_n{n}"] = with_build(run_one(h, n))
     plots(metrics)
     save_metrics("solitary_runup", metrics)
     return metrics
