@@ -1,26 +1,33 @@
 //! Position correction of compressed water: one Jacobi step of the density constraint
 //! C_i = rho_i / rho0 - 1 = 0, taken on the positions only (the constraint projection of
 //! Macklin & Mueller 2013, "Position based fluids", ACM Trans. Graph. 32(4), Eqs. 7-12), kept
-//! unilateral: only compressed interior rows away from walls carry a constraint.
+//! unilateral: only compressed interior rows away from walls carry a constraint, and taken on
+//! the configuration at the start of the step (the summation density the PPE's density term
+//! also corrects).
 //!
 //! With the summation density rho_i = sum_j m_j W_ij, the gradients of C_i are
 //! grad_i C_i = (1/rho0) sum_j m_j grad_i W_ij and grad_j C_i = -(m_j/rho0) grad_i W_ij
-//! (j a moving neighbour; walls do not move), and
+//! (j a fluid neighbour; walls and inflow buffer particles are not moved by it), and
 //!
 //!   lambda_i = -C_i / (|grad_i C_i|^2 + sum_j |grad_j C_i|^2),
 //!   dr_i = beta sum_j (m_j / rho0) (lambda_i + lambda_j) grad_i W_ij,
 //!
+//! the Jacobi step dr_i = lambda_i grad_i C_i + sum_j lambda_j grad_i C_j for equal masses (the
+//! model builder gives every particle one mass; with unequal masses the neighbour's term would
+//! carry m_i instead of m_j),
 //! with lambda = 0 for walls, inflow buffer particles, free-surface rows (their summation
 //! density is cut by the surface, not compressed), rows with C_i <= 0 and rows with a wall
 //! neighbour. Every fluid particle is moved by its compressed neighbours (so the surface layer
-//! over a compressed layer moves out), capped at `shifting::MAX_SHIFT` dx.
+//! over a compressed layer moves out, and a row beside a wall may be moved towards it, where the
+//! wall safeguards of the step hold it), capped at `shifting::MAX_SHIFT` dx on its own (the
+//! particle shifting has its own cap of the same size).
 //!
 //! Why: the density term of the PPE, alpha (rho0 - rho)/dt^2, removes a fraction alpha of the
 //! density error per step through the pressure, so a larger alpha holds the volume of violent
 //! flows but sharpens their impact pressures (docs/validation/alpha.md). The correction removes
 //! the compression of the layer under a splash-down through the positions, adding no pressure
-//! and no momentum. Rows next to walls carry no constraint: with them, the floor rows under the
-//! SPHERIC test 2 front were lifted and the front hit the box later and blunter (figures in
+//! and no momentum. Rows next to walls carry no constraint: with them the floor rows under the
+//! SPHERIC test 2 front are lifted and the front hits the box later and blunter (figures in
 //! docs/architecture.md, "Violent flows").
 
 use crate::kernel::Kernel;
@@ -48,7 +55,7 @@ fn lambda(parts: &Particles, nl: &NeighbourList, kernel: &Kernel, rho0: f64, i: 
     nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
         let g = d * (parts.mass[j] / rho0 * kernel.dw(r) / r);
         gi += g;
-        if parts.kind[j].moves() {
+        if parts.kind[j] == Kind::Fluid {
             sum += g.length_squared();
         }
     });
@@ -112,7 +119,8 @@ mod tests {
 
     /// A 2D square lattice of n x n fluid particles (y = 0) with the outer ring flagged free
     /// surface, the rows squeezed towards the centre line z = c by `squeeze` (0: none) within
-    /// two spacings of it, sorted, with its neighbour lists and summation densities.
+    /// two spacings of it, the row k = 5 made wall particles if `wall_row`, sorted, with its
+    /// neighbour lists and summation densities.
     fn block(n: usize, squeeze: f64, wall_row: bool) -> (Particles, NeighbourList, SolverParams) {
         let prm = SolverParams::defaults(Dim::Two, DX);
         let kernel = prm.kernel();
@@ -128,7 +136,7 @@ mod tests {
                 p.push_fluid(x, Vec3::ZERO, prm.rho0, prm.rho0 * DX * DX);
                 let last = p.len() - 1;
                 p.surface[last] = i == 0 || k == 0 || i == n - 1 || k == n - 1;
-                if wall_row && k == n / 2 {
+                if wall_row && k == 5 {
                     p.kind[last] = Kind::Wall;
                 }
             }
@@ -171,17 +179,19 @@ mod tests {
     }
 
     #[test]
-    fn nothing_moves_without_compression_or_when_switched_off() {
-        // An unsqueezed lattice: the interior density is the lattice sum; whatever it is, a
-        // layer stretched apart (squeeze < 0) has C <= 0 in its rows, and beta = 0 moves nothing.
+    fn stretched_rows_carry_no_constraint_and_beta_zero_moves_nothing() {
+        // A layer stretched apart (squeeze < 0): its rows have C < 0, no constraint.
         let (p, nl, mut prm) = block(16, -0.15, false);
         prm.position_correction = 1.0;
+        let kernel = prm.kernel();
         let c = 0.5 * 16.0 * DX;
-        let dr = compression_shifts(&p, &nl, &prm);
-        for i in 0..p.len() {
-            if (p.pos[i].z - c).abs() < 0.5 * DX {
-                assert_eq!(dr[i], Vec3::ZERO, "the stretched rows carry no constraint");
-            }
+        let stretched: Vec<usize> = (0..p.len())
+            .filter(|&i| (p.pos[i].z - c).abs() < DX && !p.surface[i])
+            .collect();
+        assert!(!stretched.is_empty());
+        for &i in &stretched {
+            assert!(p.rho[i] < prm.rho0, "stretched: {}", p.rho[i]);
+            assert_eq!(lambda(&p, &nl, &kernel, prm.rho0, i), 0.0);
         }
         let (p, nl, mut prm) = block(16, 0.15, false);
         prm.position_correction = 0.0;
@@ -192,21 +202,35 @@ mod tests {
 
     #[test]
     fn rows_beside_a_wall_carry_no_constraint_and_walls_never_move() {
-        // The squeezed rows on both sides of a wall row: every compressed row touches the wall.
+        // A wall row at z = 5.5 dx (k = 5 of 16) below the squeezed layer at z = 8 dx: the
+        // compressed rows within reach of the wall carry no constraint, those beyond it do.
         let (p, nl, mut prm) = block(16, 0.15, true);
         prm.position_correction = 1.0;
         let kernel = prm.kernel();
-        let c = 0.5 * 16.0 * DX;
+        let (mut carried, mut compressed_near) = (0, 0);
         for i in 0..p.len() {
+            let l = lambda(&p, &nl, &kernel, prm.rho0, i);
             let near = nl.of(i).iter().any(|&j| p.kind[j as usize] == Kind::Wall);
             if near || p.kind[i] == Kind::Wall {
-                assert_eq!(lambda(&p, &nl, &kernel, prm.rho0, i), 0.0);
+                assert_eq!(l, 0.0, "at z = {}", p.pos[i].z);
+            }
+            if near && p.kind[i] == Kind::Fluid && !p.surface[i] && p.rho[i] > prm.rho0 {
+                compressed_near += 1;
+            }
+            if l != 0.0 {
+                carried += 1;
             }
         }
+        assert!(carried > 0, "the squeezed layer carries a constraint");
+        assert!(
+            compressed_near > 0,
+            "compressed rows within reach of the wall"
+        );
         let dr = compression_shifts(&p, &nl, &prm);
-        for i in 0..p.len() {
-            if p.kind[i] == Kind::Wall || (p.pos[i].z - c).abs() < 2.0 * DX {
-                assert_eq!(dr[i], Vec3::ZERO, "at z = {}", p.pos[i].z);
+        assert!(dr.iter().any(|d| *d != Vec3::ZERO));
+        for (d, k) in dr.iter().zip(&p.kind) {
+            if *k == Kind::Wall {
+                assert_eq!(*d, Vec3::ZERO);
             }
         }
     }
