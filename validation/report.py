@@ -250,17 +250,19 @@ def spheric_convergence(m: dict) -> str:
 def solitary_runup(m: dict) -> str:
     rows = [
         "| H / d | H / dx | dx (m) | fluid | status | R / d | non-breaking law R / d | "
-        "R at x (m) | abs volume drift max | u_max (m/s) | steps | wall clock (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "R at x (m) | abs volume drift max | u_max (m/s) | steps | wall clock (s) | "
+        "solver build |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     runs = [r for k, r in m.items() if k.startswith("H") and isinstance(r, dict)]
+    build = (m.get("solver_build") or {}).get("sha256", "-")
     for r in sorted(runs, key=lambda r: (r["H_over_d"], r["per_height"])):
         at = r.get("max_runup_at") or [float("nan")]
         rows.append(
             f"| {r['H_over_d']} | {r['per_height']} | {r['dx']:.4g} | {r['n_fluid']:,} | "
             f"{r['status']} | {r['R_over_d']:.3f} | {r['R_over_d_law']:.2f} | {at[0]:.3f} | "
             f"{100 * r['volume_drift_maxabs']:.2f} % | {r['u_max']:.2f} | {r['steps']} | "
-            f"{r['wall_clock_s']:.0f} |"
+            f"{r['wall_clock_s']:.0f} | {(r.get('solver_build') or {}).get('sha256', build)} |"
         )
     return "\n".join(rows)
 
@@ -818,11 +820,13 @@ MARKER = re.compile(
 def _provenance(section: Section, data: Any) -> str:
     files = ", ".join(str(p.relative_to(REPO)) for p in section.paths())
     if isinstance(data, dict):
-        # The check's build, else those of its entries (the tests' metrics: one per test).
-        # The check's build and those of its entries (runs saved by a subset of the check,
-        # common.kept_runs; the tests' metrics: one per test).
-        found = [data.get("solver_build")]
-        found += [v.get("solver_build") for v in data.values() if isinstance(v, dict)]
+        # The builds of the entries that carry one (runs saved by a subset of the check,
+        # common.kept_runs; the tests' metrics: one per test), and the check's build for the
+        # entries that do not (all of them in most checks).
+        entries = [v for v in data.values() if isinstance(v, dict)]
+        found = [v.get("solver_build") for v in entries]
+        if not any(found) or not all(found):
+            found.append(data.get("solver_build"))
     else:
         found = [r.get("solver_build") for r in data]
     builds = sorted({b["sha256"] for b in found if b})
