@@ -100,11 +100,7 @@ pub fn compression_shifts(
                     dr += d * (beta * l * parts.mass[j] / rho0 * kernel.dw(r) / r);
                 }
             });
-            let l = dr.length();
-            if l > cap {
-                dr *= cap / l;
-            }
-            dr
+            crate::shifting::capped(dr, cap)
         })
         .collect()
 }

@@ -40,6 +40,16 @@ pub const TIC_R: f64 = 0.2;
 /// Largest shift in one step, in particle spacings.
 pub const MAX_SHIFT: f64 = 0.1;
 
+/// `dr` shortened to length `cap` where it is longer.
+pub fn capped(dr: Vec3, cap: f64) -> Vec3 {
+    let l = dr.length();
+    if l > cap {
+        dr * (cap / l)
+    } else {
+        dr
+    }
+}
+
 /// The concentration gradient of row i (fluid and wall neighbours).
 fn concentration_gradient(
     parts: &Particles,
@@ -92,11 +102,7 @@ pub fn shifts(
                     None => return Vec3::ZERO,
                 }
             }
-            let l = dr.length();
-            if l > cap {
-                dr *= cap / l;
-            }
-            dr
+            capped(dr, cap)
         })
         .collect()
 }
