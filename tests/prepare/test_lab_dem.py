@@ -92,7 +92,19 @@ def test_still_water_fills_below_the_level_only(lab):
     p = fl.position
     assert len(p) > 500 and np.all(fl.velocity == 0)
     assert (p[:, 2] + dx / 2 <= 1e-12).all()  # each particle's cube is below the level 0
-    assert (p[:, 2] - lab_z(p[:, 0], p[:, 1]) >= dx / 2 - 1e-9).all()  # above the ground
+    above = p[:, 2] - lab_z(p[:, 0], p[:, 1])
+    assert (above > 0).all()  # above the ground
+    # and down to it: the lowest particle of every column within a spacing of the ground (the
+    # terrain's sites are those at or below it), so no water falls at t = 0; the ground the fill
+    # cuts with is the triangulated DEM, which at the outermost columns (half a cell from the
+    # DEM's edge) lies up to 0.05 dx off this plane
+    cols = np.round(p[:, :2] / dx - 0.5).astype(int)
+    _, first = np.unique(cols, axis=0, return_inverse=True)
+    lowest = np.full(first.max() + 1, np.inf)
+    np.minimum.at(lowest, first.ravel(), above)
+    bad = lowest > 1.05 * dx
+    assert not bad.any(), (dx, lowest[bad][:5], np.unique(cols, axis=0)[bad][:5])
+    assert lowest.max() > 0.5 * dx
     # offshore (ground below -2 dx) every column holds water up to the top layer z = -dx/2
     top = p[np.isclose(p[:, 2], -dx / 2)]
     cols = {(round(x / dx - 0.5), round(y / dx - 0.5)) for x, y, _ in top}

@@ -5,11 +5,19 @@ ground up to the water surface: a site stands for the cube ``[z - dx/2, z + dx/2
 when that cube lies below the surface (``z + dx/2 <= surface``). The surface is
 ``surface_elevation``, or the ground plus ``depth`` for a block of uniform thickness.
 
-Clearance: a site is dropped when it is closer than ``clearance * dx`` to the terrain surface (exact
-distance, :func:`~tsunamisph.model.closest.closest_on_terrain`), to any building prism or to the
-plane of a side wall (:mod:`side_walls`). With the
-default 0.5 on flat ground this is exactly "cubes above the ground": fluid and wall particles are
-one spacing apart across the wall.
+The ground cuts the columns: a site whose centre lies above the ground at its column centre is
+water, one at or below it is a terrain wall site (:mod:`terrain_fill`), so in every column the
+water's lowest particle is one spacing above the top wall particle, whatever the ground's offset
+to the lattice, and the column holds the water between the ground and the surface to within half
+a spacing (the cut of a case file's ``[[bed]]``, docs/boundaries.md). A clearance from the ground
+left the sites within it empty: with half a spacing, a gap of two spacings wherever the ground
+lies less than half a spacing below a site, into which the water fell at t = 0 (the Monai
+model at 0.05 m held 5,507 sites of still water where its bathymetry holds 8,553 spacings^3;
+with the cut 8,216).
+
+Clearance: a site is dropped when it is closer than ``clearance * dx`` to any building prism or
+to the plane of a side wall (:mod:`side_walls`); with the default 0.5 on lattice-aligned faces the
+water and the wall particles are one spacing apart across the face.
 
 Velocity: the stated vector, or the long-wave celerity ``c = sqrt(g h)`` along
 ``long_wave_direction`` (shallow-water theory; the reference system's tsunami block, h = 4 m gives
@@ -27,7 +35,6 @@ import shapely
 from tsunamisph.geometry.terrain import surface_height
 from tsunamisph.gis.dem import Terrain
 from tsunamisph.gis.footprints import Building
-from tsunamisph.model.closest import closest_on_terrain
 from tsunamisph.model.lattice import Lattice, expand_columns
 from tsunamisph.model.particles import Fluid
 from tsunamisph.model.side_walls import side_wall_distance
@@ -87,12 +94,7 @@ def fill_body(
     k1 = lat.k_to(surface - dx / 2)
     col, k = expand_columns(k0, k1)
     p = np.column_stack([x[col], y[col], lat.z(k)])
-    near = p[:, 2] - f[col] < gap + dx  # only these can be closer than gap to the ground
-    ok = np.ones(len(p), bool)
-    if near.any():
-        q, _ = closest_on_terrain(terrain, p[near])
-        below = p[near, 2] < f[col][near]
-        ok[near] = (np.linalg.norm(q - p[near], axis=1) >= gap) & ~below
+    ok = p[:, 2] > f[col]  # the cut: at or below the ground is the terrain's
     ok &= _building_clear(p, buildings, gap)
     ok &= side_wall_distance(p, side_walls, lat) >= gap - 1e-9 * dx  # 0.5 dx is exactly gap
     owner = lat.owner[jj[col], ii[col]]

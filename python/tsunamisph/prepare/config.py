@@ -313,7 +313,8 @@ class WaterConfig(_Strict):
         0.5,
         ge=0,
         le=2,
-        description="Minimum distance of a water particle from any wall surface, in spacings (-).",
+        description="Minimum distance of a water particle from building and side-wall surfaces, in "
+        "spacings (-); the ground cuts the lattice columns instead (sites above it are water).",
     )
     gravity: float = Field(9.81, gt=0, description="g for the long-wave celerity (m/s^2).")
     bodies: list[WaterBodyConfig] = Field(default_factory=list, description="The water bodies.")
