@@ -134,6 +134,8 @@ struct Global {
     prm: SolverParams,
     geom: CellGeometry,
     grid: CellGrid,
+    /// Index of each particle id in `parts`.
+    index: HashMap<u64, usize>,
 }
 
 fn global() -> Global {
@@ -154,17 +156,17 @@ fn global() -> Global {
         }
     }
     let grid = CellGrid::build(&parts.pos, support, Dim::Two);
-    let nb = Neighbourhood {
-        grid: CellGrid::build(&parts.pos, support, Dim::Two),
-        fluid: NeighbourList::build(&grid, &parts.pos, support, |i| parts.kind[i].moves()),
-    };
+    let fluid = NeighbourList::build(&grid, &parts.pos, support, |i| parts.kind[i].moves());
+    let nb = Neighbourhood { grid, fluid };
     update_density_and_surface(&mut parts, &nb, &prm);
-    let geom = CellGeometry::of_grid(&grid);
+    let geom = CellGeometry::of_grid(&nb.grid);
+    let index = parts.id.iter().enumerate().map(|(i, &k)| (k, i)).collect();
     Global {
         parts,
         prm,
         geom,
-        grid,
+        grid: nb.grid,
+        index,
     }
 }
 
@@ -263,16 +265,9 @@ fn rank_solve(
     };
     let asm = prepare(&sorted, geom.origin, prm, &refresh);
     let mut sys = system(&sorted, &asm, prm, &kernel);
-    let index: HashMap<u64, usize> = g
-        .parts
-        .id
-        .iter()
-        .enumerate()
-        .map(|(i, &k)| (k, i))
-        .collect();
     let wrong: Vec<u64> = (0..n_owned)
         .map(|k| at[k])
-        .filter(|&s| row_bits(&sys, &sorted, s) != row_bits(gsys, &g.parts, index[&sorted.id[s]]))
+        .filter(|&s| row_bits(&sys, &sorted, s) != row_bits(gsys, &g.parts, g.index[&sorted.id[s]]))
         .map(|s| sorted.id[s])
         .collect();
     sys.keep_rows(|s| perm[s] < n_owned);
@@ -371,13 +366,6 @@ fn n_ranks_solve_the_one_rank_system() {
     let kernel = g.prm.kernel();
     let asm = prepare(&g.parts, g.geom.origin, &g.prm, &|_| {});
     let gsys = system(&g.parts, &asm, &g.prm, &kernel);
-    let index: HashMap<u64, usize> = g
-        .parts
-        .id
-        .iter()
-        .enumerate()
-        .map(|(i, &k)| (k, i))
-        .collect();
     let walls = gsys.rows.iter().filter(|&&r| r == Row::Wall).count();
     let fluid = gsys.rows.iter().filter(|&&r| r == Row::Fluid).count();
     println!(
@@ -401,7 +389,7 @@ fn n_ranks_solve_the_one_rank_system() {
             for r in &out {
                 assert_eq!(r.stats, out[0].stats, "every rank the same stats");
                 for (k, &id) in r.ids.iter().enumerate() {
-                    let v = x1[index[&id]];
+                    let v = x1[g.index[&id]];
                     diff = diff.max((r.x[k] - v).abs());
                     same_bits &= r.x[k].to_bits() == v.to_bits();
                 }
@@ -497,13 +485,6 @@ fn across_ranks_multigrid_keeps_the_one_rank_iteration_count() {
     let kernel = g.prm.kernel();
     let asm = prepare(&g.parts, g.geom.origin, &g.prm, &|_| {});
     let gsys = system(&g.parts, &asm, &g.prm, &kernel);
-    let index: HashMap<u64, usize> = g
-        .parts
-        .id
-        .iter()
-        .enumerate()
-        .map(|(i, &k)| (k, i))
-        .collect();
     let (x1, s1) = serial_solve(&g, &gsys, Pre::Multigrid);
     let (coarse1, _) = serial_multigrid(&g, &gsys);
     let pmax = x1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -526,7 +507,7 @@ fn across_ranks_multigrid_keeps_the_one_rank_iteration_count() {
                     .all(|(a, b)| (a.0, a.1, a.2.to_bits()) == (b.0, b.1, b.2.to_bits()));
             assert!(same, "{n} ranks: every rank the same coarse level");
             for (k, &id) in r.ids.iter().enumerate() {
-                diff = diff.max((r.x[k] - x1[index[&id]]).abs());
+                diff = diff.max((r.x[k] - x1[g.index[&id]]).abs());
             }
         }
         let mut sorted = out[0].coarse.clone();
