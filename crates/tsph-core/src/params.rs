@@ -119,9 +119,10 @@ impl SolverParams {
     pub const DEFAULT_SHIFTING: f64 = 2.0;
 
     /// Default relaxation of the position correction of compressed water (`compression.rs`):
-    /// off until the full validation has been run with it (docs/architecture.md, "Violent
+    /// full (one Jacobi step of the density constraint) on the rows away from walls; it holds
+    /// the closed-tank volumes within 1 % at the default step (docs/architecture.md, "Violent
     /// flows", position correction).
-    pub const DEFAULT_POSITION_CORRECTION: f64 = 0.0;
+    pub const DEFAULT_POSITION_CORRECTION: f64 = 1.0;
 
     /// Defaults of the validated configuration for a given dimension and spacing.
     pub fn defaults(dim: Dim, dx: f64) -> SolverParams {

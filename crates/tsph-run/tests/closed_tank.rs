@@ -70,14 +70,17 @@ fn still_water_in_a_closed_tank_holds_its_weight_and_energy() {
         weight * 0.25
     );
     for k in 0..t.rows.len() {
-        // The floor holds the water (measured: 0.99-1.012 M g), the side walls cancel.
+        // The floor holds the water (measured: 0.99-1.012 M g), the side walls cancel up to
+        // the rounding-level asymmetry of the mirror-image particles, which the flow amplifies
+        // (measured, max |F_x| / M g: 7e-12 to 0.3 s and 7e-8 to 2 s without the position
+        // correction, 4e-9 and 7e-8 with it; one side wall alone carries 0.25 M g).
         assert!(
             (fz[k] / weight + 1.0).abs() < 0.03,
             "step {k}: wall force z {} of M g",
             fz[k] / weight
         );
         assert!(
-            fx[k].abs() < 1e-9 * weight,
+            fx[k].abs() < 1e-7 * weight,
             "step {k}: wall force x {}",
             fx[k]
         );
