@@ -9,10 +9,10 @@ and falls back. Asserted, with the definitions of validation/violent_2d.py (``an
 - max |volume drift| < 1 %;
 - u_max after the first impact < 4 sqrt(g H) (6.8 m/s; the front runs at about 2 sqrt(g H)).
 
-The volume bound is a separate test marked xfail (not strict): the interior compresses for a
-while after the impact (|volume drift| up to 1.4 % at t sqrt(g/H) ~ 6;
-docs/validation/violent-flows.md); it reports XPASS once the solver holds, and then the mark
-goes. One run of about 25 s on 2 cores for both tests.
+The interior compresses for a while after the impact; without the position correction of
+compressed water (numerics.position_correction = 0) |volume drift| reaches 1.4 % at
+t sqrt(g/H) ~ 6 and this bound fails (docs/validation/violent-flows.md). One run of about 25 s
+on 2 cores for both tests.
 """
 
 from __future__ import annotations
@@ -63,11 +63,6 @@ def test_closed_tank_dam_break_completes_with_bounded_speeds(closed_tank):
     )
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 14: |volume drift| reaches 1.4 % after the impact (no blow-up, u_max "
-    "within 4 sqrt(gH)); remove this mark when the compression is fixed",
-)
 def test_closed_tank_dam_break_keeps_its_volume(closed_tank):
     _, m = closed_tank
     assert m["volume_drift_maxabs"] < 0.01, f"|volume drift| max {m['volume_drift_maxabs']:.4f}"

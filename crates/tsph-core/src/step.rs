@@ -18,7 +18,8 @@
 //!    (Bonet & Lok 1999) on every fluid row, dry wall particles left out of it, blended with
 //!    gradient B where the corrected one alone would add kinetic energy (projection.rs);
 //! 8. no-penetration safeguard next to walls (penetration.rs);
-//!    x^{n+1}_i = x^n_i + dt u^{n+1}_i + dr_i (dr: particle shifting, shifting.rs); moving walls
+//!    x^{n+1}_i = x^n_i + dt u^{n+1}_i + dr_i (dr: particle shifting, shifting.rs, plus the
+//!    position correction of compressed water, compression.rs); moving walls
 //!    move by their shift; a particle that still ended up inside a wall cell is put back
 //!    (penetration.rs).
 //!
