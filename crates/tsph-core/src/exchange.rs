@@ -38,8 +38,12 @@
 //! # Migration
 //! [`migrate`] drops the halo copies, sends every owned particle whose cell
 //! (`partition.rank_of(geom.key(pos))`) belongs to another rank to that rank, keeps the others
-//! in their order and appends the received ones in rank order (each rank's in the sender's
-//! index order): deterministic, so the caller's sort by cell gives the same set on every run.
+//! in their order and puts the received ones in rank order (each rank's in the sender's
+//! index order) around them: those of lower ranks before the kept ones, those of higher ranks
+//! after. Deterministic, so the caller's sort by cell gives the same set on every run; and if
+//! the ranks' owned particles were their ranges of one global order (the last step's sort by
+//! cell, ranks owning contiguous ranges of it), each rank's set is that order restricted to
+//! its new particles, so a stable sort by cell gives the one-rank order (ranks.rs).
 //! After it every rank owns exactly the particles of its cells (a particle that left the
 //! partition's occupied cells still has an owner: a partition covers the whole key line). It
 //! serves after a step (particles cross a rank boundary), after a new partition (rebalancing)
@@ -349,8 +353,9 @@ pub struct Migration {
 }
 
 /// Give every owned particle to the rank of its cell (module doc): drop the halo copies, send
-/// the owned particles of other ranks' cells there, keep the rest in order and append the
-/// received ones (rank order), all owned. A collective (one all-to-all).
+/// the owned particles of other ranks' cells there, keep the rest in order, the received ones
+/// of lower ranks before them and those of higher ranks after them (rank order), all owned. A
+/// collective (one all-to-all).
 pub fn migrate(
     parts: &mut Particles,
     geom: &CellGeometry,
@@ -377,7 +382,18 @@ pub fn migrate(
         let keep: Vec<bool> = dest.iter().map(|&d| d == rank).collect();
         parts.retain(&keep);
     }
-    let received = got.iter().map(|b| unpack_append(parts, b)).collect();
+    // Kept, then the received ones in rank order; then those of lower ranks moved before the
+    // kept ones (module doc).
+    let kept = parts.len();
+    let received: Vec<usize> = got.iter().map(|b| unpack_append(parts, b)).collect();
+    let lower: usize = received[..rank].iter().sum();
+    if lower > 0 {
+        let order: Vec<usize> = (kept..kept + lower)
+            .chain(0..kept)
+            .chain(kept + lower..parts.len())
+            .collect();
+        parts.permute(&order);
+    }
     parts.n_owned = parts.len();
     Migration { sent, received }
 }

@@ -330,8 +330,9 @@ fn shift(k: u64, cell: f64, two_d: bool) -> Vec3 {
 
 /// (c) Particles moved by up to a cell (with a halo built before, which migration drops), and
 /// a whole case held by rank 0: after `migrate` every particle is owned by the rank of its cell
-/// exactly once with every field unchanged, the counts sent and received agree, and some
-/// particles did move between ranks.
+/// exactly once with every field unchanged, in the global order restricted to its particles
+/// (the ranks held contiguous ranges of that order), the counts sent and received agree, and
+/// some particles did move between ranks.
 #[test]
 fn migration_gives_every_particle_to_the_rank_of_its_cell() {
     for (name, global, grid) in decorated_cases() {
@@ -373,6 +374,13 @@ fn migration_gives_every_particle_to_the_rank_of_its_cell() {
             let mut crossed = 0;
             for r in 0..n {
                 assert_eq!(parts[r].n_owned, parts[r].len());
+                // The global order (the ranks held its ranges) restricted to the new owner's
+                // particles: received from lower ranks first, then the kept, then from higher.
+                let want: Vec<u64> = (0..moved.len())
+                    .filter(|&i| part.rank_of(geom.key(moved.pos[i])) == r)
+                    .map(|i| moved.id[i])
+                    .collect();
+                assert_eq!(parts[r].id, want, "{label}: rank {r}'s order");
                 for s in 0..n {
                     assert_eq!(out[r].1.sent[s], out[s].1.received[r], "{label}");
                     assert_eq!(out[r].3.sent[s], out[s].3.received[r], "{label}");
