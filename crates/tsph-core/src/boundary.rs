@@ -81,19 +81,24 @@ pub fn marker_position(parts: &Particles, d: usize) -> Vec3 {
 /// [`Markers::bulk`] of every row of the marker lists `nl` (weights `w`): the fluid kernel sum
 /// of each fluid particle that some marker reads, then whether a wet marker reads one with at
 /// least [`BULK_SHARE`].
+///
+/// `share` is called on the per-particle flags "fluid kernel sum >= BULK_SHARE" before the
+/// rows read them: on a rank of several it takes the halo copies' flags from their owners
+/// (ranks.rs; a copy's own sum misses neighbours beyond the halo).
 fn bulk_rows(
     parts: &Particles,
     fluid_nl: &NeighbourList,
     kernel: &Kernel,
     nl: &NeighbourList,
     w: &[f32],
+    share: impl FnOnce(&mut [bool]),
 ) -> Vec<bool> {
     let n = parts.len();
     let read: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
     nl.idx
         .par_iter()
         .for_each(|&j| read[j as usize].store(true, Ordering::Relaxed));
-    let in_bulk: Vec<bool> = (0..n)
+    let mut in_bulk: Vec<bool> = (0..n)
         .into_par_iter()
         .with_min_len(1024)
         .map(|j| {
@@ -111,6 +116,7 @@ fn bulk_rows(
             s >= BULK_SHARE
         })
         .collect();
+    share(&mut in_bulk);
     (0..n)
         .into_par_iter()
         .with_min_len(1024)
@@ -140,6 +146,19 @@ impl Markers {
         fluid_nl: &NeighbourList,
         kernel: &Kernel,
         rows: &[std::ops::Range<usize>],
+    ) -> Markers {
+        Self::build_in_with(parts, grid, fluid_nl, kernel, rows, |_| {})
+    }
+
+    /// [`Self::build_in`] with `share` called on the bulk flags of the marker neighbours
+    /// before the wall rows read them ([`bulk_rows`]; a halo refresh on a rank of several).
+    pub fn build_in_with(
+        parts: &Particles,
+        grid: &CellGrid,
+        fluid_nl: &NeighbourList,
+        kernel: &Kernel,
+        rows: &[std::ops::Range<usize>],
+        share: impl FnOnce(&mut [bool]),
     ) -> Markers {
         let n = parts.len();
         // Active walls. Setting a flag does not depend on the order, so the fluid rows mark
@@ -183,7 +202,7 @@ impl Markers {
             raw.iter_mut().for_each(|v| *v /= s_f);
         });
         let w: Vec<f32> = w.into_par_iter().map(|v| v as f32).collect();
-        let bulk = bulk_rows(parts, fluid_nl, kernel, &nl, &w);
+        let bulk = bulk_rows(parts, fluid_nl, kernel, &nl, &w, share);
         Markers { nl, w, bulk }
     }
 

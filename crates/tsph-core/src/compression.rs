@@ -74,12 +74,25 @@ pub fn compression_shifts(
     nl: &NeighbourList,
     params: &SolverParams,
 ) -> Vec<Vec3> {
+    compression_shifts_with(parts, nl, params, |_| {})
+}
+
+/// [`compression_shifts`] with `share` called on the lambda of every row before the rows read
+/// their neighbours' (on a rank of several the halo copies' lambda from their owners,
+/// ranks.rs).
+pub fn compression_shifts_with(
+    parts: &Particles,
+    nl: &NeighbourList,
+    params: &SolverParams,
+    share: impl FnOnce(&mut [f64]),
+) -> Vec<Vec3> {
     let (kernel, rho0, beta) = (&params.kernel(), params.rho0, params.position_correction);
-    let lambda: Vec<f64> = (0..parts.len())
+    let mut lambda: Vec<f64> = (0..parts.len())
         .into_par_iter()
         .with_min_len(256)
         .map(|i| lambda(parts, nl, kernel, rho0, i))
         .collect();
+    share(&mut lambda);
     let cap = crate::shifting::MAX_SHIFT * params.dx;
     (0..parts.len())
         .into_par_iter()

@@ -32,13 +32,15 @@ pub struct BlowUp {
 pub const DT_COLLAPSE: f64 = 1e-2;
 
 /// Refuse a step whose natural length `dt` (before landing on an end time) has collapsed
-/// below [`DT_COLLAPSE`] of the force-number step, with the fastest particle as the place.
+/// below [`DT_COLLAPSE`] of the force-number step, with the fastest particle of the rows
+/// `owned(i)` as the place (`dt` is global on a rank of several: every rank refuses).
 pub fn check_time_step(
     parts: &Particles,
     params: &crate::params::SolverParams,
     dt: f64,
     step: u64,
     time: f64,
+    owned: impl Fn(usize) -> bool,
 ) -> Result<(), BlowUp> {
     let g = params.gravity.length();
     if g <= 0.0 || params.force_number <= 0.0 || params.dt_fixed.is_some() {
@@ -51,7 +53,7 @@ pub fn check_time_step(
     let (mut fastest, mut speed) = (0, -1.0);
     for i in 0..parts.len() {
         let s = parts.vel[i].length();
-        if parts.kind[i].moves() && s > speed {
+        if parts.kind[i].moves() && owned(i) && s > speed {
             (fastest, speed) = (i, s);
         }
     }
@@ -68,6 +70,8 @@ pub fn check_time_step(
     })
 }
 
+/// Refuse a step whose PPE diverged or whose pressures or velocities on the rows `owned(i)`
+/// are not finite (on a rank of several the caller makes the verdict global, ranks.rs).
 pub fn check_step(
     parts: &Particles,
     p: &[f64],
@@ -75,6 +79,7 @@ pub fn check_step(
     ppe: &SolveStats,
     step: u64,
     time: f64,
+    owned: impl Fn(usize) -> bool,
 ) -> Result<(), BlowUp> {
     let blow = |check: &str, detail: String, location: Option<[f64; 3]>| BlowUp {
         step,
@@ -94,14 +99,14 @@ pub fn check_step(
             None,
         ));
     }
-    if let Some(i) = p.iter().position(|v| !v.is_finite()) {
+    if let Some(i) = (0..p.len()).position(|i| owned(i) && !p[i].is_finite()) {
         return Err(blow(
             "non-finite pressure",
             format!("particle id {}", parts.id[i]),
             Some(parts.pos[i].to_array()),
         ));
     }
-    if let Some(i) = vel.iter().position(|v| !v.is_finite()) {
+    if let Some(i) = (0..vel.len()).position(|i| owned(i) && !vel[i].is_finite()) {
         return Err(blow(
             "non-finite velocity",
             format!("particle id {}", parts.id[i]),
@@ -109,4 +114,16 @@ pub fn check_step(
         ));
     }
     Ok(())
+}
+
+/// The blow-up a rank reports when another rank's check of `what` fired (ranks.rs: all ranks
+/// stop together).
+pub fn elsewhere(what: &str, step: u64, time: f64) -> BlowUp {
+    BlowUp {
+        step,
+        time,
+        check: "blow-up on another rank".into(),
+        detail: format!("{what} was refused by another rank"),
+        location: None,
+    }
 }

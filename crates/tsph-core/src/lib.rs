@@ -26,6 +26,7 @@ pub mod penetration;
 pub mod ppe;
 pub mod probes;
 pub mod projection;
+pub mod ranks;
 pub mod reduce;
 pub mod sheets;
 pub mod shifting;

@@ -23,6 +23,7 @@
 //! Where gradient B alone would add energy too, theta minimises dK.
 
 use crate::particles::{Kind, Particles};
+use crate::ranks::Ranks;
 use crate::Vec3;
 use rayon::prelude::*;
 
@@ -78,7 +79,8 @@ fn largest_non_increasing(a: f64, b: f64, c: f64) -> f64 {
 }
 
 /// theta of the corrector ([module doc](self)) for the fluid particles' predicted velocities
-/// `u_star`, corrected gradients `corrected` and gradient B `grad_b`.
+/// `u_star`, corrected gradients `corrected` and gradient B `grad_b`; the sums over the owned
+/// fluid rows of all ranks (`ranks`, ranks.rs: the one-rank bits on any split). Collective.
 pub fn energy_stable_theta(
     parts: &Particles,
     u_star: &[Vec3],
@@ -86,10 +88,11 @@ pub fn energy_stable_theta(
     grad_b: &[Vec3],
     dt: f64,
     rho0: f64,
+    ranks: &Ranks,
 ) -> f64 {
     // Fixed-block sums (reduce.rs): the same theta whatever the thread count, so that a
     // resumed run with other threads repeats the steps bit for bit.
-    let [u_b, u_e, b_b, b_e, e_e] = crate::reduce::sum_array(parts.len(), |i| {
+    let [u_b, u_e, b_b, b_e, e_e] = ranks.sum_array(parts.len(), |i| {
         if parts.kind[i] != Kind::Fluid {
             return [0.0; 5];
         }
@@ -124,9 +127,10 @@ pub fn corrector_gradient(
     grad_b: impl FnOnce() -> Vec<Vec3>,
     dt: f64,
     rho0: f64,
+    ranks: &Ranks,
 ) -> (Vec<Vec3>, f64) {
     let k = dt / rho0;
-    let gain = crate::reduce::sum(parts.len(), |i| {
+    let gain = ranks.sum(parts.len(), |i| {
         if parts.kind[i] != Kind::Fluid {
             return 0.0;
         }
@@ -137,7 +141,7 @@ pub fn corrector_gradient(
         return (corrected, 1.0);
     }
     let b = grad_b();
-    let theta = energy_stable_theta(parts, u_star, &corrected, &b, dt, rho0);
+    let theta = energy_stable_theta(parts, u_star, &corrected, &b, dt, rho0, ranks);
     blend(&mut corrected, &b, theta);
     (corrected, theta)
 }
@@ -193,10 +197,10 @@ mod tests {
         let removes: Vec<Vec3> = u.iter().map(|u| *u / k).collect();
         let doubles: Vec<Vec3> = u.iter().map(|u| -*u / k).collect();
         assert_eq!(
-            energy_stable_theta(&parts, &u, &removes, &doubles, dt, rho0),
+            energy_stable_theta(&parts, &u, &removes, &doubles, dt, rho0, &Ranks::One),
             1.0
         );
-        let t = energy_stable_theta(&parts, &u, &doubles, &removes, dt, rho0);
+        let t = energy_stable_theta(&parts, &u, &doubles, &removes, dt, rho0, &Ranks::One);
         assert!(t > 0.0 && t < 1.0, "theta {t}");
         assert!(dk(&u, &doubles, &removes, t, k).abs() < 1e-9, "dK at theta");
         assert!(

@@ -63,7 +63,7 @@ use crate::operators::PairContext;
 use crate::params::{PpePreconditioner, SolverParams, WallVelocity};
 use crate::particles::{Kind, Particles};
 use crate::ppe::{PpeInputs, PpeSystem};
-use crate::reduce;
+use crate::ranks::Ranks;
 use crate::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -222,9 +222,26 @@ impl Neighbourhood {
         parts: &mut Particles,
         params: &SolverParams,
     ) -> Vec<f64> {
+        self.update_with_density_on(parts, params, &mut Ranks::One)
+    }
+
+    /// [`Self::update_with_density`] on one rank or on the local set of a rank of several
+    /// (ranks.rs: the halo built and the set sorted in the cells of all ranks).
+    pub fn update_with_density_on(
+        &mut self,
+        parts: &mut Particles,
+        params: &SolverParams,
+        ranks: &mut Ranks,
+    ) -> Vec<f64> {
         let kernel = params.kernel();
         let support = kernel.support();
-        self.sort_and_bin(parts, support, params);
+        match ranks {
+            Ranks::One => self.sort_and_bin(parts, support, params),
+            Ranks::Many(d) => {
+                let geom = d.rebuild_local_set(parts, support);
+                self.grid = CellGrid::build_at(geom.origin, &parts.pos, support, params.dim);
+            }
+        }
         let (pos, mass, rho, kind) = (&parts.pos, &parts.mass, &parts.rho, &parts.kind);
         self.fluid.rebuild_with_rows(
             &self.grid,
@@ -254,16 +271,27 @@ pub fn update_density_and_surface(
 ) {
     let kernel = params.kernel();
     let rho = PairContext::of(parts, &nb.fluid, &kernel).density();
-    set_density_and_surface(parts, nb, params, &rho);
+    set_density_and_surface(parts, nb, params, &rho, &Ranks::One);
 }
 
-/// [`update_density_and_surface`] with the summation density `rho` of every row given.
+/// [`update_density_and_surface`] with the summation density `rho` of every row given; on a
+/// rank of several the copies' rho (before the flags) and flags (at the end) are their owners'.
 fn set_density_and_surface(
     parts: &mut Particles,
     nb: &Neighbourhood,
     params: &SolverParams,
     rho: &[f64],
+    ranks: &Ranks,
 ) -> Vec<usize> {
+    let shared;
+    let rho = if let Ranks::Many(_) = ranks {
+        let mut r = rho.to_vec();
+        ranks.share(&mut r);
+        shared = r;
+        &shared[..]
+    } else {
+        rho
+    };
     let thr = params.free_surface_density * params.rho0;
     (parts.rho.par_iter_mut(), parts.surface.par_iter_mut())
         .into_par_iter()
@@ -311,6 +339,7 @@ fn set_density_and_surface(
             parts.surface[i] = s;
         }
     }
+    ranks.share(&mut parts.surface);
     at_zero
 }
 
@@ -447,10 +476,19 @@ pub fn choose_dt(parts: &Particles, params: &SolverParams) -> f64 {
 
 /// [`choose_dt`] and the limit that set it (on a tie the first of CFL, viscous, force).
 pub fn choose_dt_and_limit(parts: &Particles, params: &SolverParams) -> (f64, DtLimit) {
+    choose_dt_and_limit_on(parts, params, &Ranks::One)
+}
+
+/// [`choose_dt_and_limit`] from the owned particles of all ranks (ranks.rs). Collective.
+pub fn choose_dt_and_limit_on(
+    parts: &Particles,
+    params: &SolverParams,
+    ranks: &Ranks,
+) -> (f64, DtLimit) {
     if let Some(dt) = params.dt_fixed {
         return (dt, DtLimit::Fixed);
     }
-    let u_max = fluid_speed_max(parts);
+    let u_max = fluid_speed_max_on(parts, ranks);
     let h = params.h();
     let mut best = (params.dt_max, DtLimit::DtMax);
     let mut take = |dt: f64, limit| {
@@ -486,7 +524,12 @@ pub fn land_softly(natural: f64, remaining: f64) -> f64 {
 }
 
 pub fn fluid_speed_max(parts: &Particles) -> f64 {
-    reduce::max(parts.len(), |i| {
+    fluid_speed_max_on(parts, &Ranks::One)
+}
+
+/// The largest speed of the moving particles owned by any rank (ranks.rs). Collective.
+pub fn fluid_speed_max_on(parts: &Particles, ranks: &Ranks) -> f64 {
+    ranks.max(parts.len(), |i| {
         if parts.kind[i].moves() {
             parts.vel[i].length()
         } else {
@@ -499,7 +542,12 @@ pub fn fluid_speed_max(parts: &Particles) -> f64 {
 /// with rho_i the summation density for interior particles and rho0 for free-surface particles
 /// (whose kernel support is truncated, so their summation density is not a compression measure).
 pub fn fluid_volume_error(parts: &Particles, rho0: f64) -> f64 {
-    let v = reduce::sum(parts.len(), |i| {
+    fluid_volume_error_on(parts, rho0, &Ranks::One)
+}
+
+/// [`fluid_volume_error`] of the owned particles of all ranks (ranks.rs). Collective.
+pub fn fluid_volume_error_on(parts: &Particles, rho0: f64, ranks: &Ranks) -> f64 {
+    let v = ranks.sum(parts.len(), |i| {
         if parts.kind[i] != Kind::Fluid {
             0.0
         } else if parts.surface[i] {
@@ -508,7 +556,7 @@ pub fn fluid_volume_error(parts: &Particles, rho0: f64) -> f64 {
             parts.mass[i] / parts.rho[i]
         }
     });
-    let v0 = reduce::sum(parts.len(), |i| {
+    let v0 = ranks.sum(parts.len(), |i| {
         if parts.kind[i] == Kind::Fluid {
             parts.mass[i] / rho0
         } else {
@@ -564,9 +612,15 @@ impl Solver {
     /// flags for the current positions (no-op if already done). Probes and outputs call this
     /// so that they see the state the next step starts from.
     pub fn refresh(&mut self, parts: &mut Particles) {
+        self.refresh_on(parts, &mut Ranks::One)
+    }
+
+    /// [`Self::refresh`] on one rank or on a rank of several: there `parts` is the rank's local
+    /// set, which this migrates, completes with its halo and sorts (ranks.rs). Collective.
+    pub fn refresh_on(&mut self, parts: &mut Particles, ranks: &mut Ranks) {
         if !self.fresh {
-            let rho = self.nb.update_with_density(parts, &self.params);
-            self.at_zero = set_density_and_surface(parts, &self.nb, &self.params, &rho);
+            let rho = self.nb.update_with_density_on(parts, &self.params, ranks);
+            self.at_zero = set_density_and_surface(parts, &self.nb, &self.params, &rho, ranks);
             self.fresh = true;
         }
     }
@@ -589,14 +643,28 @@ impl Solver {
 
     /// Advance one step. On a blow-up the particles are left unchanged.
     pub fn step(&mut self, parts: &mut Particles) -> Result<StepStats, BlowUp> {
+        self.step_on(parts, &mut Ranks::One)
+    }
+
+    /// [`Self::step`] on one rank or on a rank of several (ranks.rs): there `parts` is the
+    /// rank's local set, the rows are evaluated on it, the owned ones kept, the values its
+    /// rows read at halo copies taken from their owners, and the reductions and the PPE are
+    /// global; the statistics are those of all ranks. After it `parts` holds the rank's owned
+    /// particles and halo copies sorted by cell (`ranks.owns`). Collective.
+    pub fn step_on(
+        &mut self,
+        parts: &mut Particles,
+        ranks: &mut Ranks,
+    ) -> Result<StepStats, BlowUp> {
         let t0 = Instant::now();
         // 1-2. Neighbours, density, free surface.
-        self.refresh(parts);
+        self.refresh_on(parts, ranks);
         let t_nb = t0.elapsed().as_secs_f64();
         let prm = &self.params;
         let kernel = prm.kernel();
-        let (natural, limit) = choose_dt_and_limit(parts, prm);
-        diagnostics::check_time_step(parts, prm, natural, self.step, self.time)?;
+        let (natural, limit) = choose_dt_and_limit_on(parts, prm, ranks);
+        let owns = |i: usize| ranks.owns(i);
+        diagnostics::check_time_step(parts, prm, natural, self.step, self.time, owns)?;
         let dt = land_softly(natural, self.dt_limit);
         let bound = if dt < natural {
             DtLimit::EndTime
@@ -611,9 +679,17 @@ impl Solver {
         // neighbour lists of the step's start, which both safeguards of step 8 use as well (a
         // moving wall moves only at the end of step 8, by well under a cell).
         let near_walls = self.nb.grid.ranges_near(|j| parts.kind[j] == Kind::Wall);
-        let markers = Markers::build_in(parts, &self.nb.grid, &self.nb.fluid, &kernel, &near_walls);
+        let markers = Markers::build_in_with(
+            parts,
+            &self.nb.grid,
+            &self.nb.fluid,
+            &kernel,
+            &near_walls,
+            |b| ranks.share(b),
+        );
         let mut u = parts.vel.clone();
         markers.mirror_velocity(parts, prm.wall_velocity, &mut u, Vec3::ZERO, &motion);
+        ranks.share(&mut u);
         let t_mk = t0.elapsed().as_secs_f64();
 
         let ctx = PairContext::of(parts, &self.nb.fluid, &kernel);
@@ -648,6 +724,7 @@ impl Solver {
                 &motion,
             );
         }
+        ranks.share(&mut u_star);
         let t_pred = t0.elapsed().as_secs_f64();
         // 5. Wall velocities from u*, divergence of u*. The walls mirror u* - dt g and then
         // take dt g like the fluid: the gravity part of the predictor is held by the Neumann
@@ -664,22 +741,24 @@ impl Solver {
             prm.gravity * dt,
             &motion,
         );
+        ranks.share(&mut u_star);
         let div_u = ctx.divergence(&lap_coeffs, &u_star);
         let t_ops = t0.elapsed().as_secs_f64();
 
         // 6. PPE, the free-surface rows at their Dirichlet values.
         let two_d = prm.dim == crate::dim::Dim::Two;
-        let dry: Vec<bool> = (0..parts.len())
+        let mut dry: Vec<bool> = (0..parts.len())
             .into_par_iter()
             .with_min_len(4096)
             .map(|j| parts.kind[j] == Kind::Wall && !markers.is_wet(j))
             .collect();
+        ranks.share(&mut dry);
         let mut surface_pressure =
             crate::ppe::surface_pressures(parts, &ctx, &lap_coeffs, prm.dx, two_d, |j| !dry[j]);
         for &i in &self.at_zero {
             surface_pressure[i] = 0.0;
         }
-        let sys = PpeSystem::assemble(PpeInputs {
+        let mut sys = PpeSystem::assemble(PpeInputs {
             parts,
             ctx,
             markers: &markers,
@@ -703,9 +782,13 @@ impl Solver {
             })
             .collect();
         let t_asm = t0.elapsed().as_secs_f64();
-        let (stats, hierarchy_built) = solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy);
+        let (stats, hierarchy_built) = match &*ranks {
+            Ranks::One => solve_ppe(&sys, &mut p, parts, prm, &mut self.hierarchy),
+            Ranks::Many(d) => d.solve_ppe(&mut sys, &mut p, parts, prm),
+        };
         let t_ppe = t0.elapsed().as_secs_f64();
         sys.clamp_tension(&mut p, parts);
+        ranks.share(&mut p);
         let lap_coeffs = sys.into_buffer();
 
         // 7. Corrector with the corrected gradient on every fluid row (the wall pressures of the
@@ -718,6 +801,7 @@ impl Solver {
             || ctx.gradient_b(&lap_coeffs, &p),
             dt,
             prm.rho0,
+            ranks,
         );
         drop(dry);
         self.lap_buffer = lap_coeffs;
@@ -746,7 +830,13 @@ impl Solver {
         );
         let t_wall = t0.elapsed().as_secs_f64();
 
-        diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time)?;
+        let checked =
+            diagnostics::check_step(parts, &p, &new_vel, &stats, self.step, self.time, owns);
+        if ranks.any(checked.is_err()) {
+            return Err(checked
+                .err()
+                .unwrap_or_else(|| diagnostics::elsewhere("the step", self.step, self.time)));
+        }
         // Particle shifting (none when switched off): in the free-surface zone, the rows whose
         // kernel support is cut by the surface, only its part tangential to the surface
         // (shifting.rs).
@@ -756,7 +846,9 @@ impl Solver {
         });
         // Position correction of compressed water (none when switched off; compression.rs).
         let shift = if prm.position_correction > 0.0 {
-            let c = crate::compression::compression_shifts(parts, &self.nb.fluid, prm);
+            let c = crate::compression::compression_shifts_with(parts, &self.nb.fluid, prm, |l| {
+                ranks.share(l)
+            });
             Some(match shift {
                 Some(mut s) => {
                     s.iter_mut().zip(&c).for_each(|(a, b)| *a += *b);
@@ -795,10 +887,13 @@ impl Solver {
         self.time += dt;
         self.step += 1;
         self.fresh = false;
-        self.refresh(parts);
+        self.refresh_on(parts, ranks);
         let t_nb2 = t0.elapsed().as_secs_f64() - t_end;
-        let n_fluid = parts.count(Kind::Fluid);
-        let u_max = fluid_speed_max(parts);
+        let n_fluid = match &*ranks {
+            Ranks::One => parts.count(Kind::Fluid),
+            Ranks::Many(_) => ranks.count(parts.len(), |i| parts.kind[i] == Kind::Fluid),
+        };
+        let u_max = fluid_speed_max_on(parts, ranks);
         if let Some(k) = &mut self.hierarchy {
             k.steps += 1;
         }
@@ -807,9 +902,9 @@ impl Solver {
             dt_limit: bound,
             ppe: stats.into(),
             n_fluid,
-            n_surface: parts.surface.iter().filter(|&&s| s).count(),
+            n_surface: ranks.count(parts.len(), |i| parts.surface[i]),
             u_max,
-            volume_error: fluid_volume_error(parts, rho0),
+            volume_error: fluid_volume_error_on(parts, rho0, ranks),
             corrected_share: theta,
             ppe_hierarchy_built: hierarchy_built,
             timing: PhaseTiming {

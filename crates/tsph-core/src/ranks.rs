@@ -1,0 +1,380 @@
+//! The one step skeleton (`step::Solver::step`) on one rank or on the local set of one of N
+//! ranks (domain decomposition, issue 17): what the step asks of the ranks at its
+//! synchronisation points.
+//!
+//! # One rank, N ranks
+//! [`Ranks::One`] is the single-process run: every particle is owned, a sum is `reduce`'s, a
+//! refresh of halo copies does nothing, the PPE is `step::solve_ppe` with its kept multigrid
+//! hierarchy. [`Ranks::Many`] holds a rank's [`Decomposition`]: its communicator, the cell
+//! geometry and partition of all ranks, and the halo of the current configuration. The step
+//! calls the same methods in both cases; `Ranks` is an enum with generic methods (not a trait
+//! object) so that the one-rank sums stay `reduce::sum` of the step's own closure, monomorphic,
+//! with no call per particle through a pointer.
+//!
+//! # The local set of a rank
+//! At the start of a step (`Solver::refresh_on`, the step's phase 1) a rank holds its owned
+//! particles and takes the halo copies of the particles its rows read (exchange.rs, halo.rs),
+//! then the whole local set is sorted by cell in the cells of all ranks
+//! ([`CellGeometry`]: the origin `CellGrid::build` of all particles would take), as one rank
+//! sorts all particles. For the local set to be a subsequence of the one-rank order, every
+//! cell's particles must come in their one-rank order; a cell's particles have one owner, so:
+//! 1. the owned particles of the last step, still in the last step's sorted order, are kept
+//!    (the copies dropped), and [`crate::exchange::migrate`] gives every particle to the rank
+//!    of its new cell, putting those received from lower ranks before the kept ones and those
+//!    from higher ranks after them: the one-rank order of the last step restricted to this
+//!    rank's new particles (ranks own contiguous ranges of that order);
+//! 2. the owned particles are sorted by cell (stable: `CellGrid::sort_order_at` breaks ties by
+//!    index), so that they are in the one-rank order of this step, and `Halo::build` appends
+//!    the copies, each owner's in its (sorted) index order;
+//! 3. the local set is sorted by cell: owned rows and copies interleave, a cell's particles
+//!    stay in their one-rank order. `at[k]` is the sorted position of particle k of the halo's
+//!    order (owned `0..n_owned`, then the copies); the owned rows `at[..n_owned]` are
+//!    increasing (step 2), so the owned rows in sorted order are the rank's range of the
+//!    one-rank order, which is what [`BlockLayout`] needs for bit-identical sums.
+//!
+//! Every row is evaluated on the local set (the copies too, as wasted work: a copy's
+//! neighbourhood reaches beyond the halo, so its values are wrong); only the owned rows are
+//! kept. Each owned row reads the neighbours it reads on one rank, in the same order (halo.rs),
+//! so it equals the one-rank row bit for bit, provided that every neighbour value it reads is
+//! the owner's. That is the halo refresh ([`Ranks::share`]) of every field that a row reads at
+//! its neighbours and that a copy cannot compute itself:
+//!
+//! | field | computed in | read at neighbours by |
+//! |---|---|---|
+//! | rho (summation density) | phase 2 | the free-surface flags' threshold of the copies, the markers' weights V_j W, the bulk sums, every operator's V_j = m_j / rho_j |
+//! | surface flags (density, sparse rows, sheets, inflow column tops) | phase 2 | `step::surface_zone`, the compression's lambda_j |
+//! | the markers' bulk input (fluid kernel sum >= `BULK_SHARE` of a marker's fluid neighbour) | step 3, `Markers::build_in_with` | the wall rows' pressure offset |
+//! | mirrored u^n | step 3 | the predictor's viscous Laplacian |
+//! | u* (after the wall friction) | step 4 | the wall mirror of u* (the markers' interpolation) |
+//! | mirrored u* | step 5 | <div u*> |
+//! | the dry-wall flags (`!Markers::is_wet`) | step 6 | the corrected gradients (surface pressures, corrector) |
+//! | p after the solve, and again after `clamp_tension` | step 6 | `clamp_tension`'s wall rows, the corrector's gradients |
+//! | the compression's lambda | step 8 | the position correction of the neighbours |
+//!
+//! Not refreshed, because nothing reads them at a neighbour: the new velocities (the
+//! safeguards, the shifting and the move read a particle's own), the shifts, the positions
+//! after the move (the copies are dropped before the next sort), `p_rate` (a copy arrives with
+//! its owner's, refreshed by the next halo build). The positions, masses, kinds, wall points,
+//! normals and bodies of copies come with `Halo::build` and do not change within a step (a
+//! moving wall's copies move with their body, as the owners).
+//!
+//! # Reductions
+//! Every sum the step makes over particles (the volume error, the corrector's energy sums for
+//! theta) runs over the owned rows in sorted order through [`BlockLayout`]: the bits of the
+//! one-rank `reduce` sum for any split. Maxima (u_max, the CFL step) and counts are exact in
+//! any order: the rank's own, then `Comm::max` / an integer sum. A decision one rank takes
+//! from its own rows (a blow-up check) is made global ([`Ranks::any`]) so that all ranks take
+//! the same branch and keep calling the same collectives.
+//!
+//! # The PPE
+//! On N ranks the copies' rows are made Dirichlet (`PpeSystem::keep_rows`) and BiCGSTAB runs
+//! on the owned rows ([`crate::dppe`]: `DistributedPpe`, `GlobalSums`, `bicgstab_in`) with
+//! Jacobi or the multigrid across ranks (`DistributedMultigrid`, built every step: a hierarchy
+//! kept between steps is the one-rank path's only). With Jacobi the iterates are the one-rank
+//! iterates bit for bit; with the multigrid the preconditioner's coarse sums are split among
+//! ranks, so the solution is the one-rank solution to the rounding of those sums.
+//!
+//! # Limits
+//! The partition's keys are of the cell geometry given to [`Decomposition::new`]; the one-rank
+//! grid puts its origin one cell below the lowest particle, so the geometry holds while that
+//! particle (usually a wall particle) stays where it is. A refresh checks that it does (three
+//! `Comm::min`) and panics otherwise: re-partitioning in the moved geometry is still to do.
+//! Particles added or removed by the run loop (inflow) are not handled on N ranks yet.
+
+use crate::comm::{BlockLayout, Comm};
+use crate::exchange::{migrate, Halo, Wire};
+use crate::halo::CellGeometry;
+use crate::linalg::{Jacobi, SolveStats};
+use crate::multigrid::{DistributedMultigrid, MultigridOptions};
+use crate::neighbours::CellGrid;
+use crate::params::{PpePreconditioner, SolverParams};
+use crate::particles::Particles;
+use crate::partition::Partition;
+use crate::ppe::PpeSystem;
+use crate::reduce;
+
+/// Where a step runs (module doc).
+pub enum Ranks<'c> {
+    /// One process, every particle owned.
+    One,
+    /// One rank of several.
+    Many(Box<Decomposition<'c>>),
+}
+
+/// A rank of a decomposed run: the communicator, the geometry and partition of all ranks, and
+/// the halo and order of the current local set (module doc).
+pub struct Decomposition<'c> {
+    comm: &'c dyn Comm,
+    geom: CellGeometry,
+    partition: Partition,
+    /// The halo of the current local set (None before the first refresh).
+    halo: Option<Halo>,
+    /// `at[k]`: sorted position of particle k of the halo's order.
+    at: Vec<usize>,
+    /// Per sorted position: an owned row.
+    owned: Vec<bool>,
+    /// The global line of the owned rows.
+    layout: BlockLayout,
+    /// Particles this rank received by migration, summed over the refreshes.
+    received: usize,
+}
+
+impl<'c> Decomposition<'c> {
+    /// A rank of `comm`, owning the particles of the cells (of `geom`) that `partition` gives
+    /// it. The particle set handed to the first step holds owned particles only (any of them:
+    /// the first refresh migrates them to their ranks).
+    pub fn new(comm: &'c dyn Comm, geom: CellGeometry, partition: Partition) -> Decomposition<'c> {
+        assert_eq!(
+            partition.n_ranks(),
+            comm.size(),
+            "a partition of another comm"
+        );
+        Decomposition {
+            comm,
+            geom,
+            partition,
+            halo: None,
+            at: Vec::new(),
+            owned: Vec::new(),
+            layout: BlockLayout::from_lengths(&vec![0; comm.size()], comm.rank()),
+            received: 0,
+        }
+    }
+
+    /// The communicator.
+    pub fn comm(&self) -> &'c dyn Comm {
+        self.comm
+    }
+
+    /// The halo of the current local set (None before the first refresh).
+    pub fn halo(&self) -> Option<&Halo> {
+        self.halo.as_ref()
+    }
+
+    /// Particles this rank received from other ranks by migration so far.
+    pub fn received(&self) -> usize {
+        self.received
+    }
+
+    /// Number of owned particles of the current local set.
+    pub fn n_owned(&self) -> usize {
+        self.layout.local().len()
+    }
+
+    /// Phase 1 of the step on this rank, up to the sort (module doc, steps 1-3): keep the owned
+    /// particles, migrate, sort them, build the halo, sort the local set in the cells of
+    /// `self.geom`. Returns that geometry's origin for the cells of the local set. Collective.
+    pub(crate) fn rebuild_local_set(
+        &mut self,
+        parts: &mut Particles,
+        support: f64,
+    ) -> CellGeometry {
+        assert_eq!(
+            self.geom.cell.to_bits(),
+            support.to_bits(),
+            "the cells of the partition are not the neighbour search's"
+        );
+        if self.halo.take().is_some() {
+            let keep = std::mem::take(&mut self.owned);
+            parts.retain(&keep);
+        } else {
+            assert_eq!(
+                parts.n_owned,
+                parts.len(),
+                "the first set holds owned particles"
+            );
+        }
+        let g = CellGeometry::global(self.comm, &parts.pos, support, self.geom.dim);
+        assert!(
+            g == self.geom,
+            "the one-rank cell origin moved ({:?} -> {:?}): re-partitioning is not done yet",
+            self.geom.origin,
+            g.origin
+        );
+        let m = migrate(parts, &self.geom, &self.partition, self.comm);
+        self.received += m.received.iter().sum::<usize>();
+        let (origin, dim) = (self.geom.origin, self.geom.dim);
+        let perm = CellGrid::sort_order_at(origin, &parts.pos, support, dim);
+        parts.permute(&perm);
+        let halo = Halo::build(parts, &self.geom, &self.partition, self.comm);
+        let n_owned = halo.n_owned();
+        let perm = CellGrid::sort_order_at(origin, &parts.pos, support, dim);
+        parts.permute(&perm);
+        parts.n_owned = n_owned;
+        self.at = vec![0; perm.len()];
+        for (s, &k) in perm.iter().enumerate() {
+            self.at[k] = s;
+        }
+        debug_assert!(self.at[..n_owned].windows(2).all(|w| w[0] < w[1]));
+        self.owned = perm.iter().map(|&k| k < n_owned).collect();
+        self.layout = BlockLayout::new(self.comm, n_owned);
+        self.halo = Some(halo);
+        self.geom
+    }
+
+    /// Overwrite the copies' entries of `v` (one per particle, sorted order) with their
+    /// owners'. Collective.
+    fn share<T: Wire>(&self, v: &mut [T]) {
+        let halo = self.halo.as_ref().expect("a refreshed local set");
+        assert_eq!(v.len(), self.at.len(), "values of another set");
+        let mut h: Vec<T> = self.at.iter().map(|&s| v[s]).collect();
+        halo.refresh(self.comm, &mut h);
+        let n_owned = halo.n_owned();
+        for (k, &s) in self.at.iter().enumerate().skip(n_owned) {
+            v[s] = h[k];
+        }
+    }
+
+    /// The owned rows in sorted order.
+    fn owned_rows(&self) -> &[usize] {
+        &self.at[..self.n_owned()]
+    }
+
+    /// BiCGSTAB on the owned rows (module doc, "The PPE"), warm-started from `p` (sorted
+    /// order); the copies' entries of `p` come from their owners afterwards. A multigrid solve
+    /// that does not converge is continued with Jacobi, as on one rank (`step::solve_ppe`).
+    pub(crate) fn solve_ppe(
+        &self,
+        sys: &mut PpeSystem,
+        p: &mut [f64],
+        parts: &Particles,
+        prm: &SolverParams,
+    ) -> (SolveStats, bool) {
+        let halo = self.halo.as_ref().expect("a refreshed local set");
+        sys.keep_rows(|s| self.owned[s]);
+        let sys = &*sys;
+        let op = crate::dppe::DistributedPpe::new(sys, halo, self.comm, self.at.clone());
+        let red = crate::dppe::GlobalSums::new(self.comm, self.n_owned());
+        let b = op.rhs();
+        let mut x = op.owned_of(p);
+        let (tol, max) = (prm.ppe_tolerance, prm.ppe_max_iterations);
+        let bicgstab = crate::dppe::bicgstab_in;
+        let (stats, built) = match prm.ppe_preconditioner {
+            PpePreconditioner::Jacobi => {
+                let jacobi = Jacobi::of(&op);
+                (bicgstab(&op, &jacobi, &red, &b, &mut x, tol, max), false)
+            }
+            PpePreconditioner::Multigrid => {
+                let opts = MultigridOptions::default();
+                let mg = DistributedMultigrid::build(
+                    sys,
+                    halo,
+                    self.comm,
+                    op.at(),
+                    &parts.pos,
+                    prm.dx,
+                    prm.dim,
+                    opts,
+                );
+                let first = bicgstab(&op, &mg, &red, &b, &mut x, tol, max);
+                if first.converged {
+                    (first, true)
+                } else {
+                    if self.any(x.iter().any(|v| !v.is_finite())) {
+                        x.iter_mut().for_each(|v| *v = 0.0);
+                    }
+                    let jacobi = Jacobi::of(&op);
+                    let then = bicgstab(&op, &jacobi, &red, &b, &mut x, tol, max);
+                    let stats = SolveStats {
+                        iterations: first.iterations + then.iterations,
+                        ..then
+                    };
+                    (stats, true)
+                }
+            }
+        };
+        for (&s, &v) in self.owned_rows().iter().zip(&x) {
+            p[s] = v;
+        }
+        self.share(p);
+        (stats, built)
+    }
+
+    /// Whether `local` holds on some rank. Collective.
+    fn any(&self, local: bool) -> bool {
+        self.comm.max(if local { 1.0 } else { 0.0 }) > 0.0
+    }
+}
+
+impl Ranks<'_> {
+    /// sum_i f(i) over the owned rows of the `n` particles of the local set, on every rank the
+    /// bits of `reduce::sum` over all particles on one rank. Collective.
+    pub fn sum<F>(&self, n: usize, f: F) -> f64
+    where
+        F: Fn(usize) -> f64 + Sync,
+    {
+        match self {
+            Ranks::One => reduce::sum(n, f),
+            Ranks::Many(d) => {
+                let rows = d.owned_rows();
+                d.layout.sum(d.comm, |k| f(rows[k]))
+            }
+        }
+    }
+
+    /// [`Self::sum`] of K values at once (`reduce::sum_array`'s bits). Collective.
+    pub fn sum_array<const K: usize, F>(&self, n: usize, f: F) -> [f64; K]
+    where
+        F: Fn(usize) -> [f64; K] + Sync,
+    {
+        match self {
+            Ranks::One => reduce::sum_array(n, f),
+            Ranks::Many(d) => {
+                let rows = d.owned_rows();
+                d.layout.sum_array(d.comm, |k| f(rows[k]))
+            }
+        }
+    }
+
+    /// max(0, max_i f(i)) over the owned rows of all ranks (`reduce::max`). Collective.
+    pub fn max<F>(&self, n: usize, f: F) -> f64
+    where
+        F: Fn(usize) -> f64 + Sync + Send,
+    {
+        match self {
+            Ranks::One => reduce::max(n, f),
+            Ranks::Many(d) => {
+                let rows = d.owned_rows();
+                d.comm.max(reduce::max(rows.len(), |k| f(rows[k])))
+            }
+        }
+    }
+
+    /// Number of owned rows of all ranks with `f(i)`. Collective.
+    pub fn count(&self, n: usize, f: impl Fn(usize) -> bool) -> usize {
+        match self {
+            Ranks::One => (0..n).filter(|&i| f(i)).count(),
+            Ranks::Many(d) => {
+                let c = d.owned_rows().iter().filter(|&&i| f(i)).count();
+                d.comm.sum_u64(c as u64) as usize
+            }
+        }
+    }
+
+    /// Whether particle i of the local set is owned (always on one rank).
+    pub fn owns(&self, i: usize) -> bool {
+        match self {
+            Ranks::One => true,
+            Ranks::Many(d) => d.owned[i],
+        }
+    }
+
+    /// The copies' entries of the per-particle field `v` from their owners (nothing on one
+    /// rank). Collective.
+    pub fn share<T: Wire>(&self, v: &mut [T]) {
+        if let Ranks::Many(d) = self {
+            d.share(v)
+        }
+    }
+
+    /// Whether `local` holds on some rank (`local` on one rank). Collective.
+    pub fn any(&self, local: bool) -> bool {
+        match self {
+            Ranks::One => local,
+            Ranks::Many(d) => d.any(local),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

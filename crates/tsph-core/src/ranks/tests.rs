@@ -1,0 +1,222 @@
+//! `Solver::step_on` on 2 and 3 simulated ranks (`testing::ThreadComm`) against `Solver::step`
+//! on one.
+
+use super::*;
+use crate::comm::SerialComm;
+use crate::dim::Dim;
+use crate::params::PpePreconditioner;
+use crate::particles::Kind;
+use crate::step::{Solver, StepStats};
+use crate::testing::{partition, run_ranks, tank};
+use crate::Vec3;
+use std::collections::HashMap;
+
+/// Steps of each run.
+const STEPS: usize = 40;
+
+/// What a particle is after a step, as bits: position, velocity, pressure, density, surface.
+type State = ([u64; 3], [u64; 3], u64, u64, bool);
+
+fn state(p: &Particles, i: usize) -> State {
+    let b = |v: Vec3| v.to_array().map(f64::to_bits);
+    (
+        b(p.pos[i]),
+        b(p.vel[i]),
+        p.p[i].to_bits(),
+        p.rho[i].to_bits(),
+        p.surface[i],
+    )
+}
+
+/// A dam break in the 2D tank of dppe's tests (96 x 20 cells of dx = 0.02 m, three wall
+/// layers): the water column is the left 36 x 16 particles, hydrostatic, with a smooth
+/// velocity field (outflow towards the dry side, divergence), sorted by cell as a step
+/// leaves it; the parameters with `pre` and without a fixed step.
+fn dam_break(pre: PpePreconditioner) -> (Particles, SolverParams, CellGeometry, Partition3) {
+    let dx = 0.02;
+    let mut prm = SolverParams::defaults(Dim::Two, dx);
+    prm.ppe_preconditioner = pre;
+    let support = prm.kernel().support();
+    let mut parts = tank(Dim::Two, [96, 1, 16], 20, 3, dx);
+    let (lx, h) = (36.0 * dx, 16.0 * dx);
+    let keep: Vec<bool> = (0..parts.len())
+        .map(|i| parts.kind[i] == Kind::Wall || parts.pos[i].x < lx)
+        .collect();
+    parts.retain(&keep);
+    for i in 0..parts.len() {
+        if parts.kind[i] == Kind::Fluid {
+            let x = parts.pos[i];
+            parts.p[i] = prm.rho0 * 9.81 * (h - x.z).max(0.0);
+            let a = std::f64::consts::PI * x.x / lx;
+            parts.vel[i] = Vec3::new(0.3 * (0.5 * a).sin(), 0.0, 0.05 * a.cos() * x.z / h);
+        }
+    }
+    let perm = CellGrid::sort_order(&parts.pos, support, Dim::Two);
+    parts.permute(&perm);
+    let grid = CellGrid::build(&parts.pos, support, Dim::Two);
+    let geom = CellGeometry::of_grid(&grid);
+    let parts_of = [2, 3].map(|n| partition(&parts, &grid, n));
+    (parts, prm, geom, Partition3(parts_of))
+}
+
+/// The partitions of the tank among 2 and 3 ranks.
+struct Partition3([Partition; 2]);
+
+/// The state of every particle by id and the statistics after each step.
+struct Run {
+    states: Vec<HashMap<u64, State>>,
+    stats: Vec<StepStats>,
+}
+
+fn one_rank(parts: &Particles, prm: &SolverParams) -> Run {
+    let mut p = parts.clone();
+    let mut solver = Solver::new(prm.clone());
+    let mut run = Run {
+        states: Vec::new(),
+        stats: Vec::new(),
+    };
+    for _ in 0..STEPS {
+        run.stats.push(solver.step(&mut p).expect("a step"));
+        run.states
+            .push((0..p.len()).map(|i| (p.id[i], state(&p, i))).collect());
+    }
+    run
+}
+
+/// Rank `comm.rank()` of a run on `comm.size()` ranks: its owned particles' states and the
+/// statistics of each step, and the halo copies it held.
+fn rank_run(
+    comm: &dyn Comm,
+    parts: &Particles,
+    prm: &SolverParams,
+    geom: CellGeometry,
+    part: &Partition,
+) -> (Run, Vec<usize>, usize) {
+    let mut local = parts.clone();
+    let keep: Vec<bool> = (0..local.len())
+        .map(|i| part.rank_of(geom.key(local.pos[i])) == comm.rank())
+        .collect();
+    local.retain(&keep);
+    let mut ranks = Ranks::Many(Box::new(Decomposition::new(comm, geom, part.clone())));
+    let mut solver = Solver::new(prm.clone());
+    let mut run = Run {
+        states: Vec::new(),
+        stats: Vec::new(),
+    };
+    let mut copies = Vec::new();
+    for _ in 0..STEPS {
+        run.stats
+            .push(solver.step_on(&mut local, &mut ranks).expect("a step"));
+        run.states.push(
+            (0..local.len())
+                .filter(|&i| ranks.owns(i))
+                .map(|i| (local.id[i], state(&local, i)))
+                .collect(),
+        );
+        if let Ranks::Many(d) = &ranks {
+            copies.push(d.halo().map_or(0, Halo::n_halo));
+        }
+    }
+    let received = match &ranks {
+        Ranks::Many(d) => d.received(),
+        Ranks::One => 0,
+    };
+    (run, copies, received)
+}
+
+/// The statistics that must agree, as bits: dt, u_max, volume error, theta, PPE iterations,
+/// residual and convergence, fluid and surface counts.
+fn stat_bits(s: &StepStats) -> (u64, u64, u64, u64, usize, u64, bool, usize, usize) {
+    (
+        s.dt.to_bits(),
+        s.u_max.to_bits(),
+        s.volume_error.to_bits(),
+        s.corrected_share.to_bits(),
+        s.ppe.iterations,
+        s.ppe.residual.to_bits(),
+        s.ppe.converged,
+        s.n_fluid,
+        s.n_surface,
+    )
+}
+
+/// Particles of the N-rank run, by id, whose state differs in its bits from the one-rank
+/// state after step `k`, and the largest differences of position and pressure (relative to
+/// max |p|); panics unless every particle is owned by exactly one rank.
+fn compare(one: &Run, ranks: &[(Run, Vec<usize>, usize)], k: usize) -> (usize, f64, f64) {
+    let want = &one.states[k];
+    let owned: usize = ranks.iter().map(|r| r.0.states[k].len()).sum();
+    assert_eq!(owned, want.len(), "step {k}: every particle owned once");
+    let pmax = want
+        .values()
+        .fold(0.0f64, |m, s| m.max(f64::from_bits(s.2).abs()));
+    let (mut wrong, mut dx, mut dp) = (0, 0.0f64, 0.0f64);
+    for (run, ..) in ranks {
+        for (id, s) in &run.states[k] {
+            let w = want.get(id).expect("an id of the one-rank run");
+            if s != w {
+                wrong += 1;
+            }
+            for a in 0..3 {
+                dx = dx.max((f64::from_bits(s.0[a]) - f64::from_bits(w.0[a])).abs());
+            }
+            dp = dp.max((f64::from_bits(s.2) - f64::from_bits(w.2)).abs() / pmax);
+        }
+    }
+    (wrong, dx, dp)
+}
+
+/// With Jacobi, 40 steps of a dam break on 2 and 3 ranks (migration and halo rebuilt between
+/// steps) give every particle the one-rank position, velocity, pressure, density and surface
+/// flag bit for bit after every step, and every rank the one-rank statistics (dt, u_max,
+/// volume error, theta, PPE iterations and residual, counts); on `SerialComm` through
+/// `Ranks::Many` as well.
+#[test]
+fn n_ranks_step_the_one_rank_step_bit_for_bit() {
+    let (parts, prm, geom, parts_of) = dam_break(PpePreconditioner::Jacobi);
+    let one = one_rank(&parts, &prm);
+    assert!(
+        one.stats
+            .iter()
+            .all(|s| s.u_max > 0.1 && s.ppe.iterations > 10),
+        "a moving flow"
+    );
+    let serial_part = Partition::balanced(&[0], &[1.0], 1).unwrap();
+    let serial = rank_run(&SerialComm, &parts, &prm, geom, &serial_part);
+    let mut runs = vec![(1, vec![serial])];
+    for (n, part) in [2, 3].into_iter().zip(&parts_of.0) {
+        runs.push((n, run_ranks(n, |c| rank_run(c, &parts, &prm, geom, part))));
+    }
+    for (n, out) in &runs {
+        let mut halo = (usize::MAX, 0);
+        for k in 0..STEPS {
+            let (wrong, dx, dp) = compare(&one, out, k);
+            assert_eq!(
+                wrong, 0,
+                "{n} ranks, step {k}: {wrong} particles with other bits (max |dx| {dx:.1e} m, \
+                 max |dp| / max |p| {dp:.1e})"
+            );
+            for (r, (run, ..)) in out.iter().enumerate() {
+                assert_eq!(
+                    stat_bits(&run.stats[k]),
+                    stat_bits(&one.stats[k]),
+                    "{n} ranks, rank {r}, step {k}"
+                );
+            }
+            for r in out {
+                halo = (halo.0.min(r.1[k]), halo.1.max(r.1[k]));
+            }
+        }
+        let migrated: usize = out.iter().map(|r| r.2).sum();
+        let iters: Vec<usize> = out[0].0.stats.iter().map(|s| s.ppe.iterations).collect();
+        println!(
+            "Jacobi, {n} ranks: {STEPS} steps bit for bit, PPE iterations {iters:?}, halo copies \
+             per rank {}-{}, {migrated} particles migrated",
+            halo.0, halo.1
+        );
+        if *n > 1 {
+            assert!(halo.0 > 0, "{n} ranks: halos");
+            assert!(migrated > 0, "{n} ranks: no particle changed rank");
+        }
+    }
+}
