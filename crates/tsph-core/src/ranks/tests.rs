@@ -68,14 +68,14 @@ struct Run {
     stats: Vec<StepStats>,
 }
 
-fn one_rank(parts: &Particles, prm: &SolverParams) -> Run {
+fn one_rank(parts: &Particles, prm: &SolverParams, steps: usize) -> Run {
     let mut p = parts.clone();
     let mut solver = Solver::new(prm.clone());
     let mut run = Run {
         states: Vec::new(),
         stats: Vec::new(),
     };
-    for _ in 0..STEPS {
+    for _ in 0..steps {
         run.stats.push(solver.step(&mut p).expect("a step"));
         run.states
             .push((0..p.len()).map(|i| (p.id[i], state(&p, i))).collect());
@@ -91,6 +91,7 @@ fn rank_run(
     prm: &SolverParams,
     geom: CellGeometry,
     part: &Partition,
+    steps: usize,
 ) -> (Run, Vec<usize>, usize) {
     let mut local = parts.clone();
     let keep: Vec<bool> = (0..local.len())
@@ -104,7 +105,7 @@ fn rank_run(
         stats: Vec::new(),
     };
     let mut copies = Vec::new();
-    for _ in 0..STEPS {
+    for _ in 0..steps {
         run.stats
             .push(solver.step_on(&mut local, &mut ranks).expect("a step"));
         run.states.push(
@@ -142,15 +143,15 @@ fn stat_bits(s: &StepStats) -> (u64, u64, u64, u64, usize, u64, bool, usize, usi
 
 /// Particles of the N-rank run, by id, whose state differs in its bits from the one-rank
 /// state after step `k`, and the largest differences of position and pressure (relative to
-/// max |p|); panics unless every particle is owned by exactly one rank.
-fn compare(one: &Run, ranks: &[(Run, Vec<usize>, usize)], k: usize) -> (usize, f64, f64) {
+/// max |p|) and velocity; panics unless every particle is owned by exactly one rank.
+fn compare(one: &Run, ranks: &[(Run, Vec<usize>, usize)], k: usize) -> (usize, f64, f64, f64) {
     let want = &one.states[k];
     let owned: usize = ranks.iter().map(|r| r.0.states[k].len()).sum();
     assert_eq!(owned, want.len(), "step {k}: every particle owned once");
     let pmax = want
         .values()
         .fold(0.0f64, |m, s| m.max(f64::from_bits(s.2).abs()));
-    let (mut wrong, mut dx, mut dp) = (0, 0.0f64, 0.0f64);
+    let (mut wrong, mut dx, mut dp, mut du) = (0, 0.0f64, 0.0f64, 0.0f64);
     for (run, ..) in ranks {
         for (id, s) in &run.states[k] {
             let w = want.get(id).expect("an id of the one-rank run");
@@ -159,11 +160,12 @@ fn compare(one: &Run, ranks: &[(Run, Vec<usize>, usize)], k: usize) -> (usize, f
             }
             for a in 0..3 {
                 dx = dx.max((f64::from_bits(s.0[a]) - f64::from_bits(w.0[a])).abs());
+                du = du.max((f64::from_bits(s.1[a]) - f64::from_bits(w.1[a])).abs());
             }
             dp = dp.max((f64::from_bits(s.2) - f64::from_bits(w.2)).abs() / pmax);
         }
     }
-    (wrong, dx, dp)
+    (wrong, dx, dp, du)
 }
 
 /// With Jacobi, 40 steps of a dam break on 2 and 3 ranks (migration and halo rebuilt between
@@ -174,7 +176,7 @@ fn compare(one: &Run, ranks: &[(Run, Vec<usize>, usize)], k: usize) -> (usize, f
 #[test]
 fn n_ranks_step_the_one_rank_step_bit_for_bit() {
     let (parts, prm, geom, parts_of) = dam_break(PpePreconditioner::Jacobi);
-    let one = one_rank(&parts, &prm);
+    let one = one_rank(&parts, &prm, STEPS);
     assert!(
         one.stats
             .iter()
@@ -182,15 +184,18 @@ fn n_ranks_step_the_one_rank_step_bit_for_bit() {
         "a moving flow"
     );
     let serial_part = Partition::balanced(&[0], &[1.0], 1).unwrap();
-    let serial = rank_run(&SerialComm, &parts, &prm, geom, &serial_part);
+    let serial = rank_run(&SerialComm, &parts, &prm, geom, &serial_part, STEPS);
     let mut runs = vec![(1, vec![serial])];
     for (n, part) in [2, 3].into_iter().zip(&parts_of.0) {
-        runs.push((n, run_ranks(n, |c| rank_run(c, &parts, &prm, geom, part))));
+        runs.push((
+            n,
+            run_ranks(n, |c| rank_run(c, &parts, &prm, geom, part, STEPS)),
+        ));
     }
     for (n, out) in &runs {
         let mut halo = (usize::MAX, 0);
         for k in 0..STEPS {
-            let (wrong, dx, dp) = compare(&one, out, k);
+            let (wrong, dx, dp, _) = compare(&one, out, k);
             assert_eq!(
                 wrong, 0,
                 "{n} ranks, step {k}: {wrong} particles with other bits (max |dx| {dx:.1e} m, \
@@ -218,5 +223,66 @@ fn n_ranks_step_the_one_rank_step_bit_for_bit() {
             assert!(halo.0 > 0, "{n} ranks: halos");
             assert!(migrated > 0, "{n} ranks: no particle changed rank");
         }
+    }
+}
+
+/// Steps of the multigrid comparison.
+const MG_STEPS: usize = 10;
+
+/// The largest (position, velocity, relative pressure) differences of the runs `out` from
+/// `reference` over all steps, and the most particles with other bits in one step.
+fn largest(reference: &Run, out: &[(Run, Vec<usize>, usize)]) -> (f64, f64, f64, usize) {
+    let (mut dx, mut du, mut dp, mut wrong) = (0.0f64, 0.0f64, 0.0f64, 0);
+    for k in 0..reference.states.len() {
+        let (w, x, p, u) = compare(reference, out, k);
+        (dx, du, dp, wrong) = (dx.max(x), du.max(u), dp.max(p), wrong.max(w));
+        for run in out {
+            assert_eq!(
+                stat_bits(&run.0.stats[k]),
+                stat_bits(&out[0].0.stats[k]),
+                "every rank the same statistics"
+            );
+        }
+    }
+    (dx, du, dp, wrong)
+}
+
+/// With the multigrid, 10 steps of the dam break on 1-3 ranks (`DistributedMultigrid`, built
+/// every step). (a) Against the one-rank step (`Multigrid` on a hierarchy kept between steps,
+/// 9 iterations instead of 6 in the second step): the same system, another preconditioner, so
+/// the one-rank state to the solver tolerance (relative residual 1e-5: measured 1.1e-5 of
+/// max |p|, 6.4e-10 m, 4.0e-7 m/s; bounds 1e-4, 1e-8 m = 5e-7 dx, 1e-5 m/s). (b) 2 and 3
+/// ranks against the same path on one rank (`SerialComm`): the iteration counts of one rank
+/// at every step, the state to the rounding of the coarse sums split among ranks (measured on
+/// 3 ranks: 1.6e-14 of max |p|, 1.1e-16 m, 7.2e-16 m/s; bounds 1e-12, 1e-14 m, 1e-13 m/s).
+#[test]
+fn with_the_multigrid_n_ranks_step_the_one_rank_step_to_the_solver_tolerance() {
+    let (parts, prm, geom, parts_of) = dam_break(PpePreconditioner::Multigrid);
+    let one = one_rank(&parts, &prm, MG_STEPS);
+    let serial_part = Partition::balanced(&[0], &[1.0], 1).unwrap();
+    let serial = rank_run(&SerialComm, &parts, &prm, geom, &serial_part, MG_STEPS);
+    let iters = |r: &Run| -> Vec<usize> { r.stats.iter().map(|s| s.ppe.iterations).collect() };
+    let mut runs = vec![(1, vec![serial])];
+    for (n, part) in [2, 3].into_iter().zip(&parts_of.0) {
+        runs.push((
+            n,
+            run_ranks(n, |c| rank_run(c, &parts, &prm, geom, part, MG_STEPS)),
+        ));
+    }
+    let fresh = &runs[0].1[0].0;
+    for (n, out) in &runs {
+        let (dx, du, dp, wrong) = largest(&one, out);
+        let (fx, fu, fp, fwrong) = largest(fresh, out);
+        println!(
+            "multigrid, {n} ranks, {MG_STEPS} steps: against the one-rank step max |dx| \
+             {dx:.1e} m, |du| {du:.1e} m/s, |dp| / max |p| {dp:.1e} (up to {wrong} particles \
+             with other bits); against one rank on this path {fx:.1e} m, {fu:.1e} m/s, {fp:.1e} \
+             ({fwrong}); PPE iterations {:?} (the one-rank step {:?})",
+            iters(&out[0].0),
+            iters(&one)
+        );
+        assert!(dp < 1e-4 && dx < 1e-8 && du < 1e-5, "{n} ranks");
+        assert_eq!(iters(&out[0].0), iters(fresh), "{n} ranks");
+        assert!(fp < 1e-12 && fx < 1e-14 && fu < 1e-13, "{n} ranks");
     }
 }
