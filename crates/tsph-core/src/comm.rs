@@ -1,7 +1,7 @@
 //! The communicator between ranks: [`Comm`] (collectives, including the variable all-to-all
 //! of the halo exchange), with [`SerialComm`] (one rank, no MPI) here and
-//! `MpiComm` in the tsph-mpi crate (Open MPI, behind its `mpi` feature). Nothing of the solver
-//! uses it yet.
+//! `MpiComm` in the tsph-mpi crate (Open MPI, behind its `mpi` feature). The step on a rank of
+//! several uses it (ranks.rs); a run does not yet.
 //!
 //! # Global sums, bit-identical for any number of ranks
 //! A distributed vector is one global index line 0..N (the Morton order of the particles)

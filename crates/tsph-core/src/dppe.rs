@@ -35,7 +35,8 @@
 //! before the next operator reads them; without the u refreshes 104 of the 1962 rows of the
 //! test tank on 2 ranks had another <div u*>). The wall rows' `Markers::bulk` flag reads the
 //! kernel sums of the marker's fluid neighbours, i.e. their neighbours too; it came out the
-//! same on every split of the test tank, but a run must take it from the owners as well.
+//! same on every split of the test tank. The step on a rank (ranks.rs) takes all of these, and
+//! the bulk flags' input, from the owners; its module doc lists every such field of the step.
 //!
 //! # Preconditioners
 //! - Jacobi (`linalg::Jacobi::of` the [`DistributedPpe`]): the owned diagonal, local.

@@ -39,17 +39,22 @@
 //! the owner's. That is the halo refresh ([`Ranks::share`]) of every field that a row reads at
 //! its neighbours and that a copy cannot compute itself:
 //!
-//! | field | computed in | read at neighbours by |
-//! |---|---|---|
-//! | rho (summation density) | phase 2 | the free-surface flags' threshold of the copies, the markers' weights V_j W, the bulk sums, every operator's V_j = m_j / rho_j |
-//! | surface flags (density, sparse rows, sheets, inflow column tops) | phase 2 | `step::surface_zone`, the compression's lambda_j |
-//! | the markers' bulk input (fluid kernel sum >= `BULK_SHARE` of a marker's fluid neighbour) | step 3, `Markers::build_in_with` | the wall rows' pressure offset |
-//! | mirrored u^n | step 3 | the predictor's viscous Laplacian |
-//! | u* (after the wall friction) | step 4 | the wall mirror of u* (the markers' interpolation) |
-//! | mirrored u* | step 5 | <div u*> |
-//! | the dry-wall flags (`!Markers::is_wet`) | step 6 | the corrected gradients (surface pressures, corrector) |
-//! | p after the solve, and again after `clamp_tension` | step 6 | `clamp_tension`'s wall rows, the corrector's gradients |
-//! | the compression's lambda | step 8 | the position correction of the neighbours |
+//! | field | computed in | read at neighbours by | without it (the 2-rank dam break of the tests, step 0) |
+//! |---|---|---|---|
+//! | rho (summation density) | phase 2 | the free-surface flags' threshold of the copies, the markers' weights V_j W, the bulk sums, every operator's V_j = m_j / rho_j | 627 particles differ, p by 6.1e-3 of max \|p\| |
+//! | surface flags (density, sparse rows, sheets, inflow column tops) | phase 2 | `step::surface_zone`, the compression's lambda_j | the same bits (the flags of the copies next to owned rows came out right) |
+//! | the markers' bulk input (fluid kernel sum >= `BULK_SHARE` of a marker's fluid neighbour) | step 3, `Markers::build_in_with` | the wall rows' pressure offset | the same bits |
+//! | mirrored u^n | step 3 | the predictor's viscous Laplacian | 561 differ |
+//! | u* (after the wall friction) | step 4 | the wall mirror of u* (the markers' interpolation) | 570 differ |
+//! | mirrored u* | step 5 | <div u*> | 613 differ |
+//! | the dry-wall flags (`!Markers::is_wet`) | step 6 | the corrected gradients (surface pressures, corrector) | the same bits |
+//! | p after the solve | step 6 | `clamp_tension`'s wall rows | 569 differ, p by 2.5e-2 of max \|p\| |
+//! | p after `clamp_tension` | step 6 | the corrector's gradients | 567 differ |
+//! | the compression's lambda | step 8 | the position correction of the neighbours | 204 differ |
+//!
+//! The three refreshes that the test does not need are kept: their fields of a copy are wrong
+//! whenever the copy's support reaches beyond the halo and the value depends on it (a sparse
+//! or sheet flag, a bulk sum, a marker of a copy's wall), which this tank happens not to show.
 //!
 //! Not refreshed, because nothing reads them at a neighbour: the new velocities (the
 //! safeguards, the shifting and the move read a particle's own), the shifts, the positions

@@ -51,7 +51,11 @@
 //!
 //! The time step for step n is chosen from the state at t^n (CFL, viscous and force limits) or
 //! fixed. Anything that varies (more boundary types, inflow, multi-rank halos) plugs in around
-//! this skeleton; there is no second copy of it.
+//! this skeleton; there is no second copy of it. On a rank of several ([`Solver::step_on`] with
+//! `ranks::Ranks::Many`) the same skeleton runs on the rank's owned particles and halo copies:
+//! the sort of step 1 is the rank's (migration, halo, the cells of all ranks), the fields its
+//! rows read at copies are taken from the owners where they are computed, the sums, maxima and
+//! counts are global and the PPE is distributed (ranks.rs says which field, where, and why).
 
 use crate::boundary::Markers;
 use crate::diagnostics::{self, BlowUp};
