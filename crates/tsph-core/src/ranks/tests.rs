@@ -33,12 +33,24 @@ fn state(p: &Particles, i: usize) -> State {
 /// velocity field (outflow towards the dry side, divergence), sorted by cell as a step
 /// leaves it; the parameters with `pre` and without a fixed step.
 fn dam_break(pre: PpePreconditioner) -> (Particles, SolverParams, CellGeometry, Partition3) {
-    let dx = 0.02;
-    let mut prm = SolverParams::defaults(Dim::Two, dx);
+    dam_break_in(Dim::Two, pre)
+}
+
+/// [`dam_break`] in 2D, or in 3D: a tank of 16 x 6 x 10 cells of dx = 0.05 m (three wall
+/// layers), the column the left 8 x 6 x 8 particles.
+fn dam_break_in(
+    dim: Dim,
+    pre: PpePreconditioner,
+) -> (Particles, SolverParams, CellGeometry, Partition3) {
+    let (dx, n, ntop, column) = match dim {
+        Dim::Two => (0.02, [96, 1, 16], 20, 36.0),
+        Dim::Three => (0.05, [16, 6, 8], 10, 8.0),
+    };
+    let mut prm = SolverParams::defaults(dim, dx);
     prm.ppe_preconditioner = pre;
     let support = prm.kernel().support();
-    let mut parts = tank(Dim::Two, [96, 1, 16], 20, 3, dx);
-    let (lx, h) = (36.0 * dx, 16.0 * dx);
+    let mut parts = tank(dim, n, ntop, 3, dx);
+    let (lx, h) = (column * dx, n[2] as f64 * dx);
     let keep: Vec<bool> = (0..parts.len())
         .map(|i| parts.kind[i] == Kind::Wall || parts.pos[i].x < lx)
         .collect();
@@ -51,9 +63,9 @@ fn dam_break(pre: PpePreconditioner) -> (Particles, SolverParams, CellGeometry, 
             parts.vel[i] = Vec3::new(0.3 * (0.5 * a).sin(), 0.0, 0.05 * a.cos() * x.z / h);
         }
     }
-    let perm = CellGrid::sort_order(&parts.pos, support, Dim::Two);
+    let perm = CellGrid::sort_order(&parts.pos, support, dim);
     parts.permute(&perm);
-    let grid = CellGrid::build(&parts.pos, support, Dim::Two);
+    let grid = CellGrid::build(&parts.pos, support, dim);
     let geom = CellGeometry::of_grid(&grid);
     let parts_of = [2, 3].map(|n| partition(&parts, &grid, n));
     (parts, prm, geom, Partition3(parts_of))
@@ -284,5 +296,45 @@ fn with_the_multigrid_n_ranks_step_the_one_rank_step_to_the_solver_tolerance() {
         assert!(dp < 1e-4 && dx < 1e-8 && du < 1e-5, "{n} ranks");
         assert_eq!(iters(&out[0].0), iters(fresh), "{n} ranks");
         assert!(fp < 1e-12 && fx < 1e-14 && fu < 1e-13, "{n} ranks");
+    }
+}
+
+/// Steps of the 3D comparison.
+const STEPS_3D: usize = 30;
+
+/// The 3D dam break with Jacobi: 30 steps on 2 and 3 ranks (migration between them), every
+/// particle's state and the statistics bit for bit the one-rank ones after every step.
+#[test]
+fn in_3d_n_ranks_step_the_one_rank_step_bit_for_bit() {
+    let (parts, prm, geom, parts_of) = dam_break_in(Dim::Three, PpePreconditioner::Jacobi);
+    let one = one_rank(&parts, &prm, STEPS_3D);
+    assert!(one.stats.iter().all(|s| s.u_max > 0.1), "a moving flow");
+    for (n, part) in [2, 3].into_iter().zip(&parts_of.0) {
+        let out = run_ranks(n, |c| rank_run(c, &parts, &prm, geom, part, STEPS_3D));
+        let mut halo = usize::MAX;
+        for k in 0..STEPS_3D {
+            let (wrong, dx, dp, _) = compare(&one, &out, k);
+            assert_eq!(
+                wrong, 0,
+                "3D, {n} ranks, step {k}: max |dx| {dx:.1e} m, max |dp| / max |p| {dp:.1e}"
+            );
+            for (r, (run, ..)) in out.iter().enumerate() {
+                assert_eq!(
+                    stat_bits(&run.stats[k]),
+                    stat_bits(&one.stats[k]),
+                    "3D, {n} ranks, rank {r}, step {k}"
+                );
+            }
+            halo = halo.min(out.iter().map(|r| r.1[k]).min().unwrap());
+        }
+        let migrated: usize = out.iter().map(|r| r.2).sum();
+        let iters: Vec<usize> = out[0].0.stats.iter().map(|s| s.ppe.iterations).collect();
+        println!(
+            "3D, Jacobi, {n} ranks ({} particles): {STEPS_3D} steps bit for bit, PPE iterations \
+             {iters:?}, at least {halo} halo copies per rank, {migrated} particles migrated",
+            parts.len()
+        );
+        assert!(halo > 0, "3D, {n} ranks: halos");
+        assert!(migrated > 0, "3D, {n} ranks: no particle changed rank");
     }
 }
