@@ -126,8 +126,12 @@ pub struct Decomposition<'c> {
 
 impl<'c> Decomposition<'c> {
     /// A rank of `comm`, owning the particles of the cells (of `geom`) that `partition` gives
-    /// it. The particle set handed to the first step holds owned particles only (any of them:
-    /// the first refresh migrates them to their ranks).
+    /// it. The particle set handed to the first step holds owned particles only, any of them
+    /// (the first refresh migrates them to their ranks); for the one-rank bits the ranks' sets
+    /// concatenated in rank order must be the order the one-rank run starts from (e.g. each
+    /// rank its cells' particles of a set sorted by cell, or rank 0 all of them). On a rank
+    /// the solver is refreshed with `Solver::refresh_on` (`Solver::refresh` is the one-rank
+    /// one; after a step both are no-ops).
     pub fn new(comm: &'c dyn Comm, geom: CellGeometry, partition: Partition) -> Decomposition<'c> {
         assert_eq!(
             partition.n_ranks(),
