@@ -15,12 +15,13 @@ use tsph_core::moving_walls::WallMotion;
 use tsph_core::multigrid::{Hierarchy, Multigrid, MultigridOptions};
 use tsph_core::neighbours::{CellGrid, NeighbourList};
 use tsph_core::operators::PairContext;
-use tsph_core::params::{SolverParams, WallVelocity};
+use tsph_core::params::{PpePreconditioner, SolverParams, WallVelocity};
 use tsph_core::particles::{Kind, Particles};
 use tsph_core::partition::{cell_weights, Partition};
 use tsph_core::ppe::{surface_pressures, PpeInputs, PpeSystem, Row};
+use tsph_core::ranks::{Decomposition, Ranks};
 use tsph_core::reduce::{self, BLOCK};
-use tsph_core::step::{update_density_and_surface, Neighbourhood};
+use tsph_core::step::{update_density_and_surface, Neighbourhood, Solver};
 use tsph_core::Vec3;
 use tsph_mpi::{BlockLayout, Comm, MpiComm};
 
@@ -156,6 +157,8 @@ fn main() {
     all_to_all(&mut c);
     halo(&mut c);
     ppe(&mut c);
+    step(&mut c, PpePreconditioner::Jacobi);
+    step(&mut c, PpePreconditioner::Multigrid);
 
     let failed = c.failed;
     drop(comm);
@@ -700,4 +703,126 @@ fn panic_check(comm: &MpiComm) -> ! {
         3,
         "panic check: the barrier returned, so no rank panicked (run it on 2 ranks)",
     )
+}
+
+/// Steps of the distributed-step check.
+const STEPS: usize = 30;
+
+/// A particle after a step, as bits: position, velocity, pressure, density, surface flag.
+type State = ([u64; 3], [u64; 3], u64, u64, bool);
+
+fn state(p: &Particles, i: usize) -> State {
+    let b = |v: Vec3| v.to_array().map(f64::to_bits);
+    (
+        b(p.pos[i]),
+        b(p.vel[i]),
+        p.p[i].to_bits(),
+        p.rho[i].to_bits(),
+        p.surface[i],
+    )
+}
+
+/// The distributed step through MPI (`Solver::step_on` with a `Decomposition` on `MpiComm`,
+/// tsph-core ranks.rs) against `Solver::step` on the whole set, which every rank runs for
+/// itself: a dam break in the tank of [`tank`] (the left 16 of its 40 water columns, with a
+/// smooth velocity field), 30 steps with migration and halo rebuilt at every step. With Jacobi
+/// every owned particle's position, velocity, pressure, density and surface flag equal the
+/// one-rank bits after every step, and so do dt, u_max, the volume error, theta and the PPE
+/// iterations on every rank. With the multigrid across ranks (built every step, where the
+/// one-rank step keeps its hierarchy) the state agrees to the solver tolerance (relative
+/// residual 1e-5): max |dp| / max |p| below 1e-4 (the simulated ranks of ranks/tests.rs:
+/// 1.1e-5).
+fn step(c: &mut Checks, pre: PpePreconditioner) {
+    let comm = c.comm;
+    let (rank, size) = (comm.rank(), comm.size());
+    let dx = 0.05;
+    let mut prm = SolverParams::defaults(Dim::Two, dx);
+    prm.ppe_preconditioner = pre;
+    let support = prm.kernel().support();
+    let mut global = tank(dx, support);
+    let (lx, h) = (16.0 * dx, 10.0 * dx);
+    let keep: Vec<bool> = (0..global.len())
+        .map(|i| global.kind[i] == Kind::Wall || global.pos[i].x < lx)
+        .collect();
+    global.retain(&keep);
+    for i in 0..global.len() {
+        if global.kind[i] == Kind::Fluid {
+            let x = global.pos[i];
+            global.p[i] = prm.rho0 * 9.81 * (h - x.z).max(0.0);
+            let a = std::f64::consts::PI * x.x / lx;
+            global.vel[i] = Vec3::new(0.3 * (0.5 * a).sin(), 0.0, 0.05 * a.cos() * x.z / h);
+        }
+    }
+    let perm = CellGrid::sort_order(&global.pos, support, Dim::Two);
+    global.permute(&perm);
+    let grid = CellGrid::build(&global.pos, support, Dim::Two);
+    let geom = CellGeometry::of_grid(&grid);
+    let mut keys: Vec<u64> = global.pos.iter().map(|&x| geom.key(x)).collect();
+    keys.dedup();
+    let w = cell_weights(&grid, &global.kind, &vec![true; global.len()]);
+    let part = Partition::balanced(&keys, &w, size).expect("a partition");
+
+    let mut one = global.clone();
+    let mut one_solver = Solver::new(prm.clone());
+    let mut local = global.clone();
+    let keep: Vec<bool> = (0..local.len())
+        .map(|i| part.rank_of(geom.key(local.pos[i])) == rank)
+        .collect();
+    local.retain(&keep);
+    let mut ranks = Ranks::Many(Box::new(Decomposition::new(comm, geom, part)));
+    let mut solver = Solver::new(prm);
+    let (mut wrong, mut stats_equal, mut dp, mut copies) = (0usize, true, 0.0f64, 0usize);
+    let mut iters = Vec::new();
+    for _ in 0..STEPS {
+        let want = one_solver.step(&mut one).expect("a one-rank step");
+        let got = solver
+            .step_on(&mut local, &mut ranks)
+            .expect("a step on the ranks");
+        stats_equal &= got.dt.to_bits() == want.dt.to_bits()
+            && got.u_max.to_bits() == want.u_max.to_bits()
+            && got.volume_error.to_bits() == want.volume_error.to_bits()
+            && got.n_fluid == want.n_fluid;
+        if pre == PpePreconditioner::Jacobi {
+            stats_equal &= got.ppe.iterations == want.ppe.iterations
+                && got.corrected_share.to_bits() == want.corrected_share.to_bits();
+        }
+        iters.push(got.ppe.iterations);
+        let at: HashMap<u64, usize> = one.id.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+        let pmax = one.p.iter().fold(0.0f64, |m, &p| m.max(p.abs()));
+        for i in (0..local.len()).filter(|&i| ranks.owns(i)) {
+            let j = at[&local.id[i]];
+            if state(&local, i) != state(&one, j) {
+                wrong += 1;
+            }
+            dp = dp.max((local.p[i] - one.p[j]).abs() / pmax);
+        }
+        if let Ranks::Many(d) = &ranks {
+            copies = copies.max(d.halo().map_or(0, Halo::n_halo));
+        }
+    }
+    let owned = (0..local.len()).filter(|&i| ranks.owns(i)).count() as u64;
+    let all_owned = comm.sum_u64(owned) == global.len() as u64;
+    let received = match &ranks {
+        Ranks::Many(d) => d.received(),
+        Ranks::One => 0,
+    };
+    let migrated = comm.sum_u64(received as u64);
+    let dp = comm.max(dp);
+    let wrong = comm.sum_u64(wrong as u64);
+    let (name, ok) = match pre {
+        PpePreconditioner::Jacobi => ("distributed step, Jacobi", wrong == 0 && stats_equal),
+        PpePreconditioner::Multigrid => ("distributed step, multigrid across ranks", dp < 1e-4),
+    };
+    c.check(
+        name,
+        ok && all_owned && (size == 1 || migrated > 0),
+        format!(
+            "{size} ranks, {STEPS} dam-break steps: {wrong} particle-steps with other bits than \
+             one rank's, max |dp| / max |p| {dp:.1e}, statistics equal: {stats_equal}, every \
+             particle owned once: {all_owned}, {migrated} particles migrated, up to {copies} halo \
+             copies on rank 0, PPE iterations {}-{}",
+            iters.iter().min().unwrap_or(&0),
+            iters.iter().max().unwrap_or(&0)
+        ),
+    );
 }
