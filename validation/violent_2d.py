@@ -420,7 +420,15 @@ def main(
     for key in sorted(kept, key=lambda k: (k.split("_H")[0], int(k.split("_H")[1]))):
         gname, n = key.split("_H")[0], int(key.split("_H")[1])
         d = run_dir(GEOMETRIES[gname], n)
-        run_build = json.loads((d / "solver_build.json").read_text())["sha256"]
+        stamp = d / "solver_build.json"
+        run_build = json.loads(stamp.read_text())["sha256"] if stamp.is_file() else None
+        if run_build is None:
+            print(
+                f"violent 2D: {key} dropped from the table: its folder holds no finished run "
+                f"(run it with --geometries {gname} --levels {n})",
+                flush=True,
+            )
+            continue
         if run_build != build:
             print(
                 f"violent 2D: {key} dropped from the table: run by solver build {run_build}, "
