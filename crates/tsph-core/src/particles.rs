@@ -105,7 +105,24 @@ pub trait ArrayVisitorMut {
     fn visit<T: Wire>(&mut self, name: &'static str, array: &mut Vec<T>);
 }
 
+/// What a step leaves in a particle, as bits: position, velocity, pressure, density and the
+/// free-surface flag ([`Particles::state_bits`]).
+pub type StateBits = ([u64; 3], [u64; 3], u64, u64, bool);
+
 impl Particles {
+    /// The state of particle `i` as bits, for comparing runs bit for bit (the N-rank step
+    /// against the one-rank step: ranks.rs's tests, tsph-mpi's self-test).
+    pub fn state_bits(&self, i: usize) -> StateBits {
+        let b = |v: Vec3| v.to_array().map(f64::to_bits);
+        (
+            b(self.pos[i]),
+            b(self.vel[i]),
+            self.p[i].to_bits(),
+            self.rho[i].to_bits(),
+            self.surface[i],
+        )
+    }
+
     pub fn len(&self) -> usize {
         self.pos.len()
     }

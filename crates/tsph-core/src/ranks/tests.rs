@@ -5,7 +5,7 @@ use super::*;
 use crate::comm::SerialComm;
 use crate::dim::Dim;
 use crate::params::PpePreconditioner;
-use crate::particles::Kind;
+use crate::particles::{Kind, StateBits};
 use crate::step::{Solver, StepStats};
 use crate::testing::{partition, run_ranks, tank};
 use crate::Vec3;
@@ -13,20 +13,6 @@ use std::collections::HashMap;
 
 /// Steps of each run.
 const STEPS: usize = 40;
-
-/// What a particle is after a step, as bits: position, velocity, pressure, density, surface.
-type State = ([u64; 3], [u64; 3], u64, u64, bool);
-
-fn state(p: &Particles, i: usize) -> State {
-    let b = |v: Vec3| v.to_array().map(f64::to_bits);
-    (
-        b(p.pos[i]),
-        b(p.vel[i]),
-        p.p[i].to_bits(),
-        p.rho[i].to_bits(),
-        p.surface[i],
-    )
-}
 
 /// A dam break in the 2D tank of dppe's tests (96 x 20 cells of dx = 0.02 m, three wall
 /// layers): the water column is the left 36 x 16 particles, hydrostatic, with a smooth
@@ -76,7 +62,7 @@ struct Partition3([Partition; 2]);
 
 /// The state of every particle by id and the statistics after each step.
 struct Run {
-    states: Vec<HashMap<u64, State>>,
+    states: Vec<HashMap<u64, StateBits>>,
     stats: Vec<StepStats>,
 }
 
@@ -90,7 +76,7 @@ fn one_rank(parts: &Particles, prm: &SolverParams, steps: usize) -> Run {
     for _ in 0..steps {
         run.stats.push(solver.step(&mut p).expect("a step"));
         run.states
-            .push((0..p.len()).map(|i| (p.id[i], state(&p, i))).collect());
+            .push((0..p.len()).map(|i| (p.id[i], p.state_bits(i))).collect());
     }
     run
 }
@@ -123,7 +109,7 @@ fn rank_run(
         run.states.push(
             (0..local.len())
                 .filter(|&i| ranks.owns(i))
-                .map(|i| (local.id[i], state(&local, i)))
+                .map(|i| (local.id[i], local.state_bits(i)))
                 .collect(),
         );
         if let Ranks::Many(d) = &ranks {

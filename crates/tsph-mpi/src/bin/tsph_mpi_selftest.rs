@@ -708,20 +708,6 @@ fn panic_check(comm: &MpiComm) -> ! {
 /// Steps of the distributed-step check.
 const STEPS: usize = 30;
 
-/// A particle after a step, as bits: position, velocity, pressure, density, surface flag.
-type State = ([u64; 3], [u64; 3], u64, u64, bool);
-
-fn state(p: &Particles, i: usize) -> State {
-    let b = |v: Vec3| v.to_array().map(f64::to_bits);
-    (
-        b(p.pos[i]),
-        b(p.vel[i]),
-        p.p[i].to_bits(),
-        p.rho[i].to_bits(),
-        p.surface[i],
-    )
-}
-
 /// The distributed step through MPI (`Solver::step_on` with a `Decomposition` on `MpiComm`,
 /// tsph-core ranks.rs) against `Solver::step` on the whole set, which every rank runs for
 /// itself: a dam break in the tank of [`tank`] (the left 16 of its 40 water columns, with a
@@ -791,7 +777,7 @@ fn step(c: &mut Checks, pre: PpePreconditioner) {
         let pmax = one.p.iter().fold(0.0f64, |m, &p| m.max(p.abs()));
         for i in (0..local.len()).filter(|&i| ranks.owns(i)) {
             let j = at[&local.id[i]];
-            if state(&local, i) != state(&one, j) {
+            if local.state_bits(i) != one.state_bits(j) {
                 wrong += 1;
             }
             dp = dp.max((local.p[i] - one.p[j]).abs() / pmax);
