@@ -84,6 +84,16 @@
 //! grid puts its origin one cell below the lowest particle, so the geometry holds while that
 //! particle (usually a wall particle) stays where it is. A refresh checks that it does (three
 //! `Comm::min`) and panics otherwise: re-partitioning in the moved geometry is still to do.
+//!
+//! # Rebalancing
+//! After the migration of each refresh the ranks compare their owned work (per occupied cell:
+//! its fluid and inflow particles, plus its wall particles where the cell holds water; dry
+//! walls do no work). When max / mean passes the threshold (`partition::REBALANCE_IMBALANCE`,
+//! 1.10; [`Decomposition::with_rebalance_threshold`]) every rank gathers all cells and their
+//! work, takes the same `Partition::balanced` of them and migrates once more. The new
+//! partition again gives every rank a contiguous range of the key line in rank order, so the
+//! migration keeps the one-rank order (step 1 above) and the bits do not depend on when or
+//! how often the ranks rebalance (the tests rebalance at every step).
 //! Particles added or removed by the run loop (inflow) are not handled on N ranks yet.
 
 use crate::comm::{BlockLayout, Comm};
@@ -122,6 +132,10 @@ pub struct Decomposition<'c> {
     layout: BlockLayout,
     /// Particles this rank received by migration, summed over the refreshes.
     received: usize,
+    /// Rebalance when the imbalance of the owned work passes this (module doc, "Rebalancing").
+    rebalance_threshold: f64,
+    /// Rebalances so far.
+    rebalances: usize,
 }
 
 impl<'c> Decomposition<'c> {
@@ -147,7 +161,25 @@ impl<'c> Decomposition<'c> {
             owned: Vec::new(),
             layout: BlockLayout::from_lengths(&vec![0; comm.size()], comm.rank()),
             received: 0,
+            rebalance_threshold: crate::partition::REBALANCE_IMBALANCE,
+            rebalances: 0,
         }
+    }
+
+    /// The same with another rebalancing threshold (max rank work / mean; infinite: never).
+    pub fn with_rebalance_threshold(mut self, threshold: f64) -> Decomposition<'c> {
+        self.rebalance_threshold = threshold;
+        self
+    }
+
+    /// Rebalances so far (module doc, "Rebalancing").
+    pub fn rebalances(&self) -> usize {
+        self.rebalances
+    }
+
+    /// The current partition.
+    pub fn partition(&self) -> &Partition {
+        &self.partition
     }
 
     /// The communicator.
@@ -205,6 +237,14 @@ impl<'c> Decomposition<'c> {
         let (origin, dim) = (self.geom.origin, self.geom.dim);
         let perm = CellGrid::sort_order_at(origin, &parts.pos, support, dim);
         parts.permute(&perm);
+        if let Some(partition) = self.rebalanced(parts) {
+            self.partition = partition;
+            self.rebalances += 1;
+            let m = migrate(parts, &self.geom, &self.partition, self.comm);
+            self.received += m.received.iter().sum::<usize>();
+            let perm = CellGrid::sort_order_at(origin, &parts.pos, support, dim);
+            parts.permute(&perm);
+        }
         let halo = Halo::build(parts, &self.geom, &self.partition, self.comm);
         let n_owned = halo.n_owned();
         let perm = CellGrid::sort_order_at(origin, &parts.pos, support, dim);
@@ -219,6 +259,47 @@ impl<'c> Decomposition<'c> {
         self.layout = BlockLayout::new(self.comm, n_owned);
         self.halo = Some(halo);
         self.geom
+    }
+
+    /// A new partition of the occupied cells if the owned work of the ranks (`parts`: this
+    /// rank's owned particles, sorted by cell) is out of balance (module doc, "Rebalancing");
+    /// None otherwise. Collective: one all-gather of the rank totals, and when rebalancing one
+    /// of the cell counts and one of the cells' keys and weights.
+    fn rebalanced(&self, parts: &Particles) -> Option<Partition> {
+        let (keys, weights) = owned_cell_work(parts, &self.geom);
+        let size = self.comm.size();
+        let totals = self
+            .comm
+            .all_gather_f64(&[weights.iter().sum()], &vec![1; size]);
+        let total: f64 = totals.iter().sum();
+        let imbalance = if total > 0.0 {
+            totals.iter().copied().fold(0.0, f64::max) / (total / size as f64)
+        } else {
+            1.0
+        };
+        if !crate::partition::needs_rebalance(imbalance, self.rebalance_threshold) {
+            return None;
+        }
+        let counts: Vec<usize> = self
+            .comm
+            .all_gather_u64(keys.len() as u64)
+            .into_iter()
+            .map(|n| n as usize)
+            .collect();
+        let bits: Vec<f64> = keys.iter().map(|&k| f64::from_bits(k)).collect();
+        // Ranks own contiguous ranges of the key line in rank order and every cell's
+        // particles are on its owner, so the concatenation is sorted and has no repeats.
+        let all_keys: Vec<u64> = self
+            .comm
+            .all_gather_f64(&bits, &counts)
+            .into_iter()
+            .map(f64::to_bits)
+            .collect();
+        let all_weights = self.comm.all_gather_f64(&weights, &counts);
+        Some(
+            Partition::balanced(&all_keys, &all_weights, size)
+                .expect("the gathered cells are sorted, their weights counts"),
+        )
     }
 
     /// Overwrite the copies' entries of `v` (one per particle, sorted order) with their
@@ -383,6 +464,29 @@ impl Ranks<'_> {
             Ranks::Many(d) => d.any(local),
         }
     }
+}
+
+/// The occupied cells of `parts` (sorted by cell in `geom`) and their work: the moving
+/// particles (fluid and inflow rows) of each cell, plus its wall particles if the cell holds a
+/// moving one (walls beside water are PPE rows with markers; dry walls cost next to nothing).
+fn owned_cell_work(parts: &Particles, geom: &CellGeometry) -> (Vec<u64>, Vec<f64>) {
+    let (mut keys, mut weights) = (Vec::new(), Vec::new());
+    let mut i = 0;
+    while i < parts.len() {
+        let key = geom.key(parts.pos[i]);
+        let (mut moving, mut walls) = (0usize, 0usize);
+        while i < parts.len() && geom.key(parts.pos[i]) == key {
+            if parts.kind[i].moves() {
+                moving += 1;
+            } else {
+                walls += 1;
+            }
+            i += 1;
+        }
+        keys.push(key);
+        weights.push((moving + if moving > 0 { walls } else { 0 }) as f64);
+    }
+    (keys, weights)
 }
 
 #[cfg(test)]

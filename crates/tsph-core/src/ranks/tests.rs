@@ -91,12 +91,29 @@ fn rank_run(
     part: &Partition,
     steps: usize,
 ) -> (Run, Vec<usize>, usize) {
+    let (run, copies, received, _) =
+        rank_run_rebalancing(comm, parts, prm, geom, part, steps, f64::INFINITY);
+    (run, copies, received)
+}
+
+/// [`rank_run`] rebalancing whenever the imbalance passes `threshold`; also the rebalances.
+fn rank_run_rebalancing(
+    comm: &dyn Comm,
+    parts: &Particles,
+    prm: &SolverParams,
+    geom: CellGeometry,
+    part: &Partition,
+    steps: usize,
+    threshold: f64,
+) -> (Run, Vec<usize>, usize, usize) {
     let mut local = parts.clone();
     let keep: Vec<bool> = (0..local.len())
         .map(|i| part.rank_of(geom.key(local.pos[i])) == comm.rank())
         .collect();
     local.retain(&keep);
-    let mut ranks = Ranks::Many(Box::new(Decomposition::new(comm, geom, part.clone())));
+    let mut ranks = Ranks::Many(Box::new(
+        Decomposition::new(comm, geom, part.clone()).with_rebalance_threshold(threshold),
+    ));
     let mut solver = Solver::new(prm.clone());
     let mut run = Run {
         states: Vec::new(),
@@ -116,11 +133,11 @@ fn rank_run(
             copies.push(d.halo().map_or(0, Halo::n_halo));
         }
     }
-    let received = match &ranks {
-        Ranks::Many(d) => d.received(),
-        Ranks::One => 0,
+    let (received, rebalances) = match &ranks {
+        Ranks::Many(d) => (d.received(), d.rebalances()),
+        Ranks::One => (0, 0),
     };
-    (run, copies, received)
+    (run, copies, received, rebalances)
 }
 
 /// The statistics that must agree, as bits: dt, u_max, volume error, theta, PPE iterations,
@@ -322,5 +339,42 @@ fn in_3d_n_ranks_step_the_one_rank_step_bit_for_bit() {
         );
         assert!(halo > 0, "3D, {n} ranks: halos");
         assert!(migrated > 0, "3D, {n} ranks: no particle changed rank");
+    }
+}
+
+/// Rebalancing keeps the bits: with Jacobi and the threshold at 1 (rebalance whenever the
+/// ranks' owned work is not exactly even, i.e. at nearly every step), 40 steps of the dam break
+/// on 2 and 3 ranks equal the one-rank step bit for bit, as without rebalancing.
+#[test]
+fn rebalancing_keeps_the_one_rank_bits() {
+    let (parts, prm, geom, parts_of) = dam_break(PpePreconditioner::Jacobi);
+    let one = one_rank(&parts, &prm, STEPS);
+    for (n, part) in [2, 3].into_iter().zip(&parts_of.0) {
+        let out = run_ranks(n, |c| {
+            rank_run_rebalancing(c, &parts, &prm, geom, part, STEPS, 1.0)
+        });
+        let rebalances = out[0].3;
+        assert!(
+            out.iter().all(|r| r.3 == rebalances),
+            "every rank rebalances together"
+        );
+        assert!(
+            rebalances >= STEPS / 2,
+            "{n} ranks: {rebalances} rebalances"
+        );
+        let out: Vec<_> = out.into_iter().map(|(a, b, c, _)| (a, b, c)).collect();
+        for k in 0..STEPS {
+            let (wrong, dx, dp, _) = compare(&one, &out, k);
+            assert_eq!(
+                wrong, 0,
+                "{n} ranks, step {k}: {wrong} particles with other bits (max |dx| {dx:.1e} m, \
+                 max |dp| / max |p| {dp:.1e})"
+            );
+        }
+        let migrated: usize = out.iter().map(|r| r.2).sum();
+        println!(
+            "Jacobi, {n} ranks rebalancing at imbalance > 1: {rebalances} rebalances in {STEPS} \
+             steps, {migrated} particles migrated, bit for bit"
+        );
     }
 }

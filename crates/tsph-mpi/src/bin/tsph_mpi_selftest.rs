@@ -711,7 +711,8 @@ const STEPS: usize = 30;
 /// The distributed step through MPI (`Solver::step_on` with a `Decomposition` on `MpiComm`,
 /// tsph-core ranks.rs) against `Solver::step` on the whole set, which every rank runs for
 /// itself: a dam break in the tank of [`tank`] (the left 16 of its 40 water columns, with a
-/// smooth velocity field), 30 steps with migration and halo rebuilt at every step. With Jacobi
+/// smooth velocity field), 30 steps with migration, rebalancing (the default threshold) and the
+/// halo rebuilt at every step. With Jacobi
 /// every owned particle's position, velocity, pressure, density and surface flag equal the
 /// one-rank bits after every step, and so do dt, u_max, the volume error, theta and the PPE
 /// iterations on every rank. With the multigrid across ranks (built every step, where the
@@ -788,9 +789,9 @@ fn step(c: &mut Checks, pre: PpePreconditioner) {
     }
     let owned = (0..local.len()).filter(|&i| ranks.owns(i)).count() as u64;
     let all_owned = comm.sum_u64(owned) == global.len() as u64;
-    let received = match &ranks {
-        Ranks::Many(d) => d.received(),
-        Ranks::One => 0,
+    let (received, rebalances) = match &ranks {
+        Ranks::Many(d) => (d.received(), d.rebalances()),
+        Ranks::One => (0, 0),
     };
     let migrated = comm.sum_u64(received as u64);
     let dp = comm.max(dp);
@@ -805,8 +806,9 @@ fn step(c: &mut Checks, pre: PpePreconditioner) {
         format!(
             "{size} ranks, {STEPS} dam-break steps: {wrong} particle-steps with other bits than \
              one rank's, max |dp| / max |p| {dp:.1e}, statistics equal: {stats_equal}, every \
-             particle owned once: {all_owned}, {migrated} particles migrated, up to {copies} halo \
-             copies on rank 0, PPE iterations {}-{}",
+             particle owned once: {all_owned}, {migrated} particles migrated, {rebalances} \
+             rebalances (imbalance above 1.10), up to {copies} halo copies on rank 0, PPE \
+             iterations {}-{}",
             iters.iter().min().unwrap_or(&0),
             iters.iter().max().unwrap_or(&0)
         ),
