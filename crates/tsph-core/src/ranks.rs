@@ -79,11 +79,14 @@
 //! iterates bit for bit; with the multigrid the preconditioner's coarse sums are split among
 //! ranks, so the solution is the one-rank solution to the rounding of those sums.
 //!
-//! # Limits
-//! The partition's keys are of the cell geometry given to [`Decomposition::new`]; the one-rank
-//! grid puts its origin one cell below the lowest particle, so the geometry holds while that
-//! particle (usually a wall particle) stays where it is. A refresh checks that it does (three
-//! `Comm::min`) and panics otherwise: re-partitioning in the moved geometry is still to do.
+//! # A moving origin
+//! The one-rank grid puts its origin one cell below the lowest particle on each axis, so the
+//! cells move whenever that particle does (water with no wall below or beside it, an inflow
+//! buffer). Each refresh takes the origin of all ranks (`CellGeometry::global`, three
+//! `Comm::min`) and keys the cells from it, as one rank does. The partition is a set of splits
+//! of the key line, so it still gives every rank a contiguous range of the new keys, in rank
+//! order: the migration keeps the one-rank order (step 1 above), and the rebalancing below
+//! evens out the work if the new keys left it uneven.
 //!
 //! # Rebalancing
 //! After the migration of each refresh the ranks compare their owned work (per occupied cell:
@@ -94,6 +97,8 @@
 //! partition again gives every rank a contiguous range of the key line in rank order, so the
 //! migration keeps the one-rank order (step 1 above) and the bits do not depend on when or
 //! how often the ranks rebalance (the tests rebalance at every step).
+//!
+//! # Limits
 //! Particles added or removed by the run loop (inflow) are not handled on N ranks yet.
 
 use crate::comm::{BlockLayout, Comm};
@@ -136,6 +141,8 @@ pub struct Decomposition<'c> {
     rebalance_threshold: f64,
     /// Rebalances so far.
     rebalances: usize,
+    /// Refreshes at which the cell origin moved.
+    origin_moves: usize,
 }
 
 impl<'c> Decomposition<'c> {
@@ -163,7 +170,13 @@ impl<'c> Decomposition<'c> {
             received: 0,
             rebalance_threshold: crate::partition::REBALANCE_IMBALANCE,
             rebalances: 0,
+            origin_moves: 0,
         }
+    }
+
+    /// Refreshes so far at which the cells' origin moved (module doc, "A moving origin").
+    pub fn origin_moves(&self) -> usize {
+        self.origin_moves
     }
 
     /// The same with another rebalancing threshold (max rank work / mean; infinite: never).
@@ -225,13 +238,13 @@ impl<'c> Decomposition<'c> {
                 "the first set holds owned particles"
             );
         }
+        // The one-rank cells: their origin follows the lowest particle (module doc, "A moving
+        // origin").
         let g = CellGeometry::global(self.comm, &parts.pos, support, self.geom.dim);
-        assert!(
-            g == self.geom,
-            "the one-rank cell origin moved ({:?} -> {:?}): re-partitioning is not done yet",
-            self.geom.origin,
-            g.origin
-        );
+        if g != self.geom {
+            self.geom = g;
+            self.origin_moves += 1;
+        }
         let m = migrate(parts, &self.geom, &self.partition, self.comm);
         self.received += m.received.iter().sum::<usize>();
         let (origin, dim) = (self.geom.origin, self.geom.dim);

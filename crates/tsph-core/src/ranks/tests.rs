@@ -91,12 +91,13 @@ fn rank_run(
     part: &Partition,
     steps: usize,
 ) -> (Run, Vec<usize>, usize) {
-    let (run, copies, received, _) =
+    let (run, copies, received, ..) =
         rank_run_rebalancing(comm, parts, prm, geom, part, steps, f64::INFINITY);
     (run, copies, received)
 }
 
-/// [`rank_run`] rebalancing whenever the imbalance passes `threshold`; also the rebalances.
+/// [`rank_run`] rebalancing whenever the imbalance passes `threshold`; also the rebalances and
+/// the refreshes at which the cells' origin moved.
 fn rank_run_rebalancing(
     comm: &dyn Comm,
     parts: &Particles,
@@ -105,7 +106,7 @@ fn rank_run_rebalancing(
     part: &Partition,
     steps: usize,
     threshold: f64,
-) -> (Run, Vec<usize>, usize, usize) {
+) -> (Run, Vec<usize>, usize, usize, usize) {
     let mut local = parts.clone();
     let keep: Vec<bool> = (0..local.len())
         .map(|i| part.rank_of(geom.key(local.pos[i])) == comm.rank())
@@ -133,11 +134,11 @@ fn rank_run_rebalancing(
             copies.push(d.halo().map_or(0, Halo::n_halo));
         }
     }
-    let (received, rebalances) = match &ranks {
-        Ranks::Many(d) => (d.received(), d.rebalances()),
-        Ranks::One => (0, 0),
+    let (received, rebalances, moves) = match &ranks {
+        Ranks::Many(d) => (d.received(), d.rebalances(), d.origin_moves()),
+        Ranks::One => (0, 0, 0),
     };
-    (run, copies, received, rebalances)
+    (run, copies, received, rebalances, moves)
 }
 
 /// The statistics that must agree, as bits: dt, u_max, volume error, theta, PPE iterations,
@@ -362,7 +363,7 @@ fn rebalancing_keeps_the_one_rank_bits() {
             rebalances >= STEPS / 2,
             "{n} ranks: {rebalances} rebalances"
         );
-        let out: Vec<_> = out.into_iter().map(|(a, b, c, _)| (a, b, c)).collect();
+        let out: Vec<_> = out.into_iter().map(|(a, b, c, ..)| (a, b, c)).collect();
         for k in 0..STEPS {
             let (wrong, dx, dp, _) = compare(&one, &out, k);
             assert_eq!(
@@ -375,6 +376,58 @@ fn rebalancing_keeps_the_one_rank_bits() {
         println!(
             "Jacobi, {n} ranks rebalancing at imbalance > 1: {rebalances} rebalances in {STEPS} \
              steps, {migrated} particles migrated, bit for bit"
+        );
+    }
+}
+
+/// The cells' origin follows the lowest particle: the dam break with no wall left of the water
+/// (the left wall and the floor under it removed), so that the water runs off the floor's end
+/// and falls, moving the one-rank origin in x and z. With Jacobi and the default rebalancing,
+/// 40 steps on 2 and 3 ranks equal the one-rank step bit for bit.
+#[test]
+fn a_moving_origin_keeps_the_one_rank_bits() {
+    let (mut parts, prm, ..) = dam_break(PpePreconditioner::Jacobi);
+    let keep: Vec<bool> = (0..parts.len())
+        .map(|i| parts.kind[i] != Kind::Wall || parts.pos[i].x > 0.0)
+        .collect();
+    parts.retain(&keep);
+    let support = prm.kernel().support();
+    let perm = CellGrid::sort_order(&parts.pos, support, Dim::Two);
+    parts.permute(&perm);
+    let grid = CellGrid::build(&parts.pos, support, Dim::Two);
+    let geom = CellGeometry::of_grid(&grid);
+    let one = one_rank(&parts, &prm, STEPS);
+    for n in [2, 3] {
+        let part = partition(&parts, &grid, n);
+        let out = run_ranks(n, |c| {
+            rank_run_rebalancing(
+                c,
+                &parts,
+                &prm,
+                geom,
+                &part,
+                STEPS,
+                crate::partition::REBALANCE_IMBALANCE,
+            )
+        });
+        let (rebalances, moves) = (out[0].3, out[0].4);
+        assert!(
+            moves >= STEPS / 2,
+            "{n} ranks: the origin moved {moves} times"
+        );
+        let out: Vec<_> = out.into_iter().map(|(a, b, c, ..)| (a, b, c)).collect();
+        for k in 0..STEPS {
+            let (wrong, dx, dp, _) = compare(&one, &out, k);
+            assert_eq!(
+                wrong, 0,
+                "{n} ranks, step {k}: {wrong} particles with other bits (max |dx| {dx:.1e} m, \
+                 max |dp| / max |p| {dp:.1e})"
+            );
+        }
+        println!(
+            "Jacobi, {n} ranks, no wall left of the water: the origin moved at {moves} of {} \
+             refreshes, {rebalances} rebalances, bit for bit",
+            STEPS + 1
         );
     }
 }
