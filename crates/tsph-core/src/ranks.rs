@@ -483,23 +483,22 @@ impl Ranks<'_> {
 /// particles (fluid and inflow rows) of each cell, plus its wall particles if the cell holds a
 /// moving one (walls beside water are PPE rows with markers; dry walls cost next to nothing).
 fn owned_cell_work(parts: &Particles, geom: &CellGeometry) -> (Vec<u64>, Vec<f64>) {
-    let (mut keys, mut weights) = (Vec::new(), Vec::new());
-    let mut i = 0;
-    while i < parts.len() {
-        let key = geom.key(parts.pos[i]);
-        let (mut moving, mut walls) = (0usize, 0usize);
-        while i < parts.len() && geom.key(parts.pos[i]) == key {
-            if parts.kind[i].moves() {
-                moving += 1;
+    let grid = CellGrid::build_at(geom.origin, &parts.pos, geom.cell, geom.dim);
+    let weights = (0..grid.keys().len())
+        .map(|c| {
+            let moving = grid
+                .cell_range(c)
+                .filter(|&i| parts.kind[i].moves())
+                .count();
+            let walls = if moving > 0 {
+                grid.cell_range(c).len() - moving
             } else {
-                walls += 1;
-            }
-            i += 1;
-        }
-        keys.push(key);
-        weights.push((moving + if moving > 0 { walls } else { 0 }) as f64);
-    }
-    (keys, weights)
+                0
+            };
+            (moving + walls) as f64
+        })
+        .collect();
+    (grid.keys().to_vec(), weights)
 }
 
 #[cfg(test)]

@@ -894,10 +894,7 @@ impl Solver {
         self.fresh = false;
         self.refresh_on(parts, ranks);
         let t_nb2 = t0.elapsed().as_secs_f64() - t_end;
-        let n_fluid = match &*ranks {
-            Ranks::One => parts.count(Kind::Fluid),
-            Ranks::Many(_) => ranks.count(parts.len(), |i| parts.kind[i] == Kind::Fluid),
-        };
+        let n_fluid = ranks.count(parts.len(), |i| parts.kind[i] == Kind::Fluid);
         let u_max = fluid_speed_max_on(parts, ranks);
         if let Some(k) = &mut self.hierarchy {
             k.steps += 1;

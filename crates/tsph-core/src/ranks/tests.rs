@@ -343,6 +343,18 @@ fn in_3d_n_ranks_step_the_one_rank_step_bit_for_bit() {
     }
 }
 
+/// Every particle of the `n`-rank run `out` has the one-rank bits after every step.
+fn assert_every_step_bit_for_bit(one: &Run, out: &[(Run, Vec<usize>, usize)], n: usize) {
+    for k in 0..one.states.len() {
+        let (wrong, dx, dp, _) = compare(one, out, k);
+        assert_eq!(
+            wrong, 0,
+            "{n} ranks, step {k}: {wrong} particles with other bits (max |dx| {dx:.1e} m, \
+             max |dp| / max |p| {dp:.1e})"
+        );
+    }
+}
+
 /// Rebalancing keeps the bits: with Jacobi and the threshold at 1 (rebalance whenever the
 /// ranks' owned work is not exactly even, i.e. at nearly every step), 40 steps of the dam break
 /// on 2 and 3 ranks equal the one-rank step bit for bit, as without rebalancing.
@@ -364,14 +376,7 @@ fn rebalancing_keeps_the_one_rank_bits() {
             "{n} ranks: {rebalances} rebalances"
         );
         let out: Vec<_> = out.into_iter().map(|(a, b, c, ..)| (a, b, c)).collect();
-        for k in 0..STEPS {
-            let (wrong, dx, dp, _) = compare(&one, &out, k);
-            assert_eq!(
-                wrong, 0,
-                "{n} ranks, step {k}: {wrong} particles with other bits (max |dx| {dx:.1e} m, \
-                 max |dp| / max |p| {dp:.1e})"
-            );
-        }
+        assert_every_step_bit_for_bit(&one, &out, n);
         let migrated: usize = out.iter().map(|r| r.2).sum();
         println!(
             "Jacobi, {n} ranks rebalancing at imbalance > 1: {rebalances} rebalances in {STEPS} \
@@ -416,14 +421,7 @@ fn a_moving_origin_keeps_the_one_rank_bits() {
             "{n} ranks: the origin moved {moves} times"
         );
         let out: Vec<_> = out.into_iter().map(|(a, b, c, ..)| (a, b, c)).collect();
-        for k in 0..STEPS {
-            let (wrong, dx, dp, _) = compare(&one, &out, k);
-            assert_eq!(
-                wrong, 0,
-                "{n} ranks, step {k}: {wrong} particles with other bits (max |dx| {dx:.1e} m, \
-                 max |dp| / max |p| {dp:.1e})"
-            );
-        }
+        assert_every_step_bit_for_bit(&one, &out, n);
         println!(
             "Jacobi, {n} ranks, no wall left of the water: the origin moved at {moves} of {} \
              refreshes, {rebalances} rebalances, bit for bit",
