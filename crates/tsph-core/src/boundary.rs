@@ -69,7 +69,11 @@ pub struct Markers {
 /// a fluid particle is in the bulk of the water: 1 inside, about 0.76 next to a wall or in the
 /// top row of the water, 0.56 in a blob of 2 x 2 particles, 0.96 at the centre of a 3 x 3 blob
 /// (cubic spline, h = 1.3 dx, 2D lattice). Water one or two particles thick (a drop, a film, a
-/// splash sheet) has none.
+/// splash sheet) has none. The volumes are the nominal V_k = m_k / rho0, so that the sum counts
+/// the water around j: with the summation density (0.57-0.80 rho0 in a 2 x 2 blob beside a
+/// wall) the blob's sums reached about 0.81, a slight squeeze of the blob crossed the
+/// threshold, and then its wall pressures held it up (at dt = 5 ms the blob of
+/// tests/lone_water.rs fell at 0.85 g).
 pub const BULK_SHARE: f64 = 0.9;
 
 /// Marker position x_v = 2 x_w - x_d of wall particle d.
@@ -91,6 +95,7 @@ fn bulk_rows(
     kernel: &Kernel,
     nl: &NeighbourList,
     w: &[f32],
+    rho0: f64,
     share: impl FnOnce(&mut [bool]),
 ) -> Vec<bool> {
     let n = parts.len();
@@ -106,11 +111,11 @@ fn bulk_rows(
                 return false;
             }
             let xj = parts.pos[j];
-            let mut s = parts.mass[j] / parts.rho[j] * kernel.w(0.0);
+            let mut s = parts.mass[j] / rho0 * kernel.w(0.0);
             for &k in fluid_nl.of(j) {
                 let k = k as usize;
                 if parts.kind[k].moves() {
-                    s += parts.mass[k] / parts.rho[k] * kernel.w((xj - parts.pos[k]).length());
+                    s += parts.mass[k] / rho0 * kernel.w((xj - parts.pos[k]).length());
                 }
             }
             s >= BULK_SHARE
@@ -131,9 +136,10 @@ impl Markers {
         grid: &CellGrid,
         fluid_nl: &NeighbourList,
         kernel: &Kernel,
+        rho0: f64,
     ) -> Markers {
         let all = std::iter::once(0..parts.len()).collect::<Vec<_>>();
-        Self::build_in(parts, grid, fluid_nl, kernel, &all)
+        Self::build_in(parts, grid, fluid_nl, kernel, rho0, &all)
     }
 
     /// [`Self::build`] looking for wall neighbours only in the fluid rows of `rows`
@@ -145,9 +151,10 @@ impl Markers {
         grid: &CellGrid,
         fluid_nl: &NeighbourList,
         kernel: &Kernel,
+        rho0: f64,
         rows: &[std::ops::Range<usize>],
     ) -> Markers {
-        Self::build_in_with(parts, grid, fluid_nl, kernel, rows, |_| {})
+        Self::build_in_with(parts, grid, fluid_nl, kernel, rho0, rows, |_| {})
     }
 
     /// [`Self::build_in`] with `share` called on the bulk flags of the marker neighbours
@@ -157,6 +164,7 @@ impl Markers {
         grid: &CellGrid,
         fluid_nl: &NeighbourList,
         kernel: &Kernel,
+        rho0: f64,
         rows: &[std::ops::Range<usize>],
         share: impl FnOnce(&mut [bool]),
     ) -> Markers {
@@ -202,7 +210,7 @@ impl Markers {
             raw.iter_mut().for_each(|v| *v /= s_f);
         });
         let w: Vec<f32> = w.into_par_iter().map(|v| v as f32).collect();
-        let bulk = bulk_rows(parts, fluid_nl, kernel, &nl, &w, share);
+        let bulk = bulk_rows(parts, fluid_nl, kernel, &nl, &w, rho0, share);
         Markers { nl, w, bulk }
     }
 
@@ -338,8 +346,8 @@ mod tests {
         let (p, nl, grid, kernel) = tank();
         let rows = grid.ranges_near(|j| p.kind[j] == Kind::Wall);
         assert!(rows.iter().map(|r| r.len()).sum::<usize>() < p.len());
-        let all = Markers::build(&p, &grid, &nl, &kernel);
-        let near = Markers::build_in(&p, &grid, &nl, &kernel, &rows);
+        let all = Markers::build(&p, &grid, &nl, &kernel, 1000.0);
+        let near = Markers::build_in(&p, &grid, &nl, &kernel, 1000.0, &rows);
         assert_eq!((&all.nl.off, &all.nl.idx), (&near.nl.off, &near.nl.idx));
         assert_eq!(all.w, near.w);
         let wet = (0..p.len()).filter(|&d| all.is_wet(d)).count();
@@ -362,7 +370,7 @@ mod tests {
     #[test]
     fn wet_wall_pressures_of_still_water_lie_on_the_hydrostatic_line() {
         let (p, nl, grid, kernel, rho_g) = hydrostatic_tank();
-        let m = Markers::build(&p, &grid, &nl, &kernel);
+        let m = Markers::build(&p, &grid, &nl, &kernel, 1000.0);
         let gravity = Vec3::new(0.0, 0.0, -rho_g / 1000.0);
         let (mut wet, mut worst_plain) = (0, 0.0f64);
         for d in 0..p.len() {

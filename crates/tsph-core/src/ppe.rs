@@ -449,7 +449,7 @@ mod tests {
         }
         let nb = Neighbourhood::rebuild(&mut p, kernel.support(), &SolverParams::defaults(dim, dx));
         let (grid, nl) = (&nb.grid, &nb.fluid);
-        let markers = Markers::build(&p, grid, nl, &kernel);
+        let markers = Markers::build(&p, grid, nl, &kernel, 1000.0);
         let ctx = PairContext::of(&p, nl, &kernel);
         let div = vec![0.0; p.len()];
         let sys = PpeSystem::assemble(PpeInputs {

@@ -694,6 +694,7 @@ impl Solver {
             &self.nb.grid,
             &self.nb.fluid,
             &kernel,
+            prm.rho0,
             &near_walls,
             |b| ranks.share(b),
         );

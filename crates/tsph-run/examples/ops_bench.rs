@@ -133,7 +133,7 @@ fn main() {
         .grid
         .ranges_near(|j| parts.kind[j] == tsph_core::particles::Kind::Wall);
     let t_mk = best(reps, || {
-        Markers::build_in(&parts, &nb.grid, &nb.fluid, &k, &near)
+        Markers::build_in(&parts, &nb.grid, &nb.fluid, &k, prm.rho0, &near)
     });
     println!("ms: nb {t_nb:.1} density {t_den:.1} div {t_div:.1} lap_vec {t_lap:.1} grad_b {t_gb:.1} corrected_grad {t_cg:.1} markers {t_mk:.1} lapcoef {t_lc:.1}");
     // Particle shifting as the step runs it: the free-surface zone, then the shifts.
@@ -145,7 +145,7 @@ fn main() {
     println!("shifting ms: surface zone {t_zone:.1} shifts {t_shift:.1}");
     // The PPE's pieces: one matrix product, one preconditioner application, one hierarchy
     // build, one fine-row mapping (a kept-hierarchy step), one vector pass.
-    let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &k);
+    let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &k, prm.rho0);
     let dt = tsph_core::step::choose_dt(&parts, &prm);
     let div = ctx.divergence(&lap, &parts.vel);
     let sys = PpeSystem::assemble(PpeInputs {

@@ -99,7 +99,13 @@ fn bench() {
     // The largest per-particle arrays of a step (docs/performance.md, byte budget), after the
     // peak was read: the markers are rebuilt here for their size.
     let kernel = solver.params.kernel();
-    let markers = Markers::build(&parts, &solver.nb.grid, &solver.nb.fluid, &kernel);
+    let markers = Markers::build(
+        &parts,
+        &solver.nb.grid,
+        &solver.nb.fluid,
+        &kernel,
+        solver.params.rho0,
+    );
     let per = |b: usize| b as f64 / n as f64;
     println!(
         "memory: particles {} B, fluid neighbour lists {:.0} B ({:.1} pairs), markers {:.0} B ({:.1} pairs) per particle",

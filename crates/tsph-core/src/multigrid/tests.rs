@@ -28,7 +28,10 @@ fn tank() -> Tank {
 /// pattern, as after a few steps of flow) and the water lifted by `lift` spacings.
 fn tank_moved(shift: f64, lift: f64) -> Tank {
     let dx = 0.01;
-    let params = SolverParams::defaults(Dim::Two, dx);
+    let mut params = SolverParams::defaults(Dim::Two, dx);
+    // The alpha the fingerprints of `one_rank_bicgstab_results_are_unchanged_bit_for_bit` were
+    // recorded at (the PPE's right-hand side depends on it).
+    params.alpha = 0.05;
     let rho0 = params.rho0;
     let mass = rho0 * dx * dx;
     let (nx, nz) = (24, 16);
@@ -64,7 +67,7 @@ fn tank_moved(shift: f64, lift: f64) -> Tank {
     let nb = Neighbourhood::rebuild(&mut parts, support, &params);
     update_density_and_surface(&mut parts, &nb, &params);
     let kernel = params.kernel();
-    let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &kernel);
+    let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &kernel, params.rho0);
     let ctx = PairContext::of(&parts, &nb.fluid, &kernel);
     let div = ctx.divergence(&ctx.laplacian_coefficients(), &parts.vel);
     Tank {

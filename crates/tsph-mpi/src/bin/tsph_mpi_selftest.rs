@@ -451,7 +451,7 @@ fn prepare(
     let support = kernel.support();
     let grid = CellGrid::build_at(origin, &parts.pos, support, prm.dim);
     let fluid = NeighbourList::build(&grid, &parts.pos, support, |i| parts.kind[i].moves());
-    let markers = Markers::build(parts, &grid, &fluid, &kernel);
+    let markers = Markers::build(parts, &grid, &fluid, &kernel, prm.rho0);
     let motion = WallMotion::over_step(&[], 0.0, PPE_DT);
     let mut u = parts.vel.clone();
     markers.mirror_velocity(parts, prm.wall_velocity, &mut u, Vec3::ZERO, &motion);
