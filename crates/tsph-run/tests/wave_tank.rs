@@ -315,7 +315,7 @@ fn bad_wave_tank_input_is_refused_with_the_key_and_a_fix() {
 
 #[test]
 fn a_few_steps_of_the_example_give_gauges_and_the_run_up() {
-    let case = common::case(CASE, None, Some(0.005));
+    let case = common::case(CASE, None, Some(0.01));
     let dir = common::tmpdir("solitary-runup");
     let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
@@ -461,7 +461,7 @@ fn the_run_up_climbs_with_the_water_and_survives_a_resume() {
     );
     // Interrupted after the peak (the receding water no longer reaches it): the resumed run
     // must carry the maximum over from the checkpoint.
-    let stop = a.steps - 40;
+    let stop = a.steps * 4 / 5;
     let b = tsph_run::runner::run(&case, &part, false, &mut StopAt(stop)).unwrap();
     assert_eq!(b.status, "interrupted");
     assert_eq!(b.max_runup, a.max_runup, "the peak comes after step {stop}");
