@@ -101,22 +101,21 @@ impl SolverParams {
 
     /// Default density-invariance relaxation alpha: the corrected gradient of the corrector
     /// (step.rs) keeps no lattice order by itself, so the density term must hold the volume of
-    /// violent flows; at the default step (cfl 0.4, force number 0.1) alpha 0.05 let the
-    /// closed-tank dam break compress by 1.8 % and still water move at 51 mm/s, alpha 0.2 holds
-    /// them at 0.38 % and 9.7 mm/s (`python -m validation.time_step`, docs/performance/solver.md,
-    /// "The time step"; docs/validation/alpha.md).
-    pub const DEFAULT_ALPHA: f64 = 0.2;
+    /// violent flows, against the wall-pressure noise and the sharper impacts it brings (figures:
+    /// docs/validation/alpha.md and docs/validation/violent-flows.md, "Decisions").
+    pub const DEFAULT_ALPHA: f64 = 0.05;
 
-    /// Default Courant number, dt <= cfl dx / u_max: with the position correction, cfl 0.4
-    /// (with force number 0.1 and alpha 0.2) holds the closed-tank dam breaks within 0.4 % of
-    /// volume in 2.2 times fewer steps than cfl 0.2 (figures: `python -m validation.time_step`,
+    /// Default Courant number, dt <= cfl dx / u_max: longer steps let the violent flows
+    /// compress, and a larger alpha to hold them sharpens the impacts (cfl 0.4 with force
+    /// number 0.1: SPHERIC test 2 compressed by 1.6-1.8 % at alpha 0.2, and read P1 +115 to
+    /// +309 % at 0.04 m at alpha 0.5-1; figures: `python -m validation.time_step`,
     /// docs/performance/solver.md, "The time step").
-    pub const DEFAULT_CFL: f64 = 0.4;
+    pub const DEFAULT_CFL: f64 = 0.2;
 
-    /// Default force number, dt <= force_number sqrt(h / g): still water stays at rest up to
-    /// 0.1; beyond it the violent flows compress (figures: docs/performance/solver.md, "The
-    /// time step").
-    pub const DEFAULT_FORCE_NUMBER: f64 = 0.1;
+    /// Default force number, dt <= force_number sqrt(h / g): still water would allow a longer
+    /// step, the closed-tank dam breaks compress with one (figures: docs/performance/solver.md,
+    /// "The time step").
+    pub const DEFAULT_FORCE_NUMBER: f64 = 0.025;
 
     /// Default particle shifting coefficient A (`shifting.rs`).
     pub const DEFAULT_SHIFTING: f64 = 2.0;

@@ -236,14 +236,14 @@ pub struct Numerics {
     pub dt: Option<f64>,
     /// Largest time step (s) in adaptive mode.
     pub dt_max: f64,
-    /// Courant number (-): dt <= cfl dx / u_max (the default 0.4: docs/performance/solver.md,
+    /// Courant number (-): dt <= cfl dx / u_max (the default 0.2: docs/performance/solver.md,
     /// "The time step").
     pub cfl: f64,
     /// Viscous number (-): dt <= visc_number h^2 / nu.
     pub visc_number: f64,
     /// Force number (-): dt <= force_number sqrt(h / g). Still water stays at rest up to 0.1,
-    /// the default; longer steps let violent flows compress (docs/performance/solver.md, "The
-    /// time step").
+    /// but longer steps let violent flows compress; the default 0.025 is what the violent-flow
+    /// checks hold at (docs/performance/solver.md, "The time step").
     pub force_number: f64,
     /// PPE relative residual tolerance (-): BiCGSTAB stops at |b - A p| <= tol |b|. The default
     /// 1e-5 is validated against tighter solves (docs/validation/ppe-tolerance.md).

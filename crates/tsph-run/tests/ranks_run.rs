@@ -8,10 +8,10 @@ use tsph_core::comm::SerialComm;
 use tsph_core::params::PpePreconditioner;
 use tsph_run::runner;
 
-/// cases/dam_break_2d.toml at 4 times its spacing to 0.3 s (through the impact on the far
+/// cases/dam_break_2d.toml at 4 times its spacing to 0.15 s (through the impact on the far
 /// wall), with the PPE preconditioner `pre`.
 fn dam_break(pre: PpePreconditioner) -> tsph_run::case::Case {
-    let mut c = common::case("dam_break_2d.toml", Some(4.0 * 0.00365), Some(0.3));
+    let mut c = common::case("dam_break_2d.toml", Some(4.0 * 0.00365), Some(0.15));
     c.numerics.ppe_preconditioner = pre;
     c
 }

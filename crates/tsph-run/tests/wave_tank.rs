@@ -315,7 +315,7 @@ fn bad_wave_tank_input_is_refused_with_the_key_and_a_fix() {
 
 #[test]
 fn a_few_steps_of_the_example_give_gauges_and_the_run_up() {
-    let case = common::case(CASE, None, Some(0.01));
+    let case = common::case(CASE, None, Some(0.005));
     let dir = common::tmpdir("solitary-runup");
     let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);
