@@ -281,13 +281,39 @@ def time_step_spheric(m: dict) -> str:
             "impact (sqrt(gH)) | abs volume drift max |",
             "|---|---|---|---|---|---|",
         ]
+        rows[-2] += " solver build |"
+        rows[-1] += "---|"
         for r in fine:
             for run, v in r["violent"].items():
+                build = v.get("solver_build", r.get("solver_build", {})).get("sha256", "")
                 rows.append(
                     f"| {r['cfl']}, {r['force_number']}, {r['alpha']} | {run} | {v['status']} "
                     f"({v['tau_reached']:.2f}) | {v['steps']} | "
                     f"{_f(v['u_max_after_impact_over_U'])} | "
-                    f"{100 * v['volume_drift_maxabs']:.2f} % |"
+                    f"{100 * v['volume_drift_maxabs']:.2f} % | {build} |"
+                )
+    long = [r for r in m.values() if isinstance(r, dict) and r.get("spheric_6s")]
+    if long:
+        rows += [
+            "",
+            "SPHERIC test 2 over the whole experiment, single runs (`--spheric-long LABEL`):",
+            "",
+            "| cfl, force number, alpha | dx (m) | status (t reached, s) | steps | abs volume "
+            "drift max | P1 peak of 1 ms / 10 ms means, impulse | P3 the same | solver build |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in long:
+            s6 = r["spheric_6s"]
+            for dx, v in s6["runs"].items():
+                probes = [
+                    ", ".join(f"{100 * v[p][k]:+.0f} %" for k in items if k in v[p])
+                    for p in ("P1", "P3")
+                ]
+                rows.append(
+                    f"| {r['cfl']}, {r['force_number']}, {r['alpha']} | {dx} | {v['status']} "
+                    f"({v['t_reached']:.2f}) | {v['steps']} | "
+                    f"{100 * v['volume_drift_maxabs']:.2f} % | {probes[0]} | {probes[1]} | "
+                    f"{s6['solver_build']['sha256']} |"
                 )
     return "\n".join(rows)
 

@@ -47,6 +47,7 @@ SETTINGS = {
     "cfl 0.4, force 0.1, alpha 0.05": (0.4, 0.1, 0.05),
     "cfl 0.6, force 0.1, alpha 0.05": (0.6, 0.1, 0.05),
     "cfl 0.2, force 0.025, alpha 0.2": (0.2, 0.025, 0.2),
+    "cfl 0.4, force 0.05, alpha 0.2": (0.4, 0.05, 0.2),
     "cfl 0.4, force 0.1, alpha 0.2": (0.4, 0.1, 0.2),
     "cfl 0.4, force 0.1, alpha 0.5": (0.4, 0.1, 0.5),
     "cfl 0.4, force 0.1, alpha 1": (0.4, 0.1, 1.0),
@@ -156,6 +157,47 @@ def spheric_scatter(labels: list[str]) -> dict:
     return metrics
 
 
+#: SPHERIC test 2 over the whole experiment at a setting (``--spheric-long LABEL ...``): the
+#: acceptance spacings to 6 s, as validation/spheric_test2.py runs them at the defaults.
+LONG_SPACINGS, LONG_END = (0.055, 0.04), 6.0
+
+
+def spheric_long(labels: list[str]) -> dict:
+    """SPHERIC test 2 to 6 s at 0.055 and 0.04 m for each setting of ``labels``: status, steps,
+    |volume drift| max (the sloshing after the impact is where a longer step compresses the
+    water) and the impact acceptance of P1 and P3 (single runs); kept with the build that ran
+    them under ``spheric_6s`` in validation/results/time_step_spheric/metrics.json."""
+    exp = spheric_test2.load_experiment()
+    metrics = kept_runs("time_step_spheric", "")
+    for label in labels:
+        cfl, force, alpha = SETTINGS[label]
+        entry = metrics.setdefault(
+            label, with_build({"cfl": cfl, "force_number": force, "alpha": alpha})
+        )
+        runs = {}
+        for dx in LONG_SPACINGS:
+            log(f"time step, SPHERIC to {LONG_END:g} s: {label}, dx = {dx}")
+            d = RESULTS / "time_step_spheric" / _slug(label) / f"spheric_6s_{dx}"
+            s = run_case(
+                CASES / "spheric_test2.toml", d, spacing=dx, t_end=LONG_END, edits=_edits(label)
+            )
+            st, pr = read_csv(d / "steps.csv"), read_csv(d / "probes.csv")
+            out = {
+                "status": s["status"],
+                "t_reached": float(st["time"][-1]),
+                "steps": s["steps"],
+                "volume_drift_maxabs": float(np.max(np.abs(st["volume_drift"]))),
+            }
+            for name in ("P1", "P3"):
+                c = spheric_test2.compare_probe(pr, exp, name, 2.0)
+                acc = spheric_test2.acceptance(c) if "impulse_sim" in c else {}
+                out[name] = {k: a["rel"] for k, a in acc.items()}
+            runs[f"{dx:g}"] = out
+        entry["spheric_6s"] = with_build({"runs": runs})
+    save_metrics("time_step_spheric", metrics)
+    return metrics
+
+
 def violent_fine(labels: list[str], levels: tuple[int, ...] = (80,)) -> dict:
     """The closed-tank dam breaks A and B at H/dx = ``levels`` to t sqrt(g/H) = 25 for each
     setting of ``labels`` (status, u_max after the first impact, volume), kept beside the
@@ -172,17 +214,19 @@ def violent_fine(labels: list[str], levels: tuple[int, ...] = (80,)) -> dict:
                 d = RESULTS / "time_step_spheric" / _slug(label) / f"violent_{name}_H{n}"
                 violent_2d.run(geom, n, out=d, edits=_edits(label))
                 m = violent_2d.analyse(d, geom, n)
-                out[f"{name}_H{n}"] = {
-                    k: m[k]
-                    for k in (
-                        "status",
-                        "tau_reached",
-                        "steps",
-                        "u_max_after_impact_over_U",
-                        "volume_drift_maxabs",
-                        "checks",
-                    )
-                }
+                out[f"{name}_H{n}"] = with_build(
+                    {
+                        k: m[k]
+                        for k in (
+                            "status",
+                            "tau_reached",
+                            "steps",
+                            "u_max_after_impact_over_U",
+                            "volume_drift_maxabs",
+                            "checks",
+                        )
+                    }
+                )
     save_metrics("time_step_spheric", metrics)
     return metrics
 
@@ -225,8 +269,16 @@ if __name__ == "__main__":
         metavar="LABEL",
         help="the closed-tank dam breaks A and B at H/dx = 80, per setting",
     )
+    ap.add_argument(
+        "--spheric-long",
+        nargs="+",
+        metavar="LABEL",
+        help="SPHERIC test 2 at 0.055 and 0.04 m to 6 s (volume, impact), per setting",
+    )
     a = ap.parse_args()
-    if a.spheric_scatter:
+    if a.spheric_long:
+        spheric_long(a.spheric_long)
+    elif a.spheric_scatter:
         spheric_scatter(a.spheric_scatter)
     elif a.violent_fine:
         violent_fine(a.violent_fine)
