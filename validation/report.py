@@ -505,6 +505,14 @@ def violent_2d(m: dict) -> str:
             f"{_f(sf['max_after_impact'])} / {_f(sf['mean_last_5'])} | {r['z_fluid_max']:.3f} / "
             f"{r['roof']} | {_f(r['wall_clock_s'], '.0f')} |"
         )
+    top = (m.get("solver_build") or {}).get("sha256")
+    other = [
+        f"{name} (solver build {r['solver_build']['sha256']})"
+        for name, r in runs.items()
+        if (r.get("solver_build") or {}).get("sha256") not in (None, top)
+    ]
+    if other:
+        rows += ["", f"Rows of another build than the one above: {', '.join(other)}."]
     rows += [
         "",
         "Before the speed first exceeds 4 sqrt(gH) (the whole run if it never does):",

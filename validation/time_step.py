@@ -143,16 +143,20 @@ def spheric_scatter(labels: list[str]) -> dict:
         m = spheric_test2.convergence(
             SCATTER_RUNS, edits=_edits(label), check=f"time_step_spheric/{_slug(label)}"
         )
-        metrics[label] = with_build(
-            {
-                "cfl": cfl,
-                "force_number": force,
-                "alpha": alpha,
-                "ensembles": {k: v for k, v in m.items() if k.startswith("ensemble")},
-                "u_max": max(v["u_max"] for k, v in m.items() if k.startswith("dx")),
-                "steps": {k: v["steps"] for k, v in m.items() if k.startswith("dx")},
-            }
-        )
+        # The setting's other studies (``violent``, ``spheric_6s``) stay, each with its build.
+        metrics[label] = {
+            **metrics.get(label, {}),
+            **with_build(
+                {
+                    "cfl": cfl,
+                    "force_number": force,
+                    "alpha": alpha,
+                    "ensembles": {k: v for k, v in m.items() if k.startswith("ensemble")},
+                    "u_max": max(v["u_max"] for k, v in m.items() if k.startswith("dx")),
+                    "steps": {k: v["steps"] for k, v in m.items() if k.startswith("dx")},
+                }
+            ),
+        }
     save_metrics("time_step_spheric", metrics)
     return metrics
 

@@ -398,14 +398,20 @@ def main(
     quick: bool = False, levels: list[int] | None = None, geometries: list[str] | None = None
 ) -> dict:
     """Run and analyse the requested geometries at the requested levels. The entries of
-    metrics.json of other runs are kept when the same solver build ran them (so that one
-    geometry and spacing can be run on its own, e.g. A at H/dx = 150), and dropped otherwise;
-    the plots and the time-axis evidence take every run in the table."""
+    metrics.json of other runs are kept, each with the solver build that ran it (so that one
+    geometry and spacing can be run on its own, e.g. A at H/dx = 150), unless the run folder
+    holds a run of another build than the entry (the entry does not describe it: analyse the
+    folder again by naming its geometry and level); the plots and the time-axis evidence take
+    the runs of the current build whose folders are there."""
     exp = load_buchner()
     levels = levels or (QUICK_RESOLUTIONS if quick else RESOLUTIONS)
     names = geometries or list(GEOMETRIES)
     old = RESULTS / "violent_2d" / "metrics.json"
-    kept = json.loads(old.read_text()).get("runs", {}) if old.is_file() else {}
+    previous = json.loads(old.read_text()) if old.is_file() else {}
+    kept = previous.get("runs", {})
+    for entry in kept.values():
+        # Entries written before they carried their own build carry the file's.
+        entry.setdefault("solver_build", previous.get("solver_build"))
     metrics: dict = {"tau_end": TAU_END, "runs": {}}
     for gname in names:
         geom = GEOMETRIES[gname]
@@ -413,7 +419,7 @@ def main(
             d = run_dir(geom, n)
             run(geom, n)
             m = analyse(d, geom, n, exp if gname == "B" else None)
-            kept[f"{gname}_H{n}"] = m
+            kept[f"{gname}_H{n}"] = {**m, "solver_build": solver_build()}
             report(m)
     dirs: dict[str, dict[int, Path]] = {g: {} for g in GEOMETRIES}
     build = solver_build()["sha256"]
@@ -422,22 +428,24 @@ def main(
         d = run_dir(GEOMETRIES[gname], n)
         stamp = d / "solver_build.json"
         run_build = json.loads(stamp.read_text())["sha256"] if stamp.is_file() else None
-        if run_build is None:
+        entry_build = (kept[key].get("solver_build") or {}).get("sha256")
+        if entry_build is None or (run_build is not None and run_build != entry_build):
             print(
-                f"violent 2D: {key} dropped from the table: its folder holds no finished run "
-                f"(run it with --geometries {gname} --levels {n})",
-                flush=True,
-            )
-            continue
-        if run_build != build:
-            print(
-                f"violent 2D: {key} dropped from the table: run by solver build {run_build}, "
-                f"not the current {build} (run it again with --geometries {gname} --levels {n})",
+                f"violent 2D: {key} dropped from the table: its entry (build {entry_build}) is "
+                f"not of the run in its folder (build {run_build}); analyse it again with "
+                f"--geometries {gname} --levels {n}",
                 flush=True,
             )
             continue
         metrics["runs"][key] = kept[key]
-        dirs[gname][n] = d
+        if run_build == build:
+            dirs[gname][n] = d
+        else:
+            print(
+                f"violent 2D: {key} kept from solver build {entry_build} (not the current "
+                f"{build}; its folder holds no run of the current build), left out of the plots",
+                flush=True,
+            )
     metrics["time_axis"] = time_axis_evidence(exp, dirs["B"])
     print(f"violent 2D, Buchner time axis: {metrics['time_axis']}", flush=True)
     plots(dirs, metrics, exp)
