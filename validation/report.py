@@ -256,6 +256,11 @@ def _ensemble_rows(e: dict, items: tuple, lead: str = "") -> list[str]:
     return rows
 
 
+def _subtable(title: str, header: str) -> list[str]:
+    """The lines that open a further table of a generated block: a title and the header."""
+    return ["", title, "", header, "|" + "---|" * (header.count("|") - 1)]
+
+
 def time_step_spheric(m: dict) -> str:
     """docs/performance/solver.md: the SPHERIC impact per time-step setting, three runs 1 %
     apart at 0.055 and 0.04 m (``python -m validation.time_step --spheric-scatter LABEL``)."""
@@ -273,16 +278,11 @@ def time_step_spheric(m: dict) -> str:
             rows += _ensemble_rows(e, items, lead)
     fine = [r for r in m.values() if isinstance(r, dict) and r.get("violent")]
     if fine:
-        rows += [
-            "",
+        rows += _subtable(
             "The closed-tank dam breaks at the same settings (`--violent-fine LABEL`):",
-            "",
             "| cfl, force number, alpha | run | status (t sqrt(g/H)) | steps | u_max after the "
-            "impact (sqrt(gH)) | abs volume drift max |",
-            "|---|---|---|---|---|---|",
-        ]
-        rows[-2] += " solver build |"
-        rows[-1] += "---|"
+            "impact (sqrt(gH)) | abs volume drift max | solver build |",
+        )
         for r in fine:
             for run, v in r["violent"].items():
                 build = v.get("solver_build", r.get("solver_build", {})).get("sha256", "")
@@ -294,14 +294,11 @@ def time_step_spheric(m: dict) -> str:
                 )
     long = [r for r in m.values() if isinstance(r, dict) and r.get("spheric_6s")]
     if long:
-        rows += [
-            "",
+        rows += _subtable(
             "SPHERIC test 2 over the whole experiment, single runs (`--spheric-long LABEL`):",
-            "",
             "| cfl, force number, alpha | dx (m) | status (t reached, s) | steps | abs volume "
             "drift max | P1 peak of 1 ms / 10 ms means, impulse | P3 the same | solver build |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
+        )
         for r in long:
             s6 = r["spheric_6s"]
             for dx, v in s6["runs"].items():

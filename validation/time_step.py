@@ -271,7 +271,10 @@ if __name__ == "__main__":
         "--violent-fine",
         nargs="+",
         metavar="LABEL",
-        help="the closed-tank dam breaks A and B at H/dx = 80, per setting",
+        help="the closed-tank dam breaks A and B at H/dx = 80 (or --levels), per setting",
+    )
+    ap.add_argument(
+        "--levels", type=int, nargs="+", default=[80], help="H/dx of --violent-fine (80)"
     )
     ap.add_argument(
         "--spheric-long",
@@ -285,6 +288,6 @@ if __name__ == "__main__":
     elif a.spheric_scatter:
         spheric_scatter(a.spheric_scatter)
     elif a.violent_fine:
-        violent_fine(a.violent_fine)
+        violent_fine(a.violent_fine, tuple(a.levels))
     else:
         main(a.only)
