@@ -579,14 +579,5 @@ fn assemble_levels(
         }
     });
     drop(all);
-    let (levels, last) = coarse_levels(a1, gcoords);
-    Hierarchy {
-        origin,
-        cell,
-        dim,
-        cells,
-        opts,
-        levels,
-        last,
-    }
+    Hierarchy::from_first_level(origin, cell, dim, cells, opts, a1, gcoords)
 }

@@ -421,8 +421,25 @@ impl Hierarchy {
                 }
             }
         });
+        let hier = Hierarchy::from_first_level(origin, cell, dim, cells, opts, a1, ccoords);
+        (hier, FineMap { fine, wall })
+    }
+
+    /// The hierarchy whose first level is `a1` over the aggregate `cells` (cells of edge `cell`
+    /// from `origin`; `ccoords` their cell coordinates in the coarse row order), with the levels
+    /// below it ([`coarse_levels`]). The one-rank build and the build across ranks
+    /// (across.rs) both end here.
+    fn from_first_level(
+        origin: Vec3,
+        cell: f64,
+        dim: Dim,
+        cells: CellIndex,
+        opts: MultigridOptions,
+        a1: Csr,
+        ccoords: Vec<[u32; 3]>,
+    ) -> Hierarchy {
         let (levels, last) = coarse_levels(a1, ccoords);
-        let hier = Hierarchy {
+        Hierarchy {
             origin,
             cell,
             dim,
@@ -430,8 +447,7 @@ impl Hierarchy {
             opts,
             levels,
             last,
-        };
-        (hier, FineMap { fine, wall })
+        }
     }
 
     /// The first coarse level by aggregate: (row cell's Morton key, column cell's key, value),
