@@ -56,10 +56,14 @@ SETTINGS = {
 }
 
 
+def _setting(label: str) -> dict:
+    """The numerics of the setting ``label`` (case keys)."""
+    return dict(zip(("cfl", "force_number", "alpha"), SETTINGS[label], strict=True))
+
+
 def _edits(label: str) -> dict:
     """The case edits of the setting ``label``."""
-    cfl, force, alpha = SETTINGS[label]
-    return {"numerics": {"cfl": cfl, "force_number": force, "alpha": alpha}}
+    return {"numerics": _setting(label)}
 
 
 def _slug(label: str) -> str:
@@ -99,8 +103,15 @@ def spheric(root, edits: dict) -> dict:
     dx, t_end = spheric_test2.QUICK
     d = root / "spheric_0.055"
     s = run_case(CASES / "spheric_test2.toml", d, spacing=dx, t_end=t_end, edits=edits)
-    pr = read_csv(d / "probes.csv")
     out = {"status": s["status"], "steps": s["steps"]}
+    return {**out, **impact(read_csv(d / "probes.csv"), exp, t_end)}
+
+
+def impact(pr: dict, exp: dict, t_end: float) -> dict:
+    """P1 and P3 of the probes ``pr`` against the experiment ``exp`` over 0 ... ``t_end``: the
+    relative errors of the impact acceptance (spheric_test2.acceptance), empty for a probe
+    without an impact."""
+    out = {}
     for name in ("P1", "P3"):
         c = spheric_test2.compare_probe(pr, exp, name, t_end)
         acc = spheric_test2.acceptance(c) if "impulse_sim" in c else {}
@@ -138,7 +149,6 @@ def spheric_scatter(labels: list[str]) -> dict:
     validation/results/time_step_spheric/metrics.json beside the settings run before."""
     metrics = kept_runs("time_step_spheric", "")
     for label in labels:
-        cfl, force, alpha = SETTINGS[label]
         log(f"time step, SPHERIC scatter: {label}")
         m = spheric_test2.convergence(
             SCATTER_RUNS, edits=_edits(label), check=f"time_step_spheric/{_slug(label)}"
@@ -148,9 +158,7 @@ def spheric_scatter(labels: list[str]) -> dict:
             **metrics.get(label, {}),
             **with_build(
                 {
-                    "cfl": cfl,
-                    "force_number": force,
-                    "alpha": alpha,
+                    **_setting(label),
                     "ensembles": {k: v for k, v in m.items() if k.startswith("ensemble")},
                     "u_max": max(v["u_max"] for k, v in m.items() if k.startswith("dx")),
                     "steps": {k: v["steps"] for k, v in m.items() if k.startswith("dx")},
@@ -174,10 +182,7 @@ def spheric_long(labels: list[str]) -> dict:
     exp = spheric_test2.load_experiment()
     metrics = kept_runs("time_step_spheric", "")
     for label in labels:
-        cfl, force, alpha = SETTINGS[label]
-        entry = metrics.setdefault(
-            label, with_build({"cfl": cfl, "force_number": force, "alpha": alpha})
-        )
+        entry = metrics.setdefault(label, with_build(_setting(label)))
         runs = {}
         for dx in LONG_SPACINGS:
             log(f"time step, SPHERIC to {LONG_END:g} s: {label}, dx = {dx}")
@@ -185,18 +190,14 @@ def spheric_long(labels: list[str]) -> dict:
             s = run_case(
                 CASES / "spheric_test2.toml", d, spacing=dx, t_end=LONG_END, edits=_edits(label)
             )
-            st, pr = read_csv(d / "steps.csv"), read_csv(d / "probes.csv")
-            out = {
+            st = read_csv(d / "steps.csv")
+            runs[f"{dx:g}"] = {
                 "status": s["status"],
                 "t_reached": float(st["time"][-1]),
                 "steps": s["steps"],
                 "volume_drift_maxabs": float(np.max(np.abs(st["volume_drift"]))),
+                **impact(read_csv(d / "probes.csv"), exp, 2.0),
             }
-            for name in ("P1", "P3"):
-                c = spheric_test2.compare_probe(pr, exp, name, 2.0)
-                acc = spheric_test2.acceptance(c) if "impulse_sim" in c else {}
-                out[name] = {k: a["rel"] for k, a in acc.items()}
-            runs[f"{dx:g}"] = out
         entry["spheric_6s"] = with_build({"runs": runs})
     save_metrics("time_step_spheric", metrics)
     return metrics
@@ -208,9 +209,7 @@ def violent_fine(labels: list[str], levels: tuple[int, ...] = (80,)) -> dict:
     SPHERIC scatter in validation/results/time_step_spheric/metrics.json."""
     metrics = kept_runs("time_step_spheric", "")
     for label in labels:
-        cfl, force, alpha = SETTINGS[label]
-        new = with_build({"cfl": cfl, "force_number": force, "alpha": alpha})
-        out = metrics.setdefault(label, new).setdefault("violent", {})
+        out = metrics.setdefault(label, with_build(_setting(label))).setdefault("violent", {})
         for name in ("A", "B"):
             for n in levels:
                 log(f"time step, violent: {label}, {name} at H/dx = {n}")
@@ -239,13 +238,13 @@ def main(labels: list[str] | None = None) -> dict:
     # --only adds to (or replaces) the settings it names in the kept results, each kept row
     # with the build that ran it.
     metrics = kept_runs("time_step", "") if labels else {}
-    for label, (cfl, force, alpha) in SETTINGS.items():
+    for label in SETTINGS:
         if labels and label not in labels:
             continue
         edits = _edits(label)
         root = RESULTS / "time_step" / _slug(label)
         log(f"time step: {label}")
-        m = {"cfl": cfl, "force_number": force, "alpha": alpha}
+        m = _setting(label)
         m["still_water"] = still(root, edits)
         m["dam_break_A40"] = dam_break(root, edits)
         m["spheric_0.055"] = spheric(root, edits)
