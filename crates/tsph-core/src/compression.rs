@@ -30,32 +30,37 @@
 //! SPHERIC test 2 front are lifted and the front hits the box later and blunter (figures in
 //! docs/architecture.md, "Violent flows").
 
-use crate::kernel::Kernel;
 use crate::neighbours::NeighbourList;
+use crate::operators::{mass_grad_factor, PairContext};
 use crate::params::SolverParams;
 use crate::particles::{Kind, Particles};
 use crate::Vec3;
 use rayon::prelude::*;
 
-/// lambda_i of the module doc (0 where row i carries no constraint).
-fn lambda(parts: &Particles, nl: &NeighbourList, kernel: &Kernel, rho0: f64, i: usize) -> f64 {
-    if parts.kind[i] != Kind::Fluid || parts.surface[i] || nl.of(i).is_empty() {
+/// lambda_i of the module doc (0 where row i carries no constraint). The kernel gradients are
+/// recovered from the step's Laplacian coefficients `coeffs` (`operators::mass_grad_factor`:
+/// m_j grad_i W_ij = r_ij * factor).
+fn lambda(
+    ctx: &PairContext,
+    coeffs: &[f32],
+    kinds: &[Kind],
+    surface: &[bool],
+    rho0: f64,
+    i: usize,
+) -> f64 {
+    let nb = ctx.nl.of(i);
+    if kinds[i] != Kind::Fluid || surface[i] || nb.is_empty() {
         return 0.0;
     }
-    let c = parts.rho[i] / rho0 - 1.0;
-    if c <= 0.0
-        || nl
-            .of(i)
-            .iter()
-            .any(|&j| parts.kind[j as usize] == Kind::Wall)
-    {
+    let c = ctx.rho[i] / rho0 - 1.0;
+    if c <= 0.0 || nb.iter().any(|&j| kinds[j as usize] == Kind::Wall) {
         return 0.0;
     }
     let (mut gi, mut sum) = (Vec3::ZERO, 0.0);
-    nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
-        let g = d * (parts.mass[j] / rho0 * kernel.dw(r) / r);
+    ctx.for_mass_grad(i, nb, coeffs, |j, d, mf| {
+        let g = d * (mf / rho0);
         gi += g;
-        if parts.kind[j] == Kind::Fluid {
+        if kinds[j] == Kind::Fluid {
             sum += g.length_squared();
         }
     });
@@ -68,51 +73,67 @@ fn lambda(parts: &Particles, nl: &NeighbourList, kernel: &Kernel, rho0: f64, i: 
 }
 
 /// The displacements dr_i of the module doc with beta = `params.position_correction` (zero for
-/// walls and inflow buffer particles and far from compressed rows).
+/// walls and inflow buffer particles and far from compressed rows), for `parts` with its lists
+/// `nl`, the Laplacian coefficients computed here (tests and benchmarks; the step passes its
+/// own to [`compression_shifts_with`]).
 pub fn compression_shifts(
     parts: &Particles,
     nl: &NeighbourList,
     params: &SolverParams,
 ) -> Vec<Vec3> {
-    compression_shifts_with(parts, nl, params, |_| {})
+    let kernel = params.kernel();
+    let ctx = PairContext::of(parts, nl, &kernel);
+    let coeffs = ctx.laplacian_coefficients();
+    compression_shifts_with(&ctx, &coeffs, parts, params, |_| {})
 }
 
-/// [`compression_shifts`] with `share` called on the lambda of every row before the rows read
-/// their neighbours' (on a rank of several the halo copies' lambda from their owners,
-/// ranks.rs).
+/// [`compression_shifts`] on the pairs of `ctx` (the particles `parts` at the start of the
+/// step and their lists) with the step's Laplacian coefficients `coeffs` of those lists, and
+/// `share` called on the lambda of every row before the rows read their neighbours' (on a rank
+/// of several the halo copies' lambda from their owners, ranks.rs).
 pub fn compression_shifts_with(
+    ctx: &PairContext,
+    coeffs: &[f32],
     parts: &Particles,
-    nl: &NeighbourList,
     params: &SolverParams,
     share: impl FnOnce(&mut [f64]),
 ) -> Vec<Vec3> {
-    let (kernel, rho0, beta) = (&params.kernel(), params.rho0, params.position_correction);
+    assert_eq!(coeffs.len(), ctx.nl.idx.len());
+    let (rho0, beta) = (params.rho0, params.position_correction);
+    let (kinds, surface) = (&parts.kind, &parts.surface);
     let mut lambda: Vec<f64> = (0..parts.len())
         .into_par_iter()
         .with_min_len(256)
-        .map(|i| lambda(parts, nl, kernel, rho0, i))
+        .map(|i| lambda(ctx, coeffs, kinds, surface, rho0, i))
         .collect();
     share(&mut lambda);
     let cap = crate::shifting::MAX_SHIFT * params.dx;
+    let eta2 = ctx.eta2();
     (0..parts.len())
         .into_par_iter()
         .with_min_len(256)
         .map(|i| {
-            if parts.kind[i] != Kind::Fluid {
+            if kinds[i] != Kind::Fluid {
                 return Vec3::ZERO;
             }
+            // The kernel gradient only for the pairs with a constraint (most have none).
+            let (xi, rho_i) = (ctx.pos[i], ctx.rho[i]);
+            let row = &coeffs[ctx.nl.off[i]..ctx.nl.off[i + 1]];
             let mut dr = Vec3::ZERO;
-            nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
+            for (&j, &c) in ctx.nl.of(i).iter().zip(row) {
+                let j = j as usize;
                 let l = lambda[i]
-                    + if parts.kind[j] == Kind::Fluid {
+                    + if kinds[j] == Kind::Fluid {
                         lambda[j]
                     } else {
                         0.0
                     };
                 if l != 0.0 {
-                    dr += d * (beta * l * parts.mass[j] / rho0 * kernel.dw(r) / r);
+                    let d = xi - ctx.pos[j];
+                    let mf = mass_grad_factor(c, d.length_squared(), eta2, rho_i, ctx.rho[j]);
+                    dr += d * (beta * l * mf / rho0);
                 }
-            });
+            }
             crate::shifting::capped(dr, cap)
         })
         .collect()
@@ -193,6 +214,8 @@ mod tests {
         let (p, nl, mut prm) = block(16, -0.15, false);
         prm.position_correction = 1.0;
         let kernel = prm.kernel();
+        let ctx = PairContext::of(&p, &nl, &kernel);
+        let coeffs = ctx.laplacian_coefficients();
         let c = 0.5 * 16.0 * DX;
         let stretched: Vec<usize> = (0..p.len())
             .filter(|&i| (p.pos[i].z - c).abs() < DX && !p.surface[i])
@@ -200,7 +223,7 @@ mod tests {
         assert!(!stretched.is_empty());
         for &i in &stretched {
             assert!(p.rho[i] < prm.rho0, "stretched: {}", p.rho[i]);
-            assert_eq!(lambda(&p, &nl, &kernel, prm.rho0, i), 0.0);
+            assert_eq!(lambda(&ctx, &coeffs, &p.kind, &p.surface, prm.rho0, i), 0.0);
         }
         let (p, nl, mut prm) = block(16, 0.15, false);
         prm.position_correction = 0.0;
@@ -216,9 +239,11 @@ mod tests {
         let (p, nl, mut prm) = block(16, 0.15, true);
         prm.position_correction = 1.0;
         let kernel = prm.kernel();
+        let ctx = PairContext::of(&p, &nl, &kernel);
+        let coeffs = ctx.laplacian_coefficients();
         let (mut carried, mut compressed_near) = (0, 0);
         for i in 0..p.len() {
-            let l = lambda(&p, &nl, &kernel, prm.rho0, i);
+            let l = lambda(&ctx, &coeffs, &p.kind, &p.surface, prm.rho0, i);
             let near = nl.of(i).iter().any(|&j| p.kind[j as usize] == Kind::Wall);
             if near || p.kind[i] == Kind::Wall {
                 assert_eq!(l, 0.0, "at z = {}", p.pos[i].z);

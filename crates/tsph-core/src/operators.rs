@@ -237,7 +237,7 @@ impl<'a> PairContext<'a> {
     /// Call `f(j, r_ij, m_j (dW/dr)/r)` for the pairs of row i, in order, so that
     /// m_j grad W_ij = r_ij * factor ([`mass_grad_factor`]).
     #[inline]
-    fn for_mass_grad(
+    pub(crate) fn for_mass_grad(
         &self,
         i: usize,
         nb: &[u32],
@@ -258,9 +258,39 @@ impl<'a> PairContext<'a> {
         }
     }
 
+    /// Call `f(j, r_ij, r_ij^2, V_j (dW/dr)/r)` for the pairs of row i apart by more than
+    /// 1e-12 h, in order, so that V_j grad W_ij = r_ij * factor with V_j = m_j / rho_j: the
+    /// factor of [`mass_grad_factor`] over rho_j in one division,
+    /// L_ij (r^2 + eta^2) rho_i / ((rho_i + rho_j) r^2).
+    #[inline]
+    pub(crate) fn for_volume_grad(
+        &self,
+        i: usize,
+        coeffs: &[f32],
+        mut f: impl FnMut(usize, Vec3, f64, f64),
+    ) {
+        let (xi, ri) = (self.pos[i], self.rho[i]);
+        let eta2 = self.eta2();
+        let row = &coeffs[self.nl.off[i]..self.nl.off[i + 1]];
+        for (&j, &l) in self.nl.of(i).iter().zip(row) {
+            let j = j as usize;
+            let d = xi - self.pos[j];
+            let r2 = d.length_squared();
+            if r2 <= 1e-20 * eta2 {
+                continue;
+            }
+            f(
+                j,
+                d,
+                r2,
+                l as f64 * (r2 + eta2) * ri / ((ri + self.rho[j]) * r2),
+            );
+        }
+    }
+
     /// eta^2 = 1e-4 h^2 of the Laplacian (method.md).
     #[inline]
-    fn eta2(&self) -> f64 {
+    pub(crate) fn eta2(&self) -> f64 {
         1e-4 * self.kernel.h() * self.kernel.h()
     }
 

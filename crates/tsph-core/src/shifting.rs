@@ -27,8 +27,7 @@
 //!
 //! Inflow buffer particles are not shifted (their positions are prescribed).
 
-use crate::kernel::Kernel;
-use crate::neighbours::NeighbourList;
+use crate::operators::PairContext;
 use crate::params::SolverParams;
 use crate::particles::{Kind, Particles};
 use crate::Vec3;
@@ -50,20 +49,15 @@ pub fn capped(dr: Vec3, cap: f64) -> Vec3 {
     }
 }
 
-/// The concentration gradient of row i (fluid and wall neighbours).
-fn concentration_gradient(
-    parts: &Particles,
-    nl: &NeighbourList,
-    kernel: &Kernel,
-    w_dx: f64,
-    i: usize,
-) -> Vec3 {
+/// The concentration gradient of row i (fluid and wall neighbours), with the kernel gradients
+/// recovered from the step's Laplacian coefficients `coeffs` (`PairContext::for_volume_grad`:
+/// one division per pair instead of evaluating the kernel derivative); `inv_w_dx` = 1 / W(dx).
+fn concentration_gradient(ctx: &PairContext, coeffs: &[f32], inv_w_dx: f64, i: usize) -> Vec3 {
     let mut g = Vec3::ZERO;
-    nl.for_pairs_apart(&parts.pos, i, 1e-12 * kernel.h(), |j, d, r| {
-        let q = kernel.w(r) / w_dx;
+    ctx.for_volume_grad(i, coeffs, |_, d, r2, v| {
+        let q = ctx.kernel.w(r2.sqrt()) * inv_w_dx;
         let q2 = q * q;
-        let v = parts.mass[j] / parts.rho[j];
-        g += d * (v * (1.0 + TIC_R * q2 * q2) * kernel.dw(r) / r);
+        g += d * (v * (1.0 + TIC_R * q2 * q2));
     });
     g
 }
@@ -72,32 +66,35 @@ fn concentration_gradient(
 /// for walls, inflow buffer particles and particles without neighbours), with the coefficient
 /// `params.shifting` (A above; 0: none); `zone`: the free-surface zone (`step::surface_zone`),
 /// where only the part tangential to the surface is kept (none where the normal cannot be
-/// fitted).
+/// fitted). `ctx` holds the particles at the start of the step and their lists, `coeffs` the
+/// step's Laplacian coefficients of those lists (`PairContext::laplacian_coefficients`).
 pub fn shifts(
-    parts: &Particles,
+    ctx: &PairContext,
+    coeffs: &[f32],
+    kinds: &[Kind],
     vel: &[Vec3],
     zone: &[bool],
-    nl: &NeighbourList,
     params: &SolverParams,
     dt: f64,
 ) -> Vec<Vec3> {
-    let (kernel, dx, a) = (&params.kernel(), params.dx, params.shifting);
+    assert_eq!(coeffs.len(), ctx.nl.idx.len());
+    let (kernel, dx, a) = (ctx.kernel, params.dx, params.shifting);
     let two_d = params.dim == crate::dim::Dim::Two;
-    let w_dx = kernel.w(dx);
+    let inv_w_dx = 1.0 / kernel.w(dx);
     let cap = MAX_SHIFT * dx;
-    (0..parts.len())
+    (0..ctx.pos.len())
         .into_par_iter()
         .with_min_len(256)
         .map(|i| {
-            if a == 0.0 || parts.kind[i] != Kind::Fluid || nl.of(i).is_empty() {
+            if a == 0.0 || kinds[i] != Kind::Fluid || ctx.nl.of(i).is_empty() {
                 return Vec3::ZERO;
             }
-            let g = concentration_gradient(parts, nl, kernel, w_dx, i);
+            let g = concentration_gradient(ctx, coeffs, inv_w_dx, i);
             let d = a * kernel.h() * vel[i].length() * dt;
             let mut dr = -g * d;
             if zone[i] {
                 // Tangential part only, with the separate normal estimate.
-                match crate::normals::surface_normal(parts, nl, kernel, i, two_d) {
+                match crate::normals::surface_normal(ctx, coeffs, i, two_d) {
                     Some(n) => dr -= n * n.dot(dr),
                     None => return Vec3::ZERO,
                 }
@@ -107,11 +104,28 @@ pub fn shifts(
         .collect()
 }
 
+/// [`shifts`] for `parts` with its lists `nl`, the Laplacian coefficients computed here (tests
+/// and benchmarks; the step passes its own).
+pub fn shifts_of(
+    parts: &Particles,
+    nl: &crate::neighbours::NeighbourList,
+    vel: &[Vec3],
+    zone: &[bool],
+    params: &SolverParams,
+    dt: f64,
+) -> Vec<Vec3> {
+    let kernel = params.kernel();
+    let ctx = PairContext::of(parts, nl, &kernel);
+    let coeffs = ctx.laplacian_coefficients();
+    shifts(&ctx, &coeffs, &parts.kind, vel, zone, params, dt)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::dim::Dim;
-    use crate::neighbours::CellGrid;
+    use crate::kernel::Kernel;
+    use crate::neighbours::{CellGrid, NeighbourList};
 
     /// A 2D block of fluid on a square lattice (y = 0), top row flagged as free surface,
     /// moving at `u`.
@@ -136,9 +150,9 @@ mod tests {
     }
 
     /// The shifts of `p` at its own velocities for a step of 1 ms, with its free-surface zone.
-    fn shifts_of(p: &Particles, nl: &NeighbourList, prm: &SolverParams) -> Vec<Vec3> {
+    fn shifts_own_velocity(p: &Particles, nl: &NeighbourList, prm: &SolverParams) -> Vec<Vec3> {
         let zone = crate::step::surface_zone(p, nl);
-        shifts(p, &p.vel, &zone, nl, prm, 1e-3)
+        shifts_of(p, nl, &p.vel, &zone, prm, 1e-3)
     }
 
     #[test]
@@ -148,7 +162,7 @@ mod tests {
         let kernel = prm.kernel();
         let mut p = block(16, dx, Vec3::new(1.0, 0.0, 0.0));
         let nl = lists(&mut p, &kernel);
-        let s = shifts_of(&p, &nl, &prm);
+        let s = shifts_own_velocity(&p, &nl, &prm);
         // Interior rows (full support): the lattice sums cancel.
         for (i, dr) in s.iter().enumerate() {
             let x = p.pos[i];
@@ -161,7 +175,7 @@ mod tests {
         let mut still = block(16, dx, Vec3::ZERO);
         still.pos[40] += Vec3::new(0.3 * dx, 0.0, -0.2 * dx);
         let nl = lists(&mut still, &kernel);
-        let s = shifts_of(&still, &nl, &prm);
+        let s = shifts_own_velocity(&still, &nl, &prm);
         assert!(s.iter().all(|dr| *dr == Vec3::ZERO));
     }
 
@@ -179,7 +193,7 @@ mod tests {
         let ids: Vec<u64> = vec![p.id[a], p.id[b]];
         let nl = lists(&mut p, &kernel);
         let at = |id: u64| p.id.iter().position(|&k| k == id).unwrap();
-        let s = shifts_of(&p, &nl, &prm);
+        let s = shifts_own_velocity(&p, &nl, &prm);
         let (ia, ib) = (at(ids[0]), at(ids[1]));
         // Back towards its lattice site (-x), not beyond the cap.
         assert!(s[ia].x < 0.0, "{}", s[ia]);

@@ -851,13 +851,16 @@ impl Solver {
         // Particle shifting (none when switched off): in the free-surface zone, the rows whose
         // kernel support is cut by the surface, only its part tangential to the surface
         // (shifting.rs).
+        // Both read the kernel gradients from this step's L_ij (the positions and densities of
+        // the step's start, which they were computed from).
+        let coeffs = &self.lap_buffer;
         let shift = (prm.shifting > 0.0).then(|| {
             let zone = surface_zone(parts, &self.nb.fluid);
-            crate::shifting::shifts(parts, &new_vel, &zone, &self.nb.fluid, prm, dt)
+            crate::shifting::shifts(&ctx, coeffs, &parts.kind, &new_vel, &zone, prm, dt)
         });
         // Position correction of compressed water (none when switched off; compression.rs).
         let shift = if prm.position_correction > 0.0 {
-            let c = crate::compression::compression_shifts_with(parts, &self.nb.fluid, prm, |l| {
+            let c = crate::compression::compression_shifts_with(&ctx, coeffs, parts, prm, |l| {
                 ranks.share(l)
             });
             Some(match shift {

@@ -140,9 +140,14 @@ fn main() {
     let t_zone = best(reps, || tsph_core::step::surface_zone(&parts, &nb.fluid));
     let zone = tsph_core::step::surface_zone(&parts, &nb.fluid);
     let t_shift = best(reps, || {
-        tsph_core::shifting::shifts(&parts, &parts.vel, &zone, &nb.fluid, &prm, dt)
+        tsph_core::shifting::shifts(&ctx, &lap, &parts.kind, &parts.vel, &zone, &prm, dt)
     });
-    println!("shifting ms: surface zone {t_zone:.1} shifts {t_shift:.1}");
+    let t_comp = best(reps, || {
+        tsph_core::compression::compression_shifts_with(&ctx, &lap, &parts, &prm, |_| {})
+    });
+    println!(
+        "shifting ms: surface zone {t_zone:.1} shifts {t_shift:.1} position correction {t_comp:.1}"
+    );
     // The PPE's pieces: one matrix product, one preconditioner application, one hierarchy
     // build, one fine-row mapping (a kept-hierarchy step), one vector pass.
     let markers = Markers::build(&parts, &nb.grid, &nb.fluid, &k, prm.rho0);
@@ -214,6 +219,7 @@ fn main() {
                 "density": t_den, "laplacian_coefficients": t_lc, "divergence": t_div,
                 "viscous": t_lap, "gradient_b": t_gb, "corrected_gradient": t_cg,
                 "markers": t_mk, "surface_zone": t_zone, "shifts": t_shift,
+                "position_correction": t_comp,
                 "ppe_product": t_spmv, "preconditioner": t_pc, "hierarchy_build": t_build,
                 "fine_map": t_map, "axpy": t_axpy, "stream": t_stream,
             },
