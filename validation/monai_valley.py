@@ -152,6 +152,15 @@ def case_sources(dx: float, t_end: float) -> Path:
     assert text.count(f'"{hydro}"') == 1, "the case's hydrograph path is not found once"
     text = text.replace(f'"{hydro}"', f'"{os.path.relpath(data / Path(hydro).name, here)}"')
     text = set_keys(text, "", {"spacing": dx})
+    # With a [model] the tank's corners must lie on the model's lattice: widened outwards to
+    # multiples of dx where they are not (0.035 m: z from -0.15 to -0.175, x to 5.53, y to 3.43).
+    tank = case_cfg["tank"]
+    on_lattice = {
+        "min": [round(math.floor(v / dx + 1e-9) * dx, 12) for v in tank["min"]],
+        "max": [round(math.ceil(v / dx - 1e-9) * dx, 12) for v in tank["max"]],
+    }
+    if any(on_lattice[k] != tank[k] for k in on_lattice):
+        text = set_keys(text, "tank", on_lattice)
     text = set_keys(text, "model", {"prepare": prep_path.name})
     src = here / f"source_dx{dx:g}.toml"
     src.write_text(text)
