@@ -45,6 +45,23 @@ if [ ! -f "$tmp/np2/snapshots/snap_000000.pvtu" ]; then
   exit 1
 fi
 echo "ok   tsph_mpi_run on 2 ranks writes the 1-rank steps.csv and probes.csv, .pvtu snapshots"
+# Resume on 2 ranks from the ranks' own checkpoints (bit for bit after an interruption: cargo
+# test -p tsph-run --test ranks_run, 2 ranks on threads): the finished run resumed rewrites its
+# tables as they were; 1 rank refuses the 2-rank folder with one message.
+cp "$tmp/np2/steps.csv" "$tmp/steps.before"
+RAYON_NUM_THREADS=1 timeout 300 "${MPIRUN[@]}" target/release/tsph_mpi_run --resume "$tmp/np2" >/dev/null
+if ! cmp -s "$tmp/steps.before" "$tmp/np2/steps.csv"; then
+  echo "FAIL tsph_mpi_run --resume on 2 ranks: steps.csv changed" >&2
+  exit 1
+fi
+rc=0
+out=$(timeout 120 mpirun -np 1 --allow-run-as-root target/release/tsph_mpi_run --resume "$tmp/np2" 2>&1) || rc=$?
+if [ "$rc" -eq 0 ] || ! grep -q "written by 2 ranks\|rank 0 of 1" <<<"$out"; then
+  echo "$out"
+  echo "FAIL tsph_mpi_run --resume of a 2-rank run on 1 rank: exit code $rc" >&2
+  exit 1
+fi
+echo "ok   tsph_mpi_run --resume on 2 ranks from the ranks' checkpoints; 1 rank refuses them"
 # A case a decomposed run cannot take ends the job on every rank with one message, no hang.
 rc=0
 out=$(timeout 120 "${MPIRUN[@]}" target/release/tsph_mpi_run cases/channel_2d.toml \

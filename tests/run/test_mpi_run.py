@@ -35,10 +35,28 @@ def test_the_job_size_is_read_from_the_launcher(monkeypatch):
     assert mpi.launched_ranks() == 4
 
 
-def test_a_rank_refuses_resume(tmp_path):
+def test_resume_is_refused_on_another_number_of_ranks_than_wrote_the_checkpoints(tmp_path):
     r = as_rank("run", "--resume", tmp_path)
     assert r.returncode == 2, r.stderr
-    assert "cannot resume yet" in r.stderr and "Traceback" not in r.stderr
+    assert "no checkpoint to resume from" in r.stderr and "Traceback" not in r.stderr
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "latest.ckpt").write_bytes(b"")
+    r = as_rank("run", "--resume", tmp_path, TSPH_MPI_RUN=str(tmp_path / "none"))
+    assert r.returncode == 2, r.stderr
+    assert "written by 1 rank(s) and is resumed on 2" in r.stderr, r.stderr
+    assert f"tsunamisph run --resume {tmp_path}" in r.stderr and "Traceback" not in r.stderr
+    (tmp_path / "checkpoints" / "latest.ckpt").unlink()
+    (tmp_path / "checkpoints" / "latest.rank0of2.ckpt").write_bytes(b"")
+    r = subprocess.run(
+        [sys.executable, "-m", "tsunamisph", "run", "--resume", str(tmp_path)],
+        cwd=ROOT,
+        env={**os.environ, "COLUMNS": "1000"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2, r.stderr
+    assert f"mpirun -np 2 tsunamisph run --resume {tmp_path}" in r.stderr, r.stderr
 
 
 def test_a_rank_checks_the_case_before_it_becomes_the_mpi_run(tmp_path):
@@ -70,3 +88,8 @@ def test_two_ranks_write_the_one_rank_tables(tmp_path):
     for table in ("steps.csv", "probes.csv"):
         assert (tmp_path / "one" / table).read_text() == (tmp_path / "two" / table).read_text()
     assert (tmp_path / "two" / "snapshots" / "snap_000000.pvtu").is_file()
+    # Resumed on 2 ranks from their checkpoints (the finished run: the same tables again).
+    again = mpi.run_decomposed(None, tmp_path / "two", 2, threads=1, resume=True)
+    assert again["status"] == "completed" and again["steps"] == two["steps"]
+    steps = [(tmp_path / run / "steps.csv").read_text() for run in ("one", "two")]
+    assert steps[0] == steps[1]

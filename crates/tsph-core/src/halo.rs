@@ -53,7 +53,7 @@ use crate::Vec3;
 
 /// Cells of edge `cell` from `origin`, keyed by the Morton code of their coordinate, the same on
 /// every rank (module doc).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CellGeometry {
     pub origin: Vec3,
     /// Cell edge, at least the search radius (the kernel support).

@@ -32,8 +32,11 @@ pub mod sheets;
 pub mod shifting;
 pub mod sparse;
 pub mod step;
-#[cfg(test)]
-pub(crate) mod testing;
+/// Test helpers (an in-process communicator of N ranks); for other crates' tests with the
+/// `testing` feature.
+#[cfg(any(test, feature = "testing"))]
+#[doc(hidden)]
+pub mod testing;
 pub mod wall_friction;
 
 pub use glam::DVec3 as Vec3;

@@ -60,7 +60,7 @@ pub enum PartitionError {
 ///
 /// Empty ranks are allowed: with fewer cells than ranks, ranks `cells..n_ranks` get no cell
 /// (their split keys are `u64::MAX`, above every Morton key, which has at most 63 bits).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Partition {
     n_ranks: usize,
     /// The lowest key of ranks 1..n_ranks (n_ranks - 1 entries, non-decreasing).

@@ -148,6 +148,22 @@ pub struct Decomposition<'c> {
     origin_moves: usize,
 }
 
+/// What a checkpoint of one rank keeps of its [`Decomposition`]: the cells and the partition of
+/// all ranks and the counters. The halo, the order and the layout are rebuilt from the rank's
+/// owned particles by the first refresh after the restart ([`Decomposition::restore`]), as they
+/// were by the refresh at the end of the step the checkpoint was taken after.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DecompositionState {
+    pub n_ranks: usize,
+    pub rank: usize,
+    geom: CellGeometry,
+    partition: Partition,
+    received: usize,
+    rebalance_threshold: f64,
+    rebalances: usize,
+    origin_moves: usize,
+}
+
 impl<'c> Decomposition<'c> {
     /// A rank of `comm`, owning the particles of the cells (of `geom`) that `partition` gives
     /// it. The particle set handed to the first step holds owned particles only, any of them
@@ -175,6 +191,52 @@ impl<'c> Decomposition<'c> {
             rebalances: 0,
             origin_moves: 0,
         }
+    }
+
+    /// The state a checkpoint keeps ([`DecompositionState`]).
+    pub fn state(&self) -> DecompositionState {
+        DecompositionState {
+            n_ranks: self.comm.size(),
+            rank: self.comm.rank(),
+            geom: self.geom,
+            partition: self.partition.clone(),
+            received: self.received,
+            rebalance_threshold: self.rebalance_threshold,
+            rebalances: self.rebalances,
+            origin_moves: self.origin_moves,
+        }
+    }
+
+    /// The rank of `comm` from its checkpoint's `state`, to be refreshed (`Solver::refresh_on`)
+    /// on the owned particles the same checkpoint kept ([`Self::owned_particles`]): that
+    /// refresh migrates nothing, sorts them into the order they had and builds the halo they
+    /// had. Refused when `state` is another rank's or of another number of ranks.
+    pub fn restore(comm: &'c dyn Comm, state: DecompositionState) -> Result<Self, String> {
+        if state.n_ranks != comm.size() || state.rank != comm.rank() {
+            return Err(format!(
+                "the checkpoint is of rank {} of {}, this is rank {} of {}",
+                state.rank,
+                state.n_ranks,
+                comm.rank(),
+                comm.size()
+            ));
+        }
+        let mut d = Decomposition::new(comm, state.geom, state.partition);
+        d.received = state.received;
+        d.rebalance_threshold = state.rebalance_threshold;
+        d.rebalances = state.rebalances;
+        d.origin_moves = state.origin_moves;
+        Ok(d)
+    }
+
+    /// The owned particles of the local set `parts` (in their order, without the halo copies):
+    /// what a checkpoint of this rank keeps.
+    pub fn owned_particles(&self, parts: &Particles) -> Particles {
+        let mut owned = parts.clone();
+        if self.halo.is_some() {
+            owned.retain(&self.owned);
+        }
+        owned
     }
 
     /// Refreshes so far at which the cells' origin moved (module doc, "A moving origin").

@@ -27,7 +27,9 @@ pub const MAGIC: &[u8; 8] = b"TSPHCKPT";
 /// checkpoint: its `RunState` (the particles with their pressure rate, the output tables, the
 /// hazard state with the building-load patches and windows, the inlet and outlet counters with
 /// the particles withdrawn per inlet, the maximum run-up on a bed) and the kept multigrid
-/// hierarchy. [`load`] refuses a file of any other version ([`CheckpointError::WrongVersion`]).
+/// hierarchy; on a rank of several (one file per rank) the rank's `RunState` with its owned
+/// particles, its kept hierarchy and its decomposition (`tsph_core::ranks::DecompositionState`).
+/// [`load`] refuses a file of any other version ([`CheckpointError::WrongVersion`]).
 pub const VERSION: u32 = 6;
 /// Bytes before the payload: magic, version, length.
 const HEADER: u64 = 8 + 4 + 8;

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tsph_core::diagnostics::BlowUp;
 use tsph_core::particles::{Kind, Particles};
-use tsph_core::ranks::{decompose, Ranks};
+use tsph_core::ranks::{decompose, Decomposition, DecompositionState, Ranks};
 use tsph_core::step::{KeptHierarchy, PhaseTiming, Solver};
 use tsph_core::Vec3;
 use tsph_io::{checkpoint, json, memory, pvtu, vtu, Pvd, Table};
@@ -132,6 +132,28 @@ impl RunDir {
     pub fn checkpoint(&self) -> PathBuf {
         self.root.join("checkpoints").join("latest.ckpt")
     }
+    /// The number of ranks whose checkpoints the folder holds (rank 0's file), if any.
+    pub fn checkpoint_ranks(&self) -> Option<usize> {
+        std::fs::read_dir(self.root.join("checkpoints"))
+            .ok()?
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .find_map(|f| {
+                f.strip_prefix("latest.rank0of")?
+                    .strip_suffix(".ckpt")?
+                    .parse()
+                    .ok()
+            })
+    }
+    /// The checkpoint of rank `rank` of a run on `n_ranks` ranks ([`Self::checkpoint`] on
+    /// one).
+    pub fn checkpoint_of(&self, rank: usize, n_ranks: usize) -> PathBuf {
+        if n_ranks == 1 {
+            return self.checkpoint();
+        }
+        self.root
+            .join("checkpoints")
+            .join(format!("latest.rank{rank}of{n_ranks}.ckpt"))
+    }
     pub fn snapshot(&self, index: u64) -> (PathBuf, String) {
         let rel = format!("snapshots/snap_{index:06}.vtu");
         (self.root.join(&rel), rel)
@@ -245,17 +267,84 @@ pub fn run(
 /// `tsph_mpi_run`): every rank builds the model, keeps the particles of its cells
 /// (`tsph_core::ranks::decompose`) and steps them with `Solver::step_on`; probes, budgets and
 /// counts are reduced over the ranks, rank 0 writes the tables, the summary and the snapshot
-/// indexes, every rank its snapshot pieces (.pvtu). What a decomposed run does not do yet
-/// (checked before the model is stepped, the same error on every rank): resume and
-/// checkpoints, inlets and outlets, hazard maps and building loads, run-up gauges, moving
-/// walls.
+/// indexes, every rank its snapshot pieces (.pvtu) and its checkpoint
+/// ([`RunDir::checkpoint_of`]: its owned particles and its decomposition, at the same steps on
+/// every rank); with `resume` every rank continues from its own checkpoint (on as many ranks as
+/// wrote them; a missing or mismatched file on any rank fails all). What a decomposed run does
+/// not do yet (checked before the model is stepped, the same error on every rank): inlets and
+/// outlets, hazard maps and building loads, run-up gauges, moving walls.
 pub fn run_ranks(
     case: &Case,
     dir: &Path,
+    resume: bool,
     progress: &mut dyn Progress,
     comm: &dyn tsph_core::comm::Comm,
 ) -> Result<Summary, RunError> {
-    run_on(case, dir, false, progress, None, Some(comm))
+    run_on(case, dir, resume, progress, None, Some(comm))
+}
+
+/// What a resumed run continues from: the run state, the kept multigrid hierarchy and, on a
+/// rank of several, its decomposition (the state holds the rank's owned particles only).
+type Restart = (RunState, Option<KeptHierarchy>, Option<DecompositionState>);
+
+/// The checkpoint of this rank of `comm` (None: one rank), every rank's outcome agreed: if any
+/// rank cannot read its file every rank returns the error (the first failing rank's message on
+/// that rank, a pointer to it on the others). Collective.
+fn load_restart(
+    dir: &RunDir,
+    comm: Option<&dyn tsph_core::comm::Comm>,
+) -> Result<Restart, RunError> {
+    let Some(comm) = comm else {
+        if let (false, Some(n)) = (dir.checkpoint().is_file(), dir.checkpoint_ranks()) {
+            return Err(RunError::Io(std::io::Error::other(format!(
+                "{}: the run was written by {n} ranks; resume it on as many: mpirun -np {n} \
+                 tsunamisph run --resume {}",
+                dir.root.display(),
+                dir.root.display()
+            ))));
+        }
+        let (st, kept): (RunState, Option<KeptHierarchy>) = checkpoint::load(&dir.checkpoint())?;
+        return Ok((st, kept, None));
+    };
+    let (rank, n) = (comm.rank(), comm.size());
+    let path = dir.checkpoint_of(rank, n);
+    let here: Result<Restart, RunError> = if path.is_file() {
+        checkpoint::load::<(RunState, Option<KeptHierarchy>, DecompositionState)>(&path)
+            .map(|(st, kept, d)| (st, kept, Some(d)))
+            .map_err(RunError::from)
+    } else {
+        Err(RunError::Io(std::io::Error::other(format!(
+            "{}: no checkpoint of rank {rank} of {n} ranks; a run is resumed on as many ranks \
+             as wrote it ({})",
+            path.display(),
+            if dir.checkpoint().is_file() {
+                "this one was written by one rank: resume it without mpirun".to_string()
+            } else {
+                "see the files in checkpoints/".to_string()
+            }
+        ))))
+    };
+    // Every rank's checkpoint must be there and of the same step.
+    let step = here.as_ref().map_or(u64::MAX, |r| r.0.step);
+    let steps = comm.all_gather_u64(step);
+    if let Err(e) = here {
+        return Err(e);
+    }
+    if let Some(bad) = steps.iter().position(|&s| s != step) {
+        let why = if steps[bad] == u64::MAX {
+            format!("rank {bad} cannot read its checkpoint")
+        } else {
+            format!(
+                "the ranks' checkpoints are of different steps ({steps:?}); the run stopped \
+                 while they were written: run it again"
+            )
+        };
+        return Err(RunError::Io(std::io::Error::other(format!(
+            "{}: {why}",
+            dir.root.display()
+        ))));
+    }
+    here
 }
 
 /// Why `case` cannot run on `n_ranks` ranks yet ([`run_ranks`]), if it cannot: the message
@@ -304,12 +393,27 @@ fn run_on(
     let mut solver = Solver::new(model.params.clone());
     solver.moving_walls = crate::wave_tank::wavemaker::moving_walls(case);
     let initial_fluid = model.particles.count(Kind::Fluid) as u64;
-    let mut ranks = match comm {
-        None => Ranks::One,
-        Some(comm) => {
-            if let Some(why) = not_distributable(case, comm.size()) {
-                return Err(RunError::Io(std::io::Error::other(why)));
-            }
+    if let Some(why) = comm.and_then(|c| not_distributable(case, c.size())) {
+        return Err(RunError::Io(std::io::Error::other(why)));
+    }
+    let mut restart = if resume {
+        Some(load_restart(&dir, comm)?)
+    } else {
+        None
+    };
+    let mut ranks = match (comm, restart.as_mut()) {
+        (None, _) => Ranks::One,
+        // A resumed rank: its decomposition as checkpointed (its owned particles are in the
+        // run state).
+        (Some(comm), Some((_, _, saved))) => {
+            let state = saved
+                .take()
+                .expect("a rank's checkpoint holds its decomposition");
+            let d = Decomposition::restore(comm, state)
+                .map_err(|e| RunError::Io(std::io::Error::other(e)))?;
+            Ranks::Many(Box::new(d))
+        }
+        (Some(comm), None) => {
             let whole = std::mem::take(&mut model.particles);
             let prm = &model.params;
             let (local, d) = decompose(comm, whole, prm.kernel().support(), prm.dim)
@@ -319,8 +423,7 @@ fn run_on(
         }
     };
     let ranks = &mut ranks;
-    let mut st = if resume {
-        let (st, kept): (RunState, Option<KeptHierarchy>) = checkpoint::load(&dir.checkpoint())?;
+    let mut st = if let Some((st, kept, _)) = restart {
         solver.time = st.time;
         solver.step = st.step;
         solver.set_kept_hierarchy(kept);
@@ -496,15 +599,21 @@ fn run_on(
                 wall_seconds: wall,
             });
         let keep_going = !ranks.any(!keep_going);
-        // Checkpoints are one rank's only (a decomposed run does not checkpoint yet).
-        if ranks.size() == 1 && (by_steps || by_time || finished || !keep_going) {
-            save_checkpoint(&dir, &mut st, &solver, t_start)?;
+        // The decision is rank 0's clock (the step counts are the same everywhere).
+        let by_time = ranks.any(ranks.rank() == 0 && by_time);
+        if by_steps || by_time || finished || !keep_going {
+            save_checkpoint(&dir, &mut st, &solver, t_start, ranks)?;
             last_ckpt = Instant::now();
         }
         if !keep_going {
             status = "interrupted".into();
+            let mpirun = if ranks.size() > 1 {
+                format!("mpirun -np {} ", ranks.size())
+            } else {
+                String::new()
+            };
             message = format!(
-                "stopped at t = {:.6} s; continue with: tsunamisph run --resume {}",
+                "stopped at t = {:.6} s; continue with: {mpirun}tsunamisph run --resume {}",
                 st.time,
                 dir.root.display()
             );
@@ -590,18 +699,40 @@ fn case_vector(v: Vec3, dim: usize) -> Vec<f64> {
 }
 
 /// The checkpoint: the run state and the solver's kept multigrid hierarchy (so a resumed run
-/// preconditions, and rebuilds, exactly as the uninterrupted one; ~60 B per particle).
+/// preconditions, and rebuilds, exactly as the uninterrupted one; ~60 B per particle). On a
+/// rank of several each rank writes its own file ([`RunDir::checkpoint_of`]) with its owned
+/// particles (no halo copies) and its decomposition; a failure on any rank fails all.
+/// Collective on a rank of several.
 fn save_checkpoint(
     dir: &RunDir,
     st: &mut RunState,
     solver: &Solver,
     t_start: Instant,
+    ranks: &Ranks,
 ) -> Result<(), RunError> {
     let before = st.wall_clock_before;
     st.wall_clock_before = before + t_start.elapsed().as_secs_f64();
-    let r = checkpoint::save(&dir.checkpoint(), &(&*st, solver.kept_hierarchy()));
+    let kept = solver.kept_hierarchy();
+    let r = match ranks {
+        Ranks::One => checkpoint::save(&dir.checkpoint(), &(&*st, kept)),
+        Ranks::Many(d) => {
+            let owned = d.owned_particles(&st.particles);
+            let local = std::mem::replace(&mut st.particles, owned);
+            let path = dir.checkpoint_of(ranks.rank(), ranks.size());
+            let r = checkpoint::save(&path, &(&*st, kept, d.state()));
+            st.particles = local;
+            r
+        }
+    };
     st.wall_clock_before = before;
-    Ok(r?)
+    if ranks.any(r.is_err()) {
+        r?;
+        return Err(RunError::Io(std::io::Error::other(format!(
+            "{}: another rank could not write its checkpoint",
+            dir.root.display()
+        ))));
+    }
+    Ok(())
 }
 
 /// Run with a rayon pool of `threads` threads (None: rayon's default, `RAYON_NUM_THREADS` or

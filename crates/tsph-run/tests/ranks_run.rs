@@ -28,7 +28,7 @@ fn the_decomposed_loop_on_one_rank_writes_the_one_rank_tables() {
         let one = common::tmpdir(&format!("ranks-one-{tag}"));
         let many = common::tmpdir(&format!("ranks-many-{tag}"));
         let a = runner::run(&case, &one, false, &mut ()).unwrap();
-        let b = runner::run_ranks(&case, &many, &mut (), &SerialComm).unwrap();
+        let b = runner::run_ranks(&case, &many, false, &mut (), &SerialComm).unwrap();
         assert_eq!(a.status, "completed");
         assert_eq!(
             (a.steps, a.n_fluid, a.n_wall),
@@ -49,9 +49,103 @@ fn the_decomposed_loop_on_one_rank_writes_the_one_rank_tables() {
 fn what_the_decomposed_loop_does_not_support_is_refused_before_it_runs() {
     let case = common::case("channel_2d.toml", None, Some(0.01));
     let dir = common::tmpdir("ranks-refused");
-    let e =
-        runner::run_ranks(&case, &dir, &mut (), &SerialComm).expect_err("an inlet case is refused");
+    let e = runner::run_ranks(&case, &dir, false, &mut (), &SerialComm)
+        .expect_err("an inlet case is refused");
     let msg = e.to_string();
     assert!(msg.contains("does not support inlets and outlets"), "{msg}");
     assert!(!dir.join("steps.csv").exists(), "nothing written");
+}
+
+/// Stops a run after step `.0` (the run is checkpointed and ends "interrupted").
+struct StopAt(u64);
+impl runner::Progress for StopAt {
+    fn update(&mut self, info: &runner::ProgressInfo) -> bool {
+        info.step < self.0
+    }
+}
+
+/// On 2 ranks (threads with an in-process communicator, the collectives of 2 MPI ranks): a
+/// decomposed run stopped after a checkpoint and resumed on 2 ranks writes the tables and the
+/// last snapshot of the uninterrupted 2-rank run byte for byte, with the multigrid
+/// preconditioner (its coarse levels kept across the restart) and the ranks' own checkpoint
+/// files; 1 rank cannot take a 2-rank folder.
+#[test]
+fn a_decomposed_run_resumed_on_its_ranks_ends_as_the_uninterrupted_run() {
+    use tsph_core::testing::run_ranks;
+    let mut case = dam_break(PpePreconditioner::Multigrid);
+    case.run.checkpoint_every_steps = 7;
+    let (full, part) = (
+        common::tmpdir("ranks-resume-full"),
+        common::tmpdir("ranks-resume-part"),
+    );
+    let a = run_ranks(2, |c| {
+        runner::run_ranks(&case, &full, false, &mut (), c).unwrap()
+    });
+    assert_eq!(a[0].status, "completed");
+    assert!(a[0].steps > 50, "{} steps", a[0].steps);
+    let stop = a[0].steps / 2 + 1; // not a multiple of the checkpoint interval
+    let b = run_ranks(2, |c| {
+        runner::run_ranks(&case, &part, false, &mut StopAt(stop), c).unwrap()
+    });
+    assert!(b
+        .iter()
+        .all(|s| s.status == "interrupted" && s.steps == stop));
+    for r in 0..2 {
+        let f = part.join(format!("checkpoints/latest.rank{r}of2.ckpt"));
+        assert!(f.is_file(), "{}", f.display());
+    }
+    let e = runner::run(&case, &part, true, &mut ()).expect_err("1 rank refuses it");
+    assert!(e.to_string().contains("written by 2 ranks"), "{e}");
+    // A rank without its file: both ranks refuse (no rank waits for the other).
+    let one = part.join("checkpoints/latest.rank1of2.ckpt");
+    let aside = part.join("rank1.aside");
+    std::fs::rename(&one, &aside).unwrap();
+    let refused = run_ranks(2, |c| {
+        runner::run_ranks(&case, &part, true, &mut (), c).err()
+    });
+    assert!(refused.iter().all(|e| e.is_some()), "{refused:?}");
+    let msg = refused[1].as_ref().unwrap().to_string();
+    assert!(msg.contains("no checkpoint of rank 1 of 2"), "{msg}");
+    std::fs::rename(&aside, &one).unwrap();
+    let c = run_ranks(2, |c| {
+        runner::run_ranks(&case, &part, true, &mut (), c).unwrap()
+    });
+    assert_eq!(c[0].status, "completed");
+    assert_eq!(c[0].steps, a[0].steps);
+    for table in ["steps.csv", "probes.csv", "particles.pvd"] {
+        let (x, y) = (
+            std::fs::read_to_string(full.join(table)).unwrap(),
+            std::fs::read_to_string(part.join(table)).unwrap(),
+        );
+        assert!(x == y, "{table} differs after the resume");
+    }
+    // Every snapshot file (.pvtu and the ranks' pieces): the resumed run rewrites those after
+    // its checkpoint as the uninterrupted run wrote them.
+    fn files(
+        d: &std::path::Path,
+        out: &mut Vec<(std::path::PathBuf, Vec<u8>)>,
+        root: &std::path::Path,
+    ) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                files(&p, out, root);
+            } else {
+                out.push((
+                    p.strip_prefix(root).unwrap().into(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    let last = |d: &std::path::Path| {
+        let mut v = Vec::new();
+        files(&d.join("snapshots"), &mut v, d);
+        v.sort();
+        assert!(v.len() > 3, "{} snapshot files", v.len());
+        v
+    };
+    assert!(last(&full) == last(&part), "the snapshots differ");
+    let _ = std::fs::remove_dir_all(&full);
+    let _ = std::fs::remove_dir_all(&part);
 }

@@ -79,14 +79,35 @@ def prepare_case(
     )
 
 
-def check_resumable(out: Path) -> None:
-    """Refuse to resume a folder without a checkpoint."""
+def checkpoint_ranks(out: Path) -> int | None:
+    """The number of ranks whose checkpoints ``out`` holds (1: one rank's; None: none)."""
+    folder = Path(out) / "checkpoints"
+    if (folder / "latest.ckpt").is_file():
+        return 1
+    for f in sorted(folder.glob("latest.rank0of*.ckpt")):
+        n = f.name.removeprefix("latest.rank0of").removesuffix(".ckpt")
+        if n.isdigit():
+            return int(n)
+    return None
+
+
+def check_resumable(out: Path, ranks: int = 1) -> None:
+    """Refuse to resume a folder without a checkpoint, or on another number of MPI ranks than
+    wrote it."""
     ckpt = Path(out) / "checkpoints" / "latest.ckpt"
-    if not ckpt.is_file():
+    written = checkpoint_ranks(out)
+    if written is None:
         raise InputError(
             "there is no checkpoint to resume from",
             file=ckpt,
             fix="resume a run folder written by `tsunamisph run`",
+        )
+    if written != ranks:
+        how = "tsunamisph run" if written == 1 else f"mpirun -np {written} tsunamisph run"
+        raise InputError(
+            f"the run was written by {written} rank(s) and is resumed on {ranks}",
+            file=Path(out) / "checkpoints",
+            fix=f"{how} --resume {out}",
         )
 
 

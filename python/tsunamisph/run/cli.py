@@ -32,9 +32,12 @@ def main(args: argparse.Namespace) -> int:
     if ranks > 1:
         # One rank of `mpirun -np N tsunamisph run ...`: check the case here, then become the
         # rank of the decomposed run (tsunamisph.run.mpi).
-        if args.resume is not None or args.case is None:
+        if args.resume is not None:
+            check_resumable(args.resume, ranks)
+            mpi.exec_rank(None, args.resume, None, None, args.threads, resume=True)
+        if args.case is None:
             raise InputError(
-                f"a run on {ranks} MPI ranks needs a case file and cannot resume yet",
+                f"a run on {ranks} MPI ranks needs a case file",
                 fix="mpirun -np N tsunamisph run CASE.toml --out DIR",
             )
         load_case(args.case, spacing=args.spacing, t_end=args.t_end)

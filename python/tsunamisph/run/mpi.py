@@ -48,13 +48,16 @@ def binary() -> Path:
 
 
 def arguments(
-    case: Path,
+    case: Path | None,
     out: Path,
     spacing: float | None,
     t_end: float | None,
     threads: int | None,
+    resume: bool = False,
 ) -> list[str]:
-    args = [str(case), "--out", str(out)]
+    """``tsph_mpi_run``'s arguments: ``CASE --out DIR [...]``, or ``--resume DIR`` (the run
+    folder's own case)."""
+    args = ["--resume", str(out)] if resume else [str(case), "--out", str(out)]
     for flag, value in (("--spacing", spacing), ("--t-end", t_end), ("--threads", threads)):
         if value is not None:
             args += [flag, str(value)]
@@ -62,25 +65,33 @@ def arguments(
 
 
 def exec_rank(
-    case: Path, out: Path, spacing: float | None, t_end: float | None, threads: int | None
+    case: Path | None,
+    out: Path,
+    spacing: float | None,
+    t_end: float | None,
+    threads: int | None,
+    resume: bool = False,
 ) -> None:
     """Replace this process (one rank of an ``mpirun`` job) with ``tsph_mpi_run``."""
     exe = binary()
-    os.execv(exe, [str(exe), *arguments(case, out, spacing, t_end, threads)])
+    os.execv(exe, [str(exe), *arguments(case, out, spacing, t_end, threads, resume)])
 
 
 def run_decomposed(
-    case: Path,
+    case: Path | None,
     out: Path,
     ranks: int,
     *,
     spacing: float | None = None,
     t_end: float | None = None,
     threads: int | None = None,
+    resume: bool = False,
 ) -> dict:
     """Run ``case`` on ``ranks`` MPI ranks into ``out`` (``mpirun`` as a child process; as
     root with ``--allow-run-as-root``, and ``--oversubscribe`` so that more ranks than cores
-    start); returns summary.json. A failed job raises :class:`InputError` with its output."""
+    start), or with ``resume`` continue the run in ``out`` from its ranks' checkpoints (on as
+    many ranks as wrote them; ``case`` unused); returns summary.json. A failed job raises
+    :class:`InputError` with its output."""
     import json
 
     mpirun = shutil.which("mpirun")
@@ -92,12 +103,16 @@ def run_decomposed(
     cmd = [mpirun, "-np", str(ranks), "--oversubscribe"]
     if os.geteuid() == 0:
         cmd.append("--allow-run-as-root")
-    cmd += [str(binary()), *arguments(case, out, spacing, t_end, threads)]
+    if resume:
+        from tsunamisph.run.api import check_resumable
+
+        check_resumable(out, ranks)
+    cmd += [str(binary()), *arguments(case, out, spacing, t_end, threads, resume)]
     done = subprocess.run(cmd, capture_output=True, text=True)
     summary = out / "summary.json"
     if done.returncode != 0 and not summary.is_file():
         raise InputError(
-            f"the run of {case} on {ranks} ranks failed (exit code {done.returncode}): "
+            f"the run of {case or out} on {ranks} ranks failed (exit code {done.returncode}): "
             + (done.stderr.strip() or done.stdout.strip())[-2000:],
             fix="see the message above",
         )

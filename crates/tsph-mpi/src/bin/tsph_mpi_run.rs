@@ -1,6 +1,7 @@
 //! A case run domain-decomposed: `mpirun -np N tsph_mpi_run CASE.toml --out DIR [--spacing DX]
-//! [--t-end T] [--threads K]` (tsph-run `runner::run_ranks`: what it supports and what it
-//! writes). `tsunamisph run` started under `mpirun` hands its arguments to this program
+//! [--t-end T] [--threads K]`, or continued from its checkpoints on as many ranks as wrote them:
+//! `mpirun -np N tsph_mpi_run --resume DIR [--threads K]` (the case is DIR/case.toml; tsph-run
+//! `runner::run_ranks`: what it supports and what it writes). `tsunamisph run` started under `mpirun` hands its arguments to this program
 //! (python/tsunamisph/run/mpi.py). Rank 0 prints the progress and the summary; a bad case file
 //! gets one message from rank 0 and every rank ends with code 2, and a failure during the run
 //! on any rank ends the whole job with its message (no rank is left waiting).
@@ -11,11 +12,12 @@ use tsph_mpi::{Comm, MpiComm};
 use tsph_run::runner::{run_ranks, Progress, ProgressInfo};
 
 const USAGE: &str = "usage: tsph_mpi_run CASE.toml --out DIR [--spacing DX] [--t-end T] \
-                     [--threads K]";
+                     [--threads K] | tsph_mpi_run --resume DIR [--threads K]";
 
 struct Args {
     case: PathBuf,
     out: PathBuf,
+    resume: bool,
     spacing: Option<f64>,
     t_end: Option<f64>,
     threads: Option<usize>,
@@ -24,6 +26,7 @@ struct Args {
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let (mut case, mut out, mut spacing, mut t_end, mut threads) = (None, None, None, None, None);
+    let mut resume = None;
     let number = |name: &str, v: Option<String>| -> Result<f64, String> {
         let v = v.ok_or(format!("{name} needs a value; {USAGE}"))?;
         v.parse().map_err(|_| format!("{name} {v}: not a number"))
@@ -31,6 +34,7 @@ fn parse_args() -> Result<Args, String> {
     while let Some(arg) = it.next() {
         match arg.as_str() {
             "--out" => out = Some(PathBuf::from(it.next().ok_or(USAGE)?)),
+            "--resume" => resume = Some(PathBuf::from(it.next().ok_or(USAGE)?)),
             "--spacing" => spacing = Some(number("--spacing", it.next())?),
             "--t-end" => t_end = Some(number("--t-end", it.next())?),
             "--threads" => threads = Some(number("--threads", it.next())? as usize),
@@ -38,9 +42,26 @@ fn parse_args() -> Result<Args, String> {
             _ => case = Some(PathBuf::from(arg)),
         }
     }
+    if let Some(dir) = resume {
+        if case.is_some() || out.is_some() || spacing.is_some() || t_end.is_some() {
+            return Err(format!(
+                "--resume DIR continues the run's own case: no case file, --out, --spacing or \
+                 --t-end with it; {USAGE}"
+            ));
+        }
+        return Ok(Args {
+            case: dir.join("case.toml"),
+            out: dir,
+            resume: true,
+            spacing,
+            t_end,
+            threads,
+        });
+    }
     Ok(Args {
         case: case.ok_or(USAGE)?,
         out: out.ok_or(format!("--out DIR is needed; {USAGE}"))?,
+        resume: false,
         spacing,
         t_end,
         threads,
@@ -113,7 +134,7 @@ fn run(comm: &MpiComm) -> i32 {
     let mut progress = Print {
         last: Instant::now(),
     };
-    let summary = run_ranks(&case, &args.out, &mut progress, comm)
+    let summary = run_ranks(&case, &args.out, args.resume, &mut progress, comm)
         .unwrap_or_else(|e| fail(format!("{}: {e}", args.out.display())));
     if comm.rank() == 0 {
         println!(
