@@ -61,16 +61,22 @@ PASSES = [
     ("gradient_b", "gradient B (kept for the corrector's near-singular rows)"),
     ("corrected_gradient", "corrected pressure gradient (the corrector)"),
     ("surface_zone", "particle shifting: the free-surface zone"),
-    ("shifts", "particle shifting: the shifts (W and dW/dr per pair)"),
+    ("shifts", "particle shifting: the shifts (W per pair, kernel gradients from L_ij)"),
+    ("position_correction", "position correction of compressed water (gradients from L_ij)"),
     ("ppe_product", "PPE: one fine product"),
     ("preconditioner", "PPE: one preconditioner application"),
 ]
 
 
+def _ms(v: float | None) -> str:
+    """A pass time (ms); "-" for a pass the record's build did not time."""
+    return "-" if v is None else f"{v:.1f}"
+
+
 def ops_bench(records: list[dict]) -> str:
     rows = _head("pass (ms, best of 10)", records)
     for key, label in PASSES:
-        _row(rows, records, label, lambda r, key=key: f"{r['pass_ms'][key]:.1f}")
+        _row(rows, records, label, lambda r, key=key: _ms(r["pass_ms"].get(key)))
     return "\n".join([*rows, "", *_runs(records, "ops_bench")])
 
 

@@ -6,6 +6,7 @@
 
 pub mod boundary;
 pub mod comm;
+pub mod comm_meter;
 pub mod compression;
 pub mod diagnostics;
 pub mod dim;

@@ -8,8 +8,9 @@
 
 use std::path::PathBuf;
 use std::time::Instant;
+use tsph_core::comm_meter::{Metered, KINDS};
 use tsph_mpi::{Comm, MpiComm};
-use tsph_run::runner::{run_ranks, Progress, ProgressInfo};
+use tsph_run::runner::{run_ranks, Progress, ProgressInfo, Summary};
 
 const USAGE: &str = "usage: tsph_mpi_run CASE.toml --out DIR [--spacing DX] [--t-end T] \
                      [--threads K] | tsph_mpi_run --resume DIR [--threads K]";
@@ -134,8 +135,13 @@ fn run(comm: &MpiComm) -> i32 {
     let mut progress = Print {
         last: Instant::now(),
     };
-    let summary = run_ranks(&case, &args.out, args.resume, &mut progress, comm)
+    let metered = Metered::new(comm);
+    let summary = run_ranks(&case, &args.out, args.resume, &mut progress, &metered)
         .unwrap_or_else(|e| fail(format!("{}: {e}", args.out.display())));
+    if !args.resume {
+        communication(comm, &metered, &summary, &args.out)
+            .unwrap_or_else(|e| fail(format!("{}: {e}", args.out.display())));
+    }
     if comm.rank() == 0 {
         println!(
             "{}: {} steps, t = {:.4} s, {} fluid + {} wall particles on {} ranks, PPE {:.1} \
@@ -151,4 +157,68 @@ fn run(comm: &MpiComm) -> i32 {
         );
     }
     i32::from(summary.status != "completed")
+}
+
+/// `DIR/communication.json` (rank 0) and a line: per kind of collective, the calls, seconds and
+/// bytes sent of every rank over the run (`tsph_core::comm_meter`), and per step the bytes the
+/// busiest rank sent and the largest time a rank spent in collectives, against the step's wall
+/// time. Not written for a resumed run (its counts would cover only the resumed steps).
+/// Collective.
+fn communication(
+    comm: &MpiComm,
+    metered: &Metered,
+    summary: &Summary,
+    dir: &std::path::Path,
+) -> std::io::Result<()> {
+    let mine = metered.report();
+    let (n, k) = (comm.size(), mine.len());
+    let local: Vec<f64> = mine
+        .iter()
+        .flat_map(|m| [m.calls as f64, m.seconds, m.bytes_sent as f64])
+        .collect();
+    let all = comm.all_gather_f64(&local, &vec![3 * k; n]);
+    if comm.rank() != 0 {
+        return Ok(());
+    }
+    let at = |r: usize, kind: usize, f: usize| all[r * 3 * k + 3 * kind + f];
+    let steps = summary.steps.max(1) as f64;
+    let per_rank = |f: usize| -> Vec<f64> {
+        (0..n)
+            .map(|r| (0..k).map(|kind| at(r, kind, f)).sum())
+            .collect()
+    };
+    let (seconds, bytes) = (per_rank(1), per_rank(2));
+    let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+    let kinds: Vec<serde_json::Value> = (0..k)
+        .map(|kind| {
+            serde_json::json!({
+                "kind": KINDS[kind],
+                "calls_per_rank": (0..n).map(|r| at(r, kind, 0)).collect::<Vec<_>>(),
+                "seconds_per_rank": (0..n).map(|r| at(r, kind, 1)).collect::<Vec<_>>(),
+                "bytes_sent_per_rank": (0..n).map(|r| at(r, kind, 2)).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let wall = summary.wall_clock_seconds;
+    let doc = serde_json::json!({
+        "ranks": n,
+        "steps": summary.steps,
+        "wall_clock_seconds": wall,
+        "seconds_per_step": wall / steps,
+        "bytes_sent_per_step_max_rank": max(&bytes) / steps,
+        "communication_seconds_per_step_max_rank": max(&seconds) / steps,
+        "communication_share_max_rank": if wall > 0.0 { max(&seconds) / wall } else { 0.0 },
+        "kinds": kinds,
+    });
+    let text = serde_json::to_string_pretty(&doc).map_err(std::io::Error::other)?;
+    tsph_io::write_atomic(&dir.join("communication.json"), text.as_bytes())?;
+    println!(
+        "communication: {:.2} MB sent per step by the busiest rank, {:.1} ms per step in \
+         collectives ({:.1} % of the wall clock); {}",
+        max(&bytes) / steps / 1e6,
+        1e3 * max(&seconds) / steps,
+        100.0 * max(&seconds) / wall.max(1e-300),
+        dir.join("communication.json").display()
+    );
+    Ok(())
 }
