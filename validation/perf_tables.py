@@ -221,3 +221,44 @@ def mpi_compare(records: list[dict]) -> str:
             f"{r['halo_copies_max']:,} |"
         )
     return "\n".join(rows)
+
+
+def spheric_ranks(m: dict) -> str:
+    """docs/scaling.md: SPHERIC test 2 on N ranks against 1 rank (validation/spheric_ranks.py):
+    the validation's acceptance figures of both runs."""
+
+    def rel(p: dict, item: str) -> str:
+        a = p["acceptance"].get(item)
+        return "n/a" if a is None else f"{100 * a['rel']:+.0f} %"
+
+    def probe(p: dict) -> str:
+        return " / ".join(rel(p, k) for k in ("peak_mean_1ms", "peak_mean_10ms", "impulse"))
+
+    def noise(r: dict) -> str:
+        return " / ".join(f"{r['probes'][n]['noise']['early']['sim']:.0f}" for n in ("P1", "P3"))
+
+    rows = [
+        "| dx (m) | ranks | status | steps | abs volume drift max | u_max (m/s) | P1 against the "
+        "experiment: peak of 1 ms / 10 ms means / impulse | P3 the same | noise 1.5-2.0 s, "
+        "P1 / P3 (Pa) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key, r in sorted(m.items()):
+        if not key.startswith("dx"):
+            continue
+        for n, run in ((1, r["one_rank"]), (m["ranks"], r)):
+            rows.append(
+                f"| {r['dx']} | {n} | {run['status']} | {run['steps']} | "
+                f"{100 * run['volume_drift_maxabs']:.2f} % | {run['u_max']:.2f} | "
+                f"{probe(run['probes']['P1'])} | {probe(run['probes']['P3'])} | {noise(run)} |"
+            )
+    b = m.get("one_rank_build") or {}
+    return "\n".join(
+        [
+            *rows,
+            "",
+            f"The 1-rank rows are validation/results/spheric_test2/metrics.json (solver build "
+            f"{b.get('sha256', 'n/a')}); the {m['ranks']}-rank runs are `tsph_mpi_run` of the "
+            "same commit.",
+        ]
+    )

@@ -876,6 +876,9 @@ SECTIONS = {
             "validation/results/scaling/mpi_compare.jsonl",
             perf_tables.mpi_compare,
         ),
+        Section(
+            "spheric_ranks", "docs/scaling.md", _metrics("spheric_ranks"), perf_tables.spheric_ranks
+        ),
     ]
 }
 #: Names for several sections at once.

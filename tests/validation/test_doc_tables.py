@@ -295,3 +295,26 @@ def test_prepare_and_render_times_tables():
     text = render_times.table({"dx_0.5": run})
     assert "| contour picture, 960 x 540 (per camera and snapshot) | 1.00 s |" in text
     assert "STL + PLY | 0.22 s / snapshot |" in text and "| 12.5 s / 14.0 s |" in text
+
+
+def test_spheric_ranks_table_has_a_row_per_spacing_and_rank_count():
+    def run(p1: float, steps: int) -> dict:
+        acc = {k: {"rel": p1} for k in ("peak_mean_1ms", "peak_mean_10ms", "impulse")}
+        probe = {"acceptance": acc, "noise": {"early": {"sim": 90.0}}}
+        return {
+            "status": "completed",
+            "steps": steps,
+            "volume_drift_maxabs": 0.0076,
+            "u_max": 4.7,
+            "probes": {"P1": probe, "P3": probe},
+        }
+
+    m = {
+        "ranks": 2,
+        "one_rank_build": {"sha256": "ab" * 8},
+        "dx0.055": {"dx": 0.055, **run(0.78, 2812), "one_rank": run(0.77, 2810)},
+    }
+    rows = perf_tables.spheric_ranks(m).splitlines()
+    assert rows[2].startswith("| 0.055 | 1 | completed | 2810 | 0.76 % | 4.70 | +77 % / +77 %")
+    assert rows[3].startswith("| 0.055 | 2 | completed | 2812 |")
+    assert "abababababababab" in rows[-1]

@@ -34,7 +34,7 @@ def main(args: argparse.Namespace) -> int:
         # rank of the decomposed run (tsunamisph.run.mpi).
         if args.resume is not None:
             check_resumable(args.resume, ranks)
-            mpi.exec_rank(None, args.resume, None, None, args.threads, resume=True)
+            mpi.exec_rank(mpi.arguments(None, args.resume, None, None, args.threads, True))
         if args.case is None:
             raise InputError(
                 f"a run on {ranks} MPI ranks needs a case file",
@@ -42,7 +42,7 @@ def main(args: argparse.Namespace) -> int:
             )
         load_case(args.case, spacing=args.spacing, t_end=args.t_end)
         out = args.out or Path("out") / args.case.stem
-        mpi.exec_rank(args.case, out, args.spacing, args.t_end, args.threads)
+        mpi.exec_rank(mpi.arguments(args.case, out, args.spacing, args.t_end, args.threads))
     prepared = None
     if args.resume is not None:
         out = args.resume

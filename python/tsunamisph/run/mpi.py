@@ -64,17 +64,11 @@ def arguments(
     return args
 
 
-def exec_rank(
-    case: Path | None,
-    out: Path,
-    spacing: float | None,
-    t_end: float | None,
-    threads: int | None,
-    resume: bool = False,
-) -> None:
-    """Replace this process (one rank of an ``mpirun`` job) with ``tsph_mpi_run``."""
+def exec_rank(args: list[str]) -> None:
+    """Replace this process (one rank of an ``mpirun`` job) with ``tsph_mpi_run ARGS``
+    (:func:`arguments`)."""
     exe = binary()
-    os.execv(exe, [str(exe), *arguments(case, out, spacing, t_end, threads, resume)])
+    os.execv(exe, [str(exe), *args])
 
 
 def run_decomposed(
