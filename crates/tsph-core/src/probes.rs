@@ -303,13 +303,15 @@ const LOAD_CHUNK: usize = 2048;
 /// b counts for slot `slot[b]` (bodies with no slot, or slot -1, are skipped). The force is
 /// F = sum_i sum_d m_i m_d (p_i/rho_i^2 + p_d/rho_d^2) grad_i W_id as in [`body_force`]; the
 /// particles are split into fixed chunks whose partial sums are added in chunk order, so the
-/// result is deterministic.
+/// result is deterministic. Only fluid rows i with `keep(i)` count (a rank's owned rows: every
+/// fluid-wall pair is then counted on exactly one rank).
 pub fn body_loads(
     parts: &Particles,
     fluid_nl: &NeighbourList,
     kernel: &Kernel,
     slot: &[i32],
     n_slots: usize,
+    keep: impl Fn(usize) -> bool + Sync,
 ) -> Vec<BodyLoad> {
     use rayon::prelude::*;
     use std::collections::BTreeMap;
@@ -329,7 +331,7 @@ pub fn body_loads(
         .map(|c| {
             let mut m: BTreeMap<usize, BodyLoad> = BTreeMap::new();
             for i in c * LOAD_CHUNK..((c + 1) * LOAD_CHUNK).min(n) {
-                if parts.kind[i] != Kind::Fluid {
+                if parts.kind[i] != Kind::Fluid || !keep(i) {
                     continue;
                 }
                 let ai = parts.p[i] / (parts.rho[i] * parts.rho[i]);

@@ -548,6 +548,22 @@ impl Ranks<'_> {
         }
     }
 
+    /// The element-wise largest value over the ranks of `local` (the same length on every
+    /// rank), folded in rank order with `f64::max` (a NaN counts only where every rank has
+    /// one); `local` itself on one rank. Collective.
+    pub fn max_vec(&self, local: &[f64]) -> Vec<f64> {
+        match self {
+            Ranks::One => local.to_vec(),
+            Ranks::Many(d) => {
+                let (n, size) = (local.len(), d.comm.size());
+                let all = d.comm.all_gather_f64(local, &vec![n; size]);
+                (0..n)
+                    .map(|k| (1..size).fold(all[k], |s, r| s.max(all[r * n + k])))
+                    .collect()
+            }
+        }
+    }
+
     /// This rank (0 on one rank).
     pub fn rank(&self) -> usize {
         match self {

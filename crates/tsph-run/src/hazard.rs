@@ -60,9 +60,11 @@ use crate::validate::CaseError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use tsph_core::comm::Comm;
 use tsph_core::kernel::Kernel;
 use tsph_core::neighbours::NeighbourList;
 use tsph_core::particles::{Kind, Particles};
+use tsph_core::ranks::Ranks;
 
 use crate::loads::WindowMeans;
 
@@ -209,18 +211,19 @@ impl HazardGrid {
     pub fn bin(&self, parts: &Particles) -> Vec<Option<Column>> {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
         let [ox, oy] = self.grid.origin;
-        // (cell, key(z), particle) for every fluid particle and cell it covers: a total order
-        // (ties in z by index), the same for any thread count.
-        let mut entries: Vec<(u32, u64, u32)> = (0..parts.len())
+        // (cell, key(z), key(x), key(y), particle) for every fluid particle and cell it
+        // covers: a total order by the particles' positions (ties in z by x and y), so the
+        // columns' sums do not depend on the order of the particles (thread count, ranks).
+        let mut entries: Vec<(u32, u64, u64, u64, u32)> = (0..parts.len())
             .into_par_iter()
             .filter(|&p| parts.kind[p] == Kind::Fluid)
             .flat_map_iter(|p| {
                 let x = parts.pos[p];
-                let kz = key(x.z);
+                let (kz, kx, ky) = (key(x.z), key(x.x), key(x.y));
                 let cols = self.range(x.x, ox, nx);
                 self.range(x.y, oy, ny).flat_map(move |j| {
                     cols.clone()
-                        .map(move |i| ((j * nx + i) as u32, kz, p as u32))
+                        .map(move |i| ((j * nx + i) as u32, kz, kx, ky, p as u32))
                 })
             })
             .collect();
@@ -235,7 +238,7 @@ impl HazardGrid {
             }
             let (mut top, mut speed, mut count) = (None, 0.0f64, 0u32);
             let mut sum = [0.0f64; 2];
-            for &(_, kz, p) in run {
+            for &(_, kz, _, _, p) in run {
                 let z = unkey(kz);
                 if z > top.map_or(g, |t: f64| t.max(g)) + gap {
                     break;
@@ -261,7 +264,19 @@ impl HazardGrid {
 
     /// Update the maxima with the state at time `t`.
     pub fn update(&mut self, parts: &Particles, t: f64) {
-        let cells = self.bin(parts);
+        let n = self.ground.len();
+        self.update_cells(parts, t, 0..n)
+    }
+
+    /// [`Self::update`] of the cells `own` only (a rank's block of the grid, [`cell_block`]):
+    /// the other cells keep their values, whatever `parts` holds there.
+    pub fn update_cells(&mut self, parts: &Particles, t: f64, own: std::ops::Range<usize>) {
+        let mut cells = self.bin(parts);
+        for (c, col) in cells.iter_mut().enumerate() {
+            if !own.contains(&c) {
+                *col = None;
+            }
+        }
         let n = cells.len();
         let (dx, thr) = (self.dx, self.threshold);
         let ground = &self.ground;
@@ -315,21 +330,111 @@ impl HazardGrid {
             });
     }
 
-    /// Write the grids as .npy files into `dir` (atomically each).
-    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
-        let shape = [self.grid.ny, self.grid.nx];
-        for (name, v) in [
+    /// The written grids, by file stem.
+    fn products(&self) -> [(&'static str, &Vec<f64>); 6] {
+        [
             ("max_depth", &self.max_depth),
             ("max_depth_raw", &self.max_depth_raw),
             ("max_speed", &self.max_speed),
             ("max_momentum_flux", &self.max_momentum_flux),
             ("max_momentum_flux_raw", &self.max_momentum_flux_raw),
             ("arrival_time", &self.arrival_time),
-        ] {
+        ]
+    }
+
+    /// Write the grids as .npy files into `dir` (atomically each).
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        let shape = [self.grid.ny, self.grid.nx];
+        for (name, v) in self.products() {
             tsph_io::write_atomic(&dir.join(format!("{name}.npy")), &npy_f64(v, &shape))?;
         }
         Ok(())
     }
+
+    /// [`Self::write`] of the grids of a decomposed run (rank r holds the cells of its
+    /// [`cell_block`]): every rank sends its block to rank 0, which writes. Collective.
+    fn write_gathered(&self, dir: &Path, comm: &dyn Comm) -> std::io::Result<()> {
+        let (n, size, rank) = (self.ground.len(), comm.size(), comm.rank());
+        let own = cell_block(n, size, rank);
+        let mut send = vec![Vec::new(); size];
+        send[0] = self
+            .products()
+            .iter()
+            .flat_map(|(_, v)| v[own.clone()].iter().copied())
+            .collect();
+        let got = comm.all_to_all_f64(&send);
+        if rank != 0 {
+            return Ok(());
+        }
+        let shape = [self.grid.ny, self.grid.nx];
+        for (k, (name, _)) in self.products().iter().enumerate() {
+            let mut v = Vec::with_capacity(n);
+            for (r, block) in got.iter().enumerate() {
+                let len = cell_block(n, size, r).len();
+                v.extend_from_slice(&block[k * len..(k + 1) * len]);
+            }
+            tsph_io::write_atomic(&dir.join(format!("{name}.npy")), &npy_f64(&v, &shape))?;
+        }
+        Ok(())
+    }
+
+    /// The state of a decomposed run at time `t` (collective): each rank's owned fluid
+    /// particles go to the ranks whose [`cell_block`] holds a cell they cover, and each rank
+    /// updates its block from what it received, so every standing column is binned whole on
+    /// one rank and the grids are those of one rank.
+    fn update_decomposed(&mut self, parts: &Particles, t: f64, ranks: &Ranks, comm: &dyn Comm) {
+        let (n, size) = (self.ground.len(), comm.size());
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let [ox, oy] = self.grid.origin;
+        let mut send = vec![Vec::new(); size];
+        for i in 0..parts.len() {
+            if parts.kind[i] != Kind::Fluid || !ranks.owns(i) {
+                continue;
+            }
+            let (x, u) = (parts.pos[i], parts.vel[i]);
+            let (cols, rows) = (self.range(x.x, ox, nx), self.range(x.y, oy, ny));
+            if cols.is_empty() || rows.is_empty() {
+                continue;
+            }
+            let first = rows.start * nx + cols.start;
+            let last = (rows.end - 1) * nx + cols.end - 1;
+            let (a, b) = (cell_owner(n, size, first), cell_owner(n, size, last));
+            for to in &mut send[a..=b] {
+                to.extend_from_slice(&[x.x, x.y, x.z, u.x, u.y, u.z]);
+            }
+        }
+        let got = comm.all_to_all_f64(&send);
+        let mut columns = Particles::default();
+        for v in got.iter().flat_map(|b| b.chunks_exact(6)) {
+            columns.push_fluid(
+                tsph_core::Vec3::new(v[0], v[1], v[2]),
+                tsph_core::Vec3::new(v[3], v[4], v[5]),
+                1.0,
+                1.0,
+            );
+        }
+        self.update_cells(&columns, t, cell_block(n, size, comm.rank()));
+    }
+}
+
+/// The cells [r n / N, (r + 1) n / N) of the row-major land grid of n cells that rank r of N
+/// bins in a decomposed run (contiguous rows: a particle's column covers one or two blocks).
+pub fn cell_block(n: usize, n_ranks: usize, r: usize) -> std::ops::Range<usize> {
+    let at = |r: usize| (r as u128 * n as u128 / n_ranks as u128) as usize;
+    at(r)..at(r + 1)
+}
+
+/// The rank whose [`cell_block`] holds cell c.
+fn cell_owner(n: usize, n_ranks: usize, c: usize) -> usize {
+    let mut r = (c as u128 * n_ranks as u128 / n.max(1) as u128) as usize;
+    r = r.min(n_ranks - 1);
+    while r > 0 && cell_block(n, n_ranks, r).start > c {
+        r -= 1;
+    }
+    while cell_block(n, n_ranks, r).end <= c && r + 1 < n_ranks {
+        r += 1;
+    }
+    r
 }
 /// A NumPy .npy (format 1.0) image of a C-order little-endian float64 array.
 pub fn npy_f64(v: &[f64], shape: &[usize]) -> Vec<u8> {
@@ -426,17 +531,46 @@ impl Hazard {
     }
 
     pub fn update(&mut self, parts: &Particles, nl: &NeighbourList, kernel: &Kernel, t: f64) {
+        self.update_on(parts, nl, kernel, t, &Ranks::One)
+    }
+
+    /// [`Self::update`] on the rank of `ranks` whose local set is `parts` (owned particles and
+    /// halo copies): the grids by blocks of cells ([`cell_block`]), the building loads reduced
+    /// over the ranks ([`BuildingLoads::update_on`]). Collective.
+    pub fn update_on(
+        &mut self,
+        parts: &Particles,
+        nl: &NeighbourList,
+        kernel: &Kernel,
+        t: f64,
+        ranks: &Ranks,
+    ) {
         if let Some(g) = self.grid.as_mut() {
-            g.update(parts, t);
+            match ranks {
+                Ranks::One => g.update(parts, t),
+                Ranks::Many(d) => g.update_decomposed(parts, t, ranks, d.comm()),
+            }
         }
-        self.buildings.update(parts, nl, kernel, t);
+        self.buildings.update_on(parts, nl, kernel, t, ranks);
     }
 
     /// Write `dir/hazard/*` atomically.
     pub fn write(&self, run_dir: &Path) -> std::io::Result<()> {
+        self.write_on(run_dir, &Ranks::One)
+    }
+
+    /// [`Self::write`] of a decomposed run: the grids gathered on rank 0, which writes them
+    /// and the building loads (the same on every rank). Collective.
+    pub fn write_on(&self, run_dir: &Path, ranks: &Ranks) -> std::io::Result<()> {
         let dir = run_dir.join("hazard");
         if let Some(g) = &self.grid {
-            g.write(&dir)?;
+            match ranks {
+                Ranks::One => g.write(&dir)?,
+                Ranks::Many(d) => g.write_gathered(&dir, d.comm())?,
+            }
+        }
+        if ranks.rank() != 0 {
+            return Ok(());
         }
         tsph_io::write_atomic(&dir.join("buildings.csv"), self.buildings.csv().as_bytes())
     }
@@ -500,6 +634,22 @@ mod tests {
             cell_size: cell,
             nx,
             ny,
+        }
+    }
+
+    #[test]
+    fn the_cell_blocks_partition_the_grid_and_every_cell_has_its_owner() {
+        for (n, ranks) in [(1usize, 1usize), (7, 2), (10, 3), (1000, 7), (3, 5)] {
+            let mut next = 0;
+            for r in 0..ranks {
+                let b = cell_block(n, ranks, r);
+                assert_eq!(b.start, next, "n {n}, {ranks} ranks");
+                next = b.end;
+                for c in b {
+                    assert_eq!(cell_owner(n, ranks, c), r, "cell {c} of {n}, {ranks} ranks");
+                }
+            }
+            assert_eq!(next, n);
         }
     }
 

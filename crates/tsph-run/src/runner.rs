@@ -160,16 +160,17 @@ impl RunDir {
     }
 }
 
-/// The tables (rank 0 of several writes them; the others nothing).
+/// The tables (rank 0 of several writes them; the others send it their blocks of the hazard
+/// grids and write nothing). Collective.
 fn write_tables(dir: &RunDir, st: &RunState, ranks: &Ranks) -> std::io::Result<()> {
+    if let Some(h) = &st.hazard {
+        h.write_on(&dir.root, ranks)?;
+    }
     if ranks.rank() != 0 {
         return Ok(());
     }
     st.probes.write_csv(&dir.root.join("probes.csv"))?;
     st.steps.write_csv(&dir.root.join("steps.csv"))?;
-    if let Some(h) = &st.hazard {
-        h.write(&dir.root)?;
-    }
     st.pvd.write(&dir.root.join("particles.pvd"))
 }
 
@@ -270,9 +271,11 @@ pub fn run(
 /// indexes, every rank its snapshot pieces (.pvtu) and its checkpoint
 /// ([`RunDir::checkpoint_of`]: its owned particles and its decomposition, at the same steps on
 /// every rank); with `resume` every rank continues from its own checkpoint (on as many ranks as
-/// wrote them; a missing or mismatched file on any rank fails all). What a decomposed run does
-/// not do yet (checked before the model is stepped, the same error on every rank): inlets and
-/// outlets, hazard maps and building loads, run-up gauges, moving walls.
+/// wrote them; a missing or mismatched file on any rank fails all). A prepared model's hazard
+/// grids are binned by blocks of cells and its building loads reduced over the ranks
+/// (`crate::hazard::Hazard::update_on`), equal to one rank's for the same particles. What a
+/// decomposed run does not do yet (checked before the model is stepped, the same error on every
+/// rank): inlets and outlets, run-up gauges, moving walls.
 pub fn run_ranks(
     case: &Case,
     dir: &Path,
@@ -353,8 +356,6 @@ fn load_restart(
 pub fn not_distributable(case: &Case, n_ranks: usize) -> Option<String> {
     let what = if !case.inlet.is_empty() || !case.outlet.is_empty() {
         "inlets and outlets"
-    } else if case.model.is_some() {
-        "a prepared model (its hazard maps and building loads)"
     } else if RunupGauge::for_case(case).is_some() {
         "run-up gauges"
     } else if !crate::wave_tank::wavemaker::moving_walls(case).is_empty() {
@@ -401,6 +402,12 @@ fn run_on(
     } else {
         None
     };
+    // The hazard state from the whole model, before a decomposition keeps this rank's part
+    // (the building patches hold every wall particle of every building on every rank).
+    let hazard = match restart {
+        None => crate::hazard::Hazard::for_case(case, &model.particles)?,
+        Some(_) => None,
+    };
     let mut ranks = match (comm, restart.as_mut()) {
         (None, _) => Ranks::One,
         // A resumed rank: its decomposition as checkpointed (its owned particles are in the
@@ -436,7 +443,6 @@ fn run_on(
         }
         let mut columns = vec!["time".to_string()];
         columns.extend(probes.columns.iter().cloned());
-        let hazard = crate::hazard::Hazard::for_case(case, &model.particles)?;
         let mut st = RunState {
             particles: model.particles,
             time: 0.0,
@@ -461,7 +467,7 @@ fn run_on(
         let mut row = vec![0.0];
         row.extend(probes.sample_on(&st.particles, &solver, ranks));
         st.probes.push_row(row);
-        update_hazard(&mut st, &solver);
+        update_hazard(&mut st, &solver, ranks);
         update_runup(&mut st, &solver, runup.as_ref());
         write_snapshot(&dir, &mut st, ranks)?;
         write_tables(&dir, &st, ranks)?;
@@ -551,7 +557,7 @@ fn run_on(
         let mut row = vec![st.time];
         row.extend(probes.sample_on(&st.particles, &solver, ranks));
         st.probes.push_row(row);
-        update_hazard(&mut st, &solver);
+        update_hazard(&mut st, &solver, ranks);
         update_runup(&mut st, &solver, runup.as_ref());
         let budget = Budget::of_on(
             &st.particles,
@@ -675,10 +681,10 @@ fn run_on(
 }
 
 /// Hazard maxima after a step (the solver is refreshed for the current particles).
-fn update_hazard(st: &mut RunState, solver: &Solver) {
+fn update_hazard(st: &mut RunState, solver: &Solver, ranks: &Ranks) {
     if let Some(h) = st.hazard.as_mut() {
         let kernel = solver.params.kernel();
-        h.update(&st.particles, &solver.nb.fluid, &kernel, st.time);
+        h.update_on(&st.particles, &solver.nb.fluid, &kernel, st.time, ranks);
     }
 }
 

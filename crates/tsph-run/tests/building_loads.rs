@@ -199,3 +199,61 @@ fn filtered_loads_and_depths_lie_below_the_raw_ones_and_resume_exactly() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// The same run decomposed (`runner::run_ranks`, Jacobi so that the ranks step the one-rank
+/// particles bit for bit): on one rank of a `SerialComm` the hazard files are the one-rank
+/// files byte for byte; on 2 ranks (threads with an in-process communicator) the grids and the
+/// pressures are too, and the forces, summed over the ranks in another order, agree to
+/// rounding.
+#[test]
+fn a_decomposed_run_writes_the_hazard_files_of_one_rank() {
+    use tsph_core::comm::SerialComm;
+    use tsph_core::params::PpePreconditioner;
+    use tsph_run::runner::run_ranks;
+    let root = common::tmpdir("bldgloads-ranks");
+    write_model(&root.join("prep"));
+    let case_path = root.join("case.toml");
+    std::fs::write(&case_path, case_text()).unwrap();
+    let mut case = validate::load_case(&case_path).unwrap_or_else(|e| panic!("{e}"));
+    case.end_time = 0.3;
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    let (one, serial, two) = (root.join("one"), root.join("serial"), root.join("two"));
+    let a = run(&case, &one, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed", "{}", a.message);
+    let b = run_ranks(&case, &serial, false, &mut (), &SerialComm).unwrap();
+    assert_eq!(b.steps, a.steps);
+    let c = tsph_core::testing::run_ranks(2, |comm| {
+        run_ranks(&case, &two, false, &mut (), comm).unwrap()
+    });
+    assert_eq!(c[0].steps, a.steps);
+    let read = |d: &Path, f: &str| std::fs::read(d.join("hazard").join(f)).unwrap();
+    assert_eq!(read(&one, "buildings.csv"), read(&serial, "buildings.csv"));
+    for n in GRIDS {
+        let f = format!("{n}.npy");
+        assert_eq!(read(&one, &f), read(&serial, &f), "{f}: serial comm");
+        assert_eq!(read(&one, &f), read(&two, &f), "{f}: 2 ranks");
+    }
+    let depth = read_npy(&two.join("hazard/max_depth.npy"));
+    assert!(depth.iter().filter(|&&d| d > 0.05).count() > 50);
+    let rows = |d: &Path| -> Vec<Vec<String>> {
+        String::from_utf8(read(d, "buildings.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect()
+    };
+    let (x, y) = (rows(&one), rows(&two));
+    assert_eq!(x[0], y[0], "header");
+    assert_eq!(x.len(), y.len());
+    for (rx, ry) in x[1..].iter().zip(&y[1..]) {
+        for ((h, u), v) in x[0].iter().zip(rx).zip(ry) {
+            if h.contains("force") && !h.starts_with("t_") {
+                let (u, v): (f64, f64) = (u.parse().unwrap(), v.parse().unwrap());
+                assert!((u - v).abs() <= 1e-9 * u.abs().max(1.0), "{h}: {u} vs {v}");
+            } else if !h.starts_with("t_max_force") {
+                assert_eq!(u, v, "{h}");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -6,6 +6,7 @@ use tsph_core::kernel::Kernel;
 use tsph_core::neighbours::NeighbourList;
 use tsph_core::particles::Particles;
 use tsph_core::probes::body_loads;
+use tsph_core::ranks::Ranks;
 
 /// A maximum over the run and when it happened; NaN until the building is first wet.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -106,26 +107,53 @@ impl BuildingLoads {
         }
     }
 
-    /// Update with the state at time `t`.
+    /// Update with the state at time `t` (one rank).
     pub fn update(&mut self, parts: &Particles, nl: &NeighbourList, kernel: &Kernel, t: f64) {
+        self.update_on(parts, nl, kernel, t, &Ranks::One)
+    }
+
+    /// [`Self::update`] on the rank of `ranks` whose local set (owned particles and halo copies)
+    /// is `parts`: each fluid-wall pair counts on the rank that owns the fluid particle, the
+    /// forces are summed over the ranks, the largest wall pressures and the members' wet
+    /// pressures maximised; every rank then keeps the same maxima. Collective.
+    pub fn update_on(
+        &mut self,
+        parts: &Particles,
+        nl: &NeighbourList,
+        kernel: &Kernel,
+        t: f64,
+        ranks: &Ranks,
+    ) {
         let nb = self.body.len();
-        let loads = body_loads(parts, nl, kernel, &self.slot, nb);
+        let owned = |i: usize| ranks.owns(i);
+        let loads = body_loads(parts, nl, kernel, &self.slot, nb, owned);
         let slot = &self.slot;
         let is_building = |d: usize| {
             let b = parts.body[d];
             b >= 0 && slot.get(b as usize).is_some_and(|&s| s >= 0)
         };
-        let wet = wet_walls(parts, nl, is_building);
-        let mut series = self.patches.pressures(parts, &wet, is_building);
+        let wet = wet_walls(parts, nl, is_building, owned);
+        let members = ranks.max_vec(&self.patches.member_pressures(parts, &wet, is_building));
+        let mut series = self.patches.means(&members);
+        // Per building: (F_x, F_y) summed over the ranks, the largest wet wall pressure
+        // maximised (-inf: dry on this rank).
+        let force: Vec<f64> = loads.iter().flat_map(|l| [l.force.x, l.force.y]).collect();
+        let force = ranks.sum_vec(&force);
+        let pmax: Vec<f64> = loads
+            .iter()
+            .map(|l| l.max_wall_pressure.unwrap_or(f64::NEG_INFINITY))
+            .collect();
+        let pmax = ranks.max_vec(&pmax);
         let mut wet_building = vec![false; nb];
-        for (k, l) in loads.iter().enumerate() {
-            let Some(pmax) = l.max_wall_pressure else {
+        for k in 0..nb {
+            if pmax[k] == f64::NEG_INFINITY {
                 series.push(0.0);
                 continue;
-            };
+            }
             wet_building[k] = true;
-            let fh = (l.force.x * l.force.x + l.force.y * l.force.y).sqrt();
-            self.pressure_raw[k].offer(pmax, t);
+            let (fx, fy) = (force[2 * k], force[2 * k + 1]);
+            let fh = (fx * fx + fy * fy).sqrt();
+            self.pressure_raw[k].offer(pmax[k], t);
             self.force_raw[k].offer(fh, t);
             series.push(fh);
         }

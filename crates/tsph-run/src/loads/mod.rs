@@ -55,16 +55,17 @@ use rayon::prelude::*;
 use tsph_core::neighbours::NeighbourList;
 use tsph_core::particles::{Kind, Particles};
 
-/// Wall particles with a fluid neighbour (indexed like the particles), among those with
-/// `counts(d)` true.
+/// Wall particles with a fluid neighbour among the fluid rows with `rows(i)` (indexed like the
+/// particles), among those with `counts(d)` true.
 pub fn wet_walls(
     parts: &Particles,
     nl: &NeighbourList,
     counts: impl Fn(usize) -> bool + Sync,
+    rows: impl Fn(usize) -> bool + Sync,
 ) -> Vec<bool> {
     let hit: Vec<u32> = (0..parts.len())
         .into_par_iter()
-        .filter(|&i| parts.kind[i] == Kind::Fluid)
+        .filter(|&i| parts.kind[i] == Kind::Fluid && rows(i))
         .flat_map_iter(|i| {
             nl.of(i)
                 .iter()

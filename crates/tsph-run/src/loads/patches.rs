@@ -101,22 +101,43 @@ impl Patches {
         wet: &[bool],
         candidate: impl Fn(usize) -> bool + Sync,
     ) -> Vec<f64> {
+        self.means(&self.member_pressures(parts, wet, candidate))
+    }
+
+    /// Per member (in member order), its pressure p_d if it is among the wall particles of
+    /// `parts` and `wet` there, else -inf ("not wet here"). On several ranks each rank sees its
+    /// own particles and halo copies (a copy's p is its owner's): the element-wise maximum over
+    /// the ranks is then the pressure of every member wet on some rank, and -inf where none.
+    pub fn member_pressures(
+        &self,
+        parts: &Particles,
+        wet: &[bool],
+        candidate: impl Fn(usize) -> bool + Sync,
+    ) -> Vec<f64> {
         let found: Vec<(usize, f64)> = (0..parts.len())
             .into_par_iter()
-            .filter(|&d| parts.kind[d] == Kind::Wall && candidate(d))
+            .filter(|&d| parts.kind[d] == Kind::Wall && candidate(d) && wet[d])
             .filter_map(|d| {
                 let k = self.member_id.binary_search(&parts.id[d]).ok()?;
-                Some((k, if wet[d] { parts.p[d] } else { 0.0 }))
+                Some((k, parts.p[d]))
             })
             .collect();
-        let mut value = vec![0.0; self.member_id.len()];
+        let mut value = vec![f64::NEG_INFINITY; self.member_id.len()];
         for (k, p) in found {
             value[k] = p;
         }
-        // Sums in member (id) order: the same for any particle order and thread count.
+        value
+    }
+
+    /// The patch pressures p_P from the members' values of [`Self::member_pressures`] (-inf,
+    /// not wet, counts 0).
+    pub fn means(&self, value: &[f64]) -> Vec<f64> {
+        // Sums in member (id) order: the same for any particle order, thread and rank count.
         let mut sum = vec![0.0; self.len()];
-        for (k, p) in value.iter().enumerate() {
-            sum[self.member_patch[k] as usize] += p;
+        for (k, &p) in value.iter().enumerate() {
+            if p > f64::NEG_INFINITY {
+                sum[self.member_patch[k] as usize] += p;
+            }
         }
         sum.iter()
             .zip(&self.count)
