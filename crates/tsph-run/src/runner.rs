@@ -275,7 +275,7 @@ pub fn run(
 /// grids are binned by blocks of cells and its building loads reduced over the ranks
 /// (`crate::hazard::Hazard::update_on`), equal to one rank's for the same particles. What a
 /// decomposed run does not do yet (checked before the model is stepped, the same error on every
-/// rank): inlets and outlets, run-up gauges, moving walls.
+/// rank): inlets and outlets, moving walls.
 pub fn run_ranks(
     case: &Case,
     dir: &Path,
@@ -356,8 +356,6 @@ fn load_restart(
 pub fn not_distributable(case: &Case, n_ranks: usize) -> Option<String> {
     let what = if !case.inlet.is_empty() || !case.outlet.is_empty() {
         "inlets and outlets"
-    } else if RunupGauge::for_case(case).is_some() {
-        "run-up gauges"
     } else if !crate::wave_tank::wavemaker::moving_walls(case).is_empty() {
         "moving walls"
     } else {
@@ -468,7 +466,7 @@ fn run_on(
         row.extend(probes.sample_on(&st.particles, &solver, ranks));
         st.probes.push_row(row);
         update_hazard(&mut st, &solver, ranks);
-        update_runup(&mut st, &solver, runup.as_ref());
+        update_runup(&mut st, &solver, runup.as_ref(), ranks);
         write_snapshot(&dir, &mut st, ranks)?;
         write_tables(&dir, &st, ranks)?;
         st
@@ -558,7 +556,7 @@ fn run_on(
         row.extend(probes.sample_on(&st.particles, &solver, ranks));
         st.probes.push_row(row);
         update_hazard(&mut st, &solver, ranks);
-        update_runup(&mut st, &solver, runup.as_ref());
+        update_runup(&mut st, &solver, runup.as_ref(), ranks);
         let budget = Budget::of_on(
             &st.particles,
             &solver.nb.fluid,
@@ -689,9 +687,9 @@ fn update_hazard(st: &mut RunState, solver: &Solver, ranks: &Ranks) {
 }
 
 /// The run-up after a step (the solver is refreshed for the current particles).
-fn update_runup(st: &mut RunState, solver: &Solver, gauge: Option<&RunupGauge>) {
+fn update_runup(st: &mut RunState, solver: &Solver, gauge: Option<&RunupGauge>, ranks: &Ranks) {
     if let Some(g) = gauge {
-        g.update(&mut st.runup, &st.particles, &solver.nb.fluid);
+        g.update_on(&mut st.runup, &st.particles, &solver.nb.fluid, ranks);
     }
 }
 

@@ -313,6 +313,37 @@ fn bad_wave_tank_input_is_refused_with_the_key_and_a_fix() {
     assert!(e.message.contains("still_water"), "{e}");
 }
 
+/// The run-up of the decomposed loop (Jacobi, so that the ranks step the one-rank particles
+/// bit for bit): on one rank of a serial communicator and on 2 ranks (threads with an
+/// in-process communicator) the one-rank `max_runup` and its point, to the bit.
+#[test]
+fn the_run_up_on_two_ranks_is_the_one_rank_run_up() {
+    use tsph_core::comm::SerialComm;
+    use tsph_core::params::PpePreconditioner;
+    let mut case = common::case(CASE, None, Some(0.02));
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    let one = tsph_run::runner::run(&case, &common::tmpdir("runup-one"), false, &mut ()).unwrap();
+    assert_eq!(one.status, "completed", "{}", one.message);
+    let serial = tsph_run::runner::run_ranks(
+        &case,
+        &common::tmpdir("runup-serial"),
+        false,
+        &mut (),
+        &SerialComm,
+    )
+    .unwrap();
+    let dir = common::tmpdir("runup-two");
+    let two = tsph_core::testing::run_ranks(2, |c| {
+        tsph_run::runner::run_ranks(&case, &dir, false, &mut (), c).unwrap()
+    });
+    assert!(one.max_runup.is_some());
+    for s in [&serial, &two[0], &two[1]] {
+        assert_eq!(s.steps, one.steps);
+        assert_eq!(s.max_runup, one.max_runup);
+        assert_eq!(s.max_runup_at, one.max_runup_at);
+    }
+}
+
 #[test]
 fn a_few_steps_of_the_example_give_gauges_and_the_run_up() {
     let case = common::case(CASE, None, Some(0.005));

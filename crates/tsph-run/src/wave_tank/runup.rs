@@ -20,6 +20,7 @@ use crate::case::Case;
 use serde::{Deserialize, Serialize};
 use tsph_core::neighbours::NeighbourList;
 use tsph_core::particles::{Kind, Particles};
+use tsph_core::ranks::Ranks;
 use tsph_core::Vec3;
 
 /// Fluid neighbours a particle needs to count as water on the bed.
@@ -57,10 +58,51 @@ impl RunupGauge {
     /// Raise `max` to the highest wet bed point of this state (`fluid_nl`: the solver's fluid
     /// neighbour lists of `parts`, within the kernel support).
     pub fn update(&self, max: &mut Option<RunupMax>, parts: &Particles, fluid_nl: &NeighbourList) {
+        self.update_on(max, parts, fluid_nl, &Ranks::One)
+    }
+
+    /// [`Self::update`] on the rank of `ranks` whose local set (owned particles and halo
+    /// copies) is `parts`: each rank raises `max` over its owned particles (an owned
+    /// particle's neighbour list holds all its neighbours), then every rank takes the highest
+    /// of the ranks' points (the lowest rank's on a tie). Collective.
+    pub fn update_on(
+        &self,
+        max: &mut Option<RunupMax>,
+        parts: &Particles,
+        fluid_nl: &NeighbourList,
+        ranks: &Ranks,
+    ) {
+        let before = *max;
+        self.raise(max, parts, fluid_nl, |i| ranks.owns(i));
+        let Ranks::Many(d) = ranks else {
+            return;
+        };
+        let comm = d.comm();
+        let mine = max.map_or([f64::NAN; 4], |m| [m.height, m.at.x, m.at.y, m.at.z]);
+        let all = comm.all_gather_f64(&mine, &vec![4; comm.size()]);
+        *max = before;
+        for v in all.chunks_exact(4) {
+            if !v[0].is_nan() && max.is_none_or(|m| v[0] > m.height) {
+                *max = Some(RunupMax {
+                    height: v[0],
+                    at: Vec3::new(v[1], v[2], v[3]),
+                });
+            }
+        }
+    }
+
+    /// [`Self::update`] over the fluid particles with `rows(i)`.
+    fn raise(
+        &self,
+        max: &mut Option<RunupMax>,
+        parts: &Particles,
+        fluid_nl: &NeighbourList,
+        rows: impl Fn(usize) -> bool,
+    ) {
         let dx = self.dx;
         for i in 0..parts.len() {
             let x = parts.pos[i];
-            if parts.kind[i] != Kind::Fluid {
+            if parts.kind[i] != Kind::Fluid || !rows(i) {
                 continue;
             }
             // The foot is within dx of the particle: it cannot beat the best unless z + dx does.
