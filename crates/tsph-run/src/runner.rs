@@ -275,7 +275,7 @@ pub fn run(
 /// grids are binned by blocks of cells and its building loads reduced over the ranks
 /// (`crate::hazard::Hazard::update_on`), equal to one rank's for the same particles. What a
 /// decomposed run does not do yet (checked before the model is stepped, the same error on every
-/// rank): inlets and outlets, moving walls.
+/// rank): inlets and outlets.
 pub fn run_ranks(
     case: &Case,
     dir: &Path,
@@ -356,8 +356,6 @@ fn load_restart(
 pub fn not_distributable(case: &Case, n_ranks: usize) -> Option<String> {
     let what = if !case.inlet.is_empty() || !case.outlet.is_empty() {
         "inlets and outlets"
-    } else if !crate::wave_tank::wavemaker::moving_walls(case).is_empty() {
-        "moving walls"
     } else {
         return None;
     };

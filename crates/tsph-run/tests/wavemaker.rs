@@ -138,6 +138,55 @@ fn a_paddle_at_rest_changes_nothing() {
     assert!(u_max < 0.02, "{u_max}");
 }
 
+/// A piston at constant speed in the decomposed loop (Jacobi, so that the ranks step the
+/// one-rank particles bit for bit): on one rank of a serial communicator and on 2 ranks
+/// (threads with an in-process communicator) the one-rank steps.csv byte for byte (every
+/// particle-step the same) while the paddle moves 3 spacings into the water; the
+/// gauges' colour sums, added over the ranks in another order, agree to rounding.
+#[test]
+fn a_piston_on_two_ranks_makes_the_one_rank_run() {
+    use tsph_core::comm::SerialComm;
+    use tsph_core::params::PpePreconditioner;
+    let files = common::tmpdir("piston-ranks-files");
+    let csv = series(&files, "piston.csv", &[(0.0, 0.0), (2.0, 0.2)]);
+    let wm = format!("[wavemaker]\nface = \"x_min\"\ndisplacement = \"{csv}\"\n");
+    let mut case = validate::parse_case(&tank(0.6, &wm, &[0.2, 0.4], 0.3), "piston-ranks.toml")
+        .unwrap_or_else(|e| panic!("{e}"));
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    let (one, serial, two) = (
+        common::tmpdir("piston-ranks-one"),
+        common::tmpdir("piston-ranks-serial"),
+        common::tmpdir("piston-ranks-two"),
+    );
+    let a = runner::run(&case, &one, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed", "{}", a.message);
+    assert!(a.steps > 50, "{} steps", a.steps);
+    runner::run_ranks(&case, &serial, false, &mut (), &SerialComm).unwrap();
+    tsph_core::testing::run_ranks(2, |c| {
+        runner::run_ranks(&case, &two, false, &mut (), c).unwrap()
+    });
+    let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    for d in [&serial, &two] {
+        assert!(
+            read(&one, "steps.csv") == read(d, "steps.csv"),
+            "{}",
+            d.display()
+        );
+    }
+    assert!(read(&one, "probes.csv") == read(&serial, "probes.csv"));
+    let gauge = |d: &std::path::Path| common::probe(d, "eta_0");
+    let (x, y) = (gauge(&one), gauge(&two));
+    assert_eq!(x.len(), y.len());
+    assert!(x
+        .iter()
+        .zip(&y)
+        .all(|(a, b)| a.0 == b.0 && (a.1 - b.1).abs() < 1e-12));
+    assert!(
+        x.iter().map(|r| r.1).fold(0.0, f64::max) > 0.005,
+        "the wave reaches the gauge"
+    );
+}
+
 #[test]
 fn a_piston_at_constant_speed_makes_the_long_wave_of_linear_theory() {
     // U = 0.1 m/s from t = 0 into still water of depth d = 0.1 m (U / sqrt(g d) = 0.10).
