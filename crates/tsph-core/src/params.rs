@@ -75,6 +75,9 @@ pub struct SolverParams {
     /// Sand roughness k_s (m) of the walls for the log-law wall friction
     /// (`wall_friction.rs`); None: no wall friction (the viscous term alone).
     pub wall_roughness: Option<f64>,
+    /// Sound speed c (m/s) of the quasi-compressible PPE (`ppe.rs`); None: incompressible.
+    #[serde(default)]
+    pub sound_speed: Option<f64>,
 }
 
 impl SolverParams {
@@ -151,6 +154,7 @@ impl SolverParams {
             shifting: Self::DEFAULT_SHIFTING,
             position_correction: Self::DEFAULT_POSITION_CORRECTION,
             wall_roughness: None,
+            sound_speed: None,
         }
     }
 }

@@ -2,6 +2,17 @@
 //!
 //!   <lap p^{n+1}>_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i) / dt^2
 //!
+//! With a sound speed c (`numerics.sound_speed`, off by default) the water is quasi-compressible:
+//! the continuity equation with p = c^2 (rho - rho0), (p^{n+1} - p^n) / (rho0 c^2 dt) =
+//! -div u^{n+1}, and div u^{n+1} = div u* - (dt/rho0) lap p^{n+1} give
+//!
+//!   <lap p^{n+1}>_i - k p^{n+1}_i = (rho0/dt) <div u*>_i + alpha (rho0 - rho^n_i) / dt^2 - k p^n_i,
+//!   k = 1 / (c dt)^2,
+//!
+//! the compressible projection of the MPS/ISPH literature (Khayyer & Gotoh 2010, J. Hydraul.
+//! Res. 48; Shakibaeinia & Jin 2010). At rest p^{n+1} = p^n and the two terms cancel; in an
+//! impact the pressure rises over the acoustic time instead of within one step.
+//!
 //! alpha = 0 is the divergence-free form (Cummins & Rudman 1999); alpha = 1 is exactly the
 //! density-invariance form of Shao & Lo (2003), since substituting
 //! rho* = rho^n - dt rho0 div u* into lap p = (rho0 - rho*)/dt^2 gives the right-hand side above.
@@ -59,6 +70,8 @@ pub struct PpeInputs<'a> {
     pub dt: f64,
     pub rho0: f64,
     pub alpha: f64,
+    /// k = 1 / (c dt)^2 of the quasi-compressible form (1/m^2), 0 for incompressible water.
+    pub compressibility: f64,
     pub gravity: crate::Vec3,
     /// Dirichlet values of the free-surface fluid rows ([`surface_pressures`]), one per particle
     /// (consumed by the assembly).
@@ -145,13 +158,16 @@ impl<'a> PpeSystem<'a> {
         // Off-diagonal values, aligned with the neighbour list: the Laplacian coefficients
         // L_ij of the step (shared with the viscous term). Only fluid rows use them.
         let fluid_vals = inp.laplacian;
+        let k = inp.compressibility;
         let diag: Vec<f64> = (0..n)
             .into_par_iter()
             .map(|i| match rows[i] {
-                Row::Fluid => -fluid_vals[nl.off[i]..nl.off[i + 1]]
-                    .iter()
-                    .map(|&v| v as f64)
-                    .sum::<f64>(),
+                Row::Fluid => {
+                    k - fluid_vals[nl.off[i]..nl.off[i + 1]]
+                        .iter()
+                        .map(|&v| v as f64)
+                        .sum::<f64>()
+                }
                 _ => 1.0,
             })
             .collect();
@@ -161,7 +177,8 @@ impl<'a> PpeSystem<'a> {
             .map(|i| match rows[i] {
                 Row::Fluid => {
                     let b = inp.rho0 / dt * inp.div_u_star[i]
-                        + inp.alpha * (inp.rho0 - parts.rho[i]) / (dt * dt);
+                        + inp.alpha * (inp.rho0 - parts.rho[i]) / (dt * dt)
+                        - k * parts.p[i];
                     -b
                 }
                 Row::Wall => inp.markers.pressure_offset(parts, i, inp.rho0, inp.gravity),
@@ -355,6 +372,7 @@ mod tests {
                 dt,
                 rho0,
                 alpha,
+                compressibility: 0.0,
                 gravity: Vec3::ZERO,
                 surface_pressure: vec![0.0; p.len()],
             })
@@ -384,6 +402,59 @@ mod tests {
         assert!(checked > 100);
     }
 
+    /// The quasi-compressible rows (k = 1 / (c dt)^2) differ from the incompressible ones by
+    /// k (p_i - p^n_i): the pressure of the last step satisfies both alike (at rest the sound
+    /// speed changes nothing), and any other pressure is pulled towards it.
+    #[test]
+    fn the_compressibility_term_vanishes_at_the_last_steps_pressure() {
+        let (mut p, nl, kernel) = block();
+        for (i, v) in p.p.iter_mut().enumerate() {
+            *v = 100.0 + (i % 7) as f64 * 30.0;
+        }
+        let markers = Markers::default();
+        let ctx = PairContext::of(&p, &nl, &kernel);
+        let div = ctx.divergence(&ctx.laplacian_coefficients(), &p.vel);
+        let (dt, c) = (1e-3, 20.0);
+        let k = 1.0 / (c * dt * c * dt);
+        let sys = |compressibility: f64| {
+            PpeSystem::assemble(PpeInputs {
+                parts: &p,
+                ctx,
+                laplacian: ctx.laplacian_coefficients(),
+                markers: &markers,
+                div_u_star: &div,
+                dt,
+                rho0: 1000.0,
+                alpha: 0.05,
+                compressibility,
+                gravity: Vec3::ZERO,
+                surface_pressure: vec![0.0; p.len()],
+            })
+        };
+        let (a, b) = (sys(0.0), sys(k));
+        let residual = |s: &PpeSystem, x: &[f64]| {
+            let mut y = vec![0.0; x.len()];
+            s.apply(x, &mut y);
+            y.iter().zip(&s.rhs).map(|(y, r)| y - r).collect::<Vec<_>>()
+        };
+        let (ra, rb) = (residual(&a, &p.p), residual(&b, &p.p));
+        let other: Vec<f64> = p.p.iter().map(|v| v + 50.0).collect();
+        let (oa, ob) = (residual(&a, &other), residual(&b, &other));
+        let mut fluid = 0;
+        for i in 0..p.len() {
+            if a.rows[i] != Row::Fluid {
+                continue;
+            }
+            fluid += 1;
+            assert!((ra[i] - rb[i]).abs() <= 1e-9 * k * 100.0, "row {i}");
+            assert!(
+                (ob[i] - oa[i] - 50.0 * k).abs() <= 1e-6 * k * 50.0,
+                "row {i}"
+            );
+        }
+        assert!(fluid > 100);
+    }
+
     #[test]
     fn fluid_rows_have_a_positive_diagonal_equal_to_minus_the_offdiagonal_sum() {
         let (p, nl, kernel) = block();
@@ -399,6 +470,7 @@ mod tests {
             dt: 1e-3,
             rho0: 1000.0,
             alpha: 0.01,
+            compressibility: 0.0,
             gravity: Vec3::ZERO,
             surface_pressure: vec![0.0; p.len()],
         });
@@ -461,6 +533,7 @@ mod tests {
             dt: 1e-3,
             rho0: 1000.0,
             alpha: 0.05,
+            compressibility: 0.0,
             gravity: Vec3::new(0.0, 0.0, -9.81),
             surface_pressure: vec![0.0; p.len()],
         });

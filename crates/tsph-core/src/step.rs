@@ -778,6 +778,7 @@ impl Solver {
             dt,
             rho0: prm.rho0,
             alpha: prm.alpha,
+            compressibility: prm.sound_speed.map_or(0.0, |c| 1.0 / (c * dt).powi(2)),
             gravity: prm.gravity,
             surface_pressure,
         });

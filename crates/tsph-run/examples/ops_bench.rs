@@ -162,6 +162,7 @@ fn main() {
         dt,
         rho0: prm.rho0,
         alpha: prm.alpha,
+        compressibility: 0.0,
         gravity: prm.gravity,
         surface_pressure: vec![0.0; parts.len()],
     });

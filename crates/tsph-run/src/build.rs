@@ -108,6 +108,7 @@ pub fn solver_params(case: &Case) -> SolverParams {
         shifting: n.shifting,
         position_correction: n.position_correction,
         wall_roughness: case.physics.wall_roughness,
+        sound_speed: n.sound_speed,
     }
 }
 

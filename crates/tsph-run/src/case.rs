@@ -268,6 +268,10 @@ pub struct Numerics {
     /// apart by beta times one Jacobi step of the density constraint (positions only; no
     /// pressure, no momentum); 0 switches it off (docs/architecture.md, "Violent flows").
     pub position_correction: f64,
+    /// Sound speed c (m/s) of the quasi-compressible PPE: the pressure follows
+    /// (p^{n+1} - p^n) / (rho0 c^2 dt) = -div u^{n+1}, so an impact loads the water over the
+    /// acoustic time instead of in one step; unset (the default): incompressible.
+    pub sound_speed: Option<f64>,
 }
 
 impl Default for Numerics {
@@ -289,6 +293,7 @@ impl Default for Numerics {
             wall_velocity: WallVelocity::NoSlip,
             shifting: tsph_core::params::SolverParams::DEFAULT_SHIFTING,
             position_correction: tsph_core::params::SolverParams::DEFAULT_POSITION_CORRECTION,
+            sound_speed: None,
         }
     }
 }

@@ -515,6 +515,9 @@ pub fn check_settings(c: &Case, file: &str) -> Result<(), CaseError> {
             Some("1 takes one full Jacobi step of the density constraint; 0 switches it off"),
         ));
     }
+    if let Some(c) = n.sound_speed {
+        positive(file, "numerics.sound_speed", c)?;
+    }
     positive(file, "numerics.cfl", n.cfl)?;
     positive(file, "numerics.dt_max", n.dt_max)?;
     positive(file, "numerics.ppe_tolerance", n.ppe_tolerance)?;

@@ -107,6 +107,7 @@ fn system<'a>(
         dt: DT,
         rho0: prm.rho0,
         alpha: prm.alpha,
+        compressibility: 0.0,
         gravity: prm.gravity,
         surface_pressure: a.surface.clone(),
     })

@@ -95,6 +95,7 @@ fn system<'a>(t: &'a Tank, kernel: &'a crate::kernel::Kernel) -> PpeSystem<'a> {
         dt: 1e-3,
         rho0: t.params.rho0,
         alpha: t.params.alpha,
+        compressibility: 0.0,
         gravity: t.params.gravity,
         surface_pressure: vec![0.0; t.parts.len()],
     })

@@ -501,6 +501,7 @@ fn assemble<'a>(
         dt: PPE_DT,
         rho0: prm.rho0,
         alpha: prm.alpha,
+        compressibility: 0.0,
         gravity: prm.gravity,
         surface_pressure: a.surface.clone(),
     })
