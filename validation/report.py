@@ -39,6 +39,7 @@ from validation import (
     perf_tables,
     prepare_times,
     render_times,
+    scaling_model,
     spheric_front,
     town_models,
 )
@@ -878,6 +879,12 @@ SECTIONS = {
         ),
         Section(
             "spheric_ranks", "docs/scaling.md", _metrics("spheric_ranks"), perf_tables.spheric_ranks
+        ),
+        Section(
+            "scaling_model",
+            "docs/scaling.md",
+            "validation/results/scaling/partition_model.jsonl",
+            lambda _records: scaling_model.table(),
         ),
     ]
 }
