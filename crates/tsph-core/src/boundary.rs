@@ -194,8 +194,13 @@ impl Markers {
             let start = w.len();
             grid.for_cells_near(x, support2, |range| {
                 for j in range {
+                    // The kind first: most candidates beside a wall are walls, and the kind
+                    // array is an eighth of the positions' bytes.
+                    if !parts.kind[j].moves() {
+                        continue;
+                    }
                     let d2 = (x - parts.pos[j]).length_squared();
-                    if d2 < support2 && parts.kind[j].moves() {
+                    if d2 < support2 {
                         idx.push(j as u32);
                         w.push(parts.mass[j] / parts.rho[j] * kernel.w(d2.sqrt()));
                     }
