@@ -270,7 +270,10 @@ pub struct Numerics {
     pub position_correction: f64,
     /// Sound speed c (m/s) of the quasi-compressible PPE: the pressure follows
     /// (p^{n+1} - p^n) / (rho0 c^2 dt) = -div u^{n+1}, so an impact loads the water over the
-    /// acoustic time instead of in one step; unset (the default): incompressible.
+    /// acoustic time instead of in one step, and the water compresses by about
+    /// delta p / (rho0 c^2) while it does (crates/tsph-core/src/ppe.rs). Unset (the default):
+    /// incompressible, the validated solver; a set value is not validated (what it measured:
+    /// docs/architecture.md, "Violent flows", quasi-compressible PPE).
     pub sound_speed: Option<f64>,
 }
 
