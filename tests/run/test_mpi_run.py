@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -93,3 +94,36 @@ def test_two_ranks_write_the_one_rank_tables(tmp_path):
     assert again["status"] == "completed" and again["steps"] == two["steps"]
     steps = [(tmp_path / run / "steps.csv").read_text() for run in ("one", "two")]
     assert steps[0] == steps[1]
+
+
+@pytest.mark.skipif(
+    shutil.which("mpirun") is None or not (ROOT / "target/release/tsph_mpi_run").is_file(),
+    reason="Open MPI or tsph_mpi_run not built (scripts/setup.sh, scripts/test-mpi.sh)",
+)
+def test_two_ranks_prepare_a_named_configuration_once_and_run_on_it(tmp_path):
+    """`mpirun -np 2 tsunamisph run` of a case naming its prepare configuration: one rank
+    prepares it into out/prepare (the other waits for the lock and reuses it), both become the
+    2-rank run on that folder."""
+    import tomllib
+
+    from test_prepare_from_case import CASE, CONFIG, write_dem
+
+    write_dem(tmp_path / "lab.asc")
+    (tmp_path / "prepare_lab.toml").write_text(CONFIG)
+    case = tmp_path / "case.toml"
+    case.write_text(CASE)
+    out = tmp_path / "out"
+    cmd = ["mpirun", "-np", "2", "--oversubscribe"]
+    if os.geteuid() == 0:
+        cmd.append("--allow-run-as-root")
+    cmd += [sys.executable, "-m", "tsunamisph", "run", str(case), "--out", str(out)]
+    r = subprocess.run(
+        [*cmd, "--threads", "1"], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, r.stderr + r.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] >= 2
+    assert (out / "prepare" / "prepare_key.json").is_file()
+    stored = tomllib.loads((out / "case.toml").read_text())["model"]
+    assert stored["path"] == str((out / "prepare").resolve())
+    assert "Traceback" not in r.stderr

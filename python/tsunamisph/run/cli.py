@@ -40,9 +40,22 @@ def main(args: argparse.Namespace) -> int:
                 f"a run on {ranks} MPI ranks needs a case file",
                 fix="mpirun -np N tsunamisph run CASE.toml --out DIR",
             )
-        load_case(args.case, spacing=args.spacing, t_end=args.t_end)
         out = args.out or Path("out") / args.case.stem
-        mpi.exec_rank(mpi.arguments(args.case, out, args.spacing, args.t_end, args.threads))
+        # A case naming its prepare configuration is prepared into out/prepare by the first
+        # rank to take the lock; the others find it there (the same key) and reuse it.
+        with mpi.prepare_lock(out):
+            model = prepare_case(
+                args.case,
+                out,
+                spacing=args.spacing,
+                t_end=args.t_end,
+                progress=mpi.launched_rank() == 0,
+            )
+        load_case(args.case, spacing=args.spacing, t_end=args.t_end, prepared=model)
+        folder = model.folder if model is not None else None
+        mpi.exec_rank(
+            mpi.arguments(args.case, out, args.spacing, args.t_end, args.threads, False, folder)
+        )
     prepared = None
     if args.resume is not None:
         out = args.resume

@@ -14,15 +14,20 @@ What a decomposed run supports and writes: tsph-run's ``runner::run_ranks`` doc.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import shutil
 import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from tsunamisph.errors import InputError
 
 #: The environment variables by which an MPI launcher tells a process the job's size.
 SIZE_VARIABLES = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE")
+#: ... and its rank.
+RANK_VARIABLES = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK")
 BUILD = "cargo build --release -p tsph-mpi --features mpi --bin tsph_mpi_run (scripts/setup.sh)"
 
 
@@ -54,14 +59,44 @@ def arguments(
     t_end: float | None,
     threads: int | None,
     resume: bool = False,
+    prepared: Path | None = None,
 ) -> list[str]:
     """``tsph_mpi_run``'s arguments: ``CASE --out DIR [...]``, or ``--resume DIR`` (the run
-    folder's own case)."""
+    folder's own case); ``prepared``: the folder the case's ``[model] prepare`` configuration
+    was prepared into."""
     args = ["--resume", str(out)] if resume else [str(case), "--out", str(out)]
-    for flag, value in (("--spacing", spacing), ("--t-end", t_end), ("--threads", threads)):
+    for flag, value in (
+        ("--spacing", spacing),
+        ("--t-end", t_end),
+        ("--threads", threads),
+        ("--prepared", prepared),
+    ):
         if value is not None:
             args += [flag, str(value)]
     return args
+
+
+def launched_rank() -> int:
+    """This process's rank in the MPI job it belongs to (0 outside ``mpirun``)."""
+    for name in RANK_VARIABLES:
+        value = os.environ.get(name, "")
+        if value.isdigit():
+            return int(value)
+    return 0
+
+
+@contextmanager
+def prepare_lock(out: Path) -> Iterator[None]:
+    """Hold ``out/.prepare.lock`` (``flock``): the ranks of one job preparing the same model
+    into ``out/prepare`` take turns, so the first prepares it and the others find it
+    prepared."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".prepare.lock", "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def exec_rank(args: list[str]) -> None:
@@ -97,11 +132,18 @@ def run_decomposed(
     cmd = [mpirun, "-np", str(ranks), "--oversubscribe"]
     if os.geteuid() == 0:
         cmd.append("--allow-run-as-root")
+    prepared = None
     if resume:
         from tsunamisph.run.api import check_resumable
 
         check_resumable(out, ranks)
-    cmd += [str(binary()), *arguments(case, out, spacing, t_end, threads, resume)]
+    elif case is not None:
+        from tsunamisph.run.api import prepare_case
+
+        # A case naming its prepare configuration: prepared here, once, before the ranks start.
+        model = prepare_case(case, out, spacing=spacing, t_end=t_end)
+        prepared = model.folder if model is not None else None
+    cmd += [str(binary()), *arguments(case, out, spacing, t_end, threads, resume, prepared)]
     done = subprocess.run(cmd, capture_output=True, text=True)
     summary = out / "summary.json"
     if done.returncode != 0 and not summary.is_file():

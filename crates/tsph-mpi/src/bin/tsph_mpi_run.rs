@@ -1,5 +1,6 @@
 //! A case run domain-decomposed: `mpirun -np N tsph_mpi_run CASE.toml --out DIR [--spacing DX]
-//! [--t-end T] [--threads K]`, or continued from its checkpoints on as many ranks as wrote them:
+//! [--t-end T] [--threads K] [--prepared MODEL]` (MODEL: the folder a case's `[model] prepare`
+//! configuration was prepared into, by `tsunamisph run` before it hands over), or continued from its checkpoints on as many ranks as wrote them:
 //! `mpirun -np N tsph_mpi_run --resume DIR [--threads K]` (the case is DIR/case.toml; tsph-run
 //! `runner::run_ranks`: what it supports and what it writes). `tsunamisph run` started under `mpirun` hands its arguments to this program
 //! (python/tsunamisph/run/mpi.py). Rank 0 prints the progress and the summary; a bad case file
@@ -13,7 +14,7 @@ use tsph_mpi::{Comm, MpiComm};
 use tsph_run::runner::{run_ranks, Progress, ProgressInfo, Summary};
 
 const USAGE: &str = "usage: tsph_mpi_run CASE.toml --out DIR [--spacing DX] [--t-end T] \
-                     [--threads K] | tsph_mpi_run --resume DIR [--threads K]";
+                     [--threads K] [--prepared MODEL] | tsph_mpi_run --resume DIR [--threads K]";
 
 struct Args {
     case: PathBuf,
@@ -22,12 +23,13 @@ struct Args {
     spacing: Option<f64>,
     t_end: Option<f64>,
     threads: Option<usize>,
+    prepared: Option<PathBuf>,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let (mut case, mut out, mut spacing, mut t_end, mut threads) = (None, None, None, None, None);
-    let mut resume = None;
+    let (mut resume, mut prepared) = (None, None);
     let number = |name: &str, v: Option<String>| -> Result<f64, String> {
         let v = v.ok_or(format!("{name} needs a value; {USAGE}"))?;
         v.parse().map_err(|_| format!("{name} {v}: not a number"))
@@ -39,15 +41,21 @@ fn parse_args() -> Result<Args, String> {
             "--spacing" => spacing = Some(number("--spacing", it.next())?),
             "--t-end" => t_end = Some(number("--t-end", it.next())?),
             "--threads" => threads = Some(number("--threads", it.next())? as usize),
+            "--prepared" => prepared = Some(PathBuf::from(it.next().ok_or(USAGE)?)),
             _ if arg.starts_with("--") => return Err(format!("unknown option {arg}; {USAGE}")),
             _ => case = Some(PathBuf::from(arg)),
         }
     }
     if let Some(dir) = resume {
-        if case.is_some() || out.is_some() || spacing.is_some() || t_end.is_some() {
+        if case.is_some()
+            || out.is_some()
+            || spacing.is_some()
+            || t_end.is_some()
+            || prepared.is_some()
+        {
             return Err(format!(
-                "--resume DIR continues the run's own case: no case file, --out, --spacing or \
-                 --t-end with it; {USAGE}"
+                "--resume DIR continues the run's own case: no case file, --out, --spacing, \
+                 --t-end or --prepared with it; {USAGE}"
             ));
         }
         return Ok(Args {
@@ -57,6 +65,7 @@ fn parse_args() -> Result<Args, String> {
             spacing,
             t_end,
             threads,
+            prepared: None,
         });
     }
     Ok(Args {
@@ -66,6 +75,7 @@ fn parse_args() -> Result<Args, String> {
         spacing,
         t_end,
         threads,
+        prepared,
     })
 }
 
@@ -106,7 +116,8 @@ fn run(comm: &MpiComm) -> i32 {
     // Arguments and the case are checked the same way on every rank before any collective:
     // rank 0 prints the one message and every rank ends cleanly.
     let checked = parse_args().and_then(|args| {
-        let mut case = tsph_run::validate::load_case(&args.case).map_err(|e| e.to_string())?;
+        let mut case = tsph_run::validate::load_case_prepared(&args.case, args.prepared.as_deref())
+            .map_err(|e| e.to_string())?;
         let file = args.case.display().to_string();
         tsph_run::validate::apply_overrides(&mut case, &file, args.spacing, args.t_end)
             .map_err(|e| e.to_string())?;
