@@ -4,7 +4,9 @@
 //! holds water, as the run's weights count fluid and wet-marker walls), and for each rank the halo
 //! it asks of the others (`HaloRequest::build`: the 3^3 blocks around its particles' cells and
 //! its wall particles' markers' cells), counted in particles. Prints per N the owned particles
-//! and work per rank (mean, max), and the halo copies per rank (mean, max; fluid among them).
+//! and work per rank (mean, max), and the halo copies per rank (mean, max; fluid among them);
+//! the JSON record also has the work (particles of wet cells) and the dry particles (the rest)
+//! per rank, mean and max.
 //! The input of the scaling model in docs/scaling.md.
 //!
 //! `partition_model CASE SNAPSHOT TX TY N... [--json FILE]` (a case with a prepared model,
@@ -95,6 +97,7 @@ fn main() {
         let part = Partition::balanced(&keys, &weights, n).expect("a partition");
         let ranges = part.cell_ranges(&keys);
         let (mut owned, mut work, mut halo, mut halo_fluid) = (vec![], vec![], vec![], vec![]);
+        let mut dry = vec![];
         for (r, cells) in ranges.iter().enumerate() {
             let (a, b) = (starts[cells.start], starts[cells.end]);
             let sub = slice(&parts, a..b);
@@ -108,6 +111,7 @@ fn main() {
             }
             owned.push((b - a) as f64);
             work.push(weights[cells.clone()].iter().sum::<f64>());
+            dry.push((b - a) as f64 - work.last().unwrap());
             halo.push(h as f64);
             halo_fluid.push(hf as f64);
         }
@@ -134,6 +138,8 @@ fn main() {
             "ranks": n,
             "particles_mean": mean(&owned), "particles_max": max(&owned),
             "work_max_over_mean": max(&work) / mean(&work),
+            "work_mean": mean(&work), "work_max": max(&work),
+            "dry_mean": mean(&dry), "dry_max": max(&dry),
             "halo_mean": mean(&halo), "halo_max": max(&halo),
             "halo_fluid_mean": mean(&halo_fluid), "halo_fluid_max": max(&halo_fluid),
             "halo_over_owned_mean": mean(&ratio), "halo_over_owned_max": max(&ratio),
