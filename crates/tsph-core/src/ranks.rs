@@ -561,6 +561,23 @@ impl Ranks<'_> {
         }
     }
 
+    /// Remove the particles of the local set with `!keep[i]` (indexed like it). On one rank
+    /// that is all; on a rank of several the halo copies go too, as at the start of the next
+    /// refresh (which then builds the halo of the owned particles left): a copy's particle
+    /// is removed, or kept, by its owner. Call a refresh before the next step.
+    pub fn retain(&mut self, parts: &mut Particles, keep: &[bool]) {
+        match self {
+            Ranks::One => parts.retain(keep),
+            Ranks::Many(d) => {
+                let owned_kept: Vec<bool> =
+                    keep.iter().zip(&d.owned).map(|(&k, &o)| k && o).collect();
+                parts.retain(&owned_kept);
+                d.owned = vec![true; parts.len()];
+                d.halo = None;
+            }
+        }
+    }
+
     /// This rank (0 on one rank).
     pub fn rank(&self) -> usize {
         match self {

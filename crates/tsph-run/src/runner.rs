@@ -239,8 +239,9 @@ pub fn steps_columns() -> Vec<String> {
 }
 
 /// Remove particles outside the domain box; returns how many fluid particles left and whether
-/// any particle left (on all ranks; each rank removes its own and its copies). Collective.
-fn remove_outside(parts: &mut Particles, domain: (Vec3, Vec3), ranks: &Ranks) -> (u64, bool) {
+/// any particle left (on all ranks; each rank removes its own and drops its copies,
+/// [`Ranks::retain`]: the caller refreshes). Collective.
+fn remove_outside(parts: &mut Particles, domain: (Vec3, Vec3), ranks: &mut Ranks) -> (u64, bool) {
     let keep: Vec<bool> = parts
         .pos
         .iter()
@@ -249,7 +250,7 @@ fn remove_outside(parts: &mut Particles, domain: (Vec3, Vec3), ranks: &Ranks) ->
     let gone = ranks.count(parts.len(), |i| !keep[i] && parts.kind[i] == Kind::Fluid);
     let here = keep.iter().any(|k| !k);
     if here {
-        parts.retain(&keep);
+        ranks.retain(parts, &keep);
     }
     (gone as u64, ranks.any(here))
 }

@@ -149,3 +149,30 @@ fn a_decomposed_run_resumed_on_its_ranks_ends_as_the_uninterrupted_run() {
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&part);
 }
+
+/// Water that leaves the domain on 2 ranks (threads with an in-process communicator): the
+/// dam break of `dam_break` with its far wall taken away, so that the front runs off the end
+/// of the floor and out of the domain box. Each rank removes its own particles and drops its
+/// halo copies; the run goes on with the one-rank steps (Jacobi: bit for bit) and the same
+/// particle count removed.
+#[test]
+fn particles_leaving_the_domain_on_two_ranks_are_removed_as_on_one() {
+    let mut case = dam_break(PpePreconditioner::Jacobi);
+    use tsph_run::case::Face;
+    case.tank.as_mut().unwrap().walls = vec![Face::XMin, Face::ZMin];
+    case.end_time = 0.3;
+    let (one, two) = (
+        common::tmpdir("ranks-outflow-one"),
+        common::tmpdir("ranks-outflow-two"),
+    );
+    let a = runner::run(&case, &one, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed", "{}", a.message);
+    assert!(a.n_removed > 0, "the front leaves the domain");
+    let b = tsph_core::testing::run_ranks(2, |c| {
+        runner::run_ranks(&case, &two, false, &mut (), c).unwrap()
+    });
+    assert_eq!(b[0].status, "completed", "{}", b[0].message);
+    assert_eq!((b[0].steps, b[0].n_removed), (a.steps, a.n_removed));
+    let read = |d: &std::path::Path| std::fs::read_to_string(d.join("steps.csv")).unwrap();
+    assert!(read(&one) == read(&two), "steps.csv differs");
+}
