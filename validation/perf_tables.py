@@ -258,7 +258,7 @@ def spheric_ranks(m: dict) -> str:
             *rows,
             "",
             f"The 1-rank rows are validation/results/spheric_test2/metrics.json (solver build "
-            f"{b.get('sha256', 'n/a')}); the {m['ranks']}-rank runs are `tsph_mpi_run` of the "
-            "same commit.",
+            f"{b.get('sha256', 'n/a')}); each {m['ranks']}-rank run is `tsph_mpi_run` of the "
+            "commit of its own build (the builds are named above).",
         ]
     )
