@@ -884,7 +884,7 @@ SECTIONS = {
             "scaling_model",
             "docs/scaling.md",
             "validation/results/scaling/partition_model.jsonl",
-            lambda _records: scaling_model.table(),
+            scaling_model.table,
         ),
     ]
 }

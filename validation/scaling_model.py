@@ -125,8 +125,11 @@ def step_time(k: dict, n: int, row: dict, fluid: int, changes: int = 0) -> dict:
     return terms
 
 
-def table() -> str:
+def table(partitions: list[dict] | None = None) -> str:
+    """The model's table for the records of partition_model.jsonl (read here if not given)."""
     k = inputs()
+    if partitions is None:
+        partitions = _jsonl(SCALING / "partition_model.jsonl")
     lines = [
         "| model | ranks | W_max / D_max / H_max | compute / halo / collectives / coarse (ms) | "
         "step (ms) | efficiency | with the coarse levels distributed and a neighbour-only "
@@ -134,7 +137,7 @@ def table() -> str:
         "cost |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for rec in _jsonl(SCALING / "partition_model.jsonl"):
+    for rec in partitions:
         if rec["tiles"] == [1, 1]:
             continue
         name = f"demo town x {rec['tiles'][0] * rec['tiles'][1]} ({rec['particles'] / 1e6:.1f} M)"

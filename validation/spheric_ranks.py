@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from validation.common import RESULTS, read_csv, save_metrics, solver_build
+from validation.common import RESULTS, kept_runs, read_csv, save_metrics, solver_build
 from validation.spheric_test2 import (
     PROBES,
     SPACINGS,
@@ -108,11 +108,7 @@ def main(spacings: tuple[float, ...] = tuple(SPACINGS)) -> dict:
     exp = load_experiment()
     one = json.loads((RESULTS / "spheric_test2" / "metrics.json").read_text())
     # The spacings run before stay, each with the build that ran it.
-    old = RESULTS / CHECK / "metrics.json"
-    kept = json.loads(old.read_text()) if old.is_file() else {}
-    metrics = {k: v for k, v in kept.items() if k.startswith("dx")}
-    for v in metrics.values():
-        v.setdefault("solver_build", kept.get("solver_build"))
+    metrics = kept_runs(CHECK, "dx")
     metrics.update({"ranks": RANKS, "one_rank_build": one.get("solver_build")})
     for dx in spacings:
         m = figures(run_one(dx), exp)

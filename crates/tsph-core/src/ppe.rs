@@ -355,6 +355,30 @@ mod tests {
         (p, nl, kernel)
     }
 
+    /// The system of the wall-less `block` (no markers, free-surface rows at 0, no gravity,
+    /// rho0 = 1000) with the divergence `div` of its u*.
+    fn block_system<'a>(
+        p: &'a Particles,
+        ctx: PairContext<'a>,
+        markers: &'a Markers,
+        div: &'a [f64],
+        (dt, alpha, compressibility): (f64, f64, f64),
+    ) -> PpeSystem<'a> {
+        PpeSystem::assemble(PpeInputs {
+            parts: p,
+            ctx,
+            laplacian: ctx.laplacian_coefficients(),
+            markers,
+            div_u_star: div,
+            dt,
+            rho0: 1000.0,
+            alpha,
+            compressibility,
+            gravity: Vec3::ZERO,
+            surface_pressure: vec![0.0; p.len()],
+        })
+    }
+
     #[test]
     fn alpha_zero_and_one_give_the_two_classical_forms() {
         let (p, nl, kernel) = block();
@@ -362,22 +386,7 @@ mod tests {
         let ctx = PairContext::of(&p, &nl, &kernel);
         let div = ctx.divergence(&ctx.laplacian_coefficients(), &p.vel);
         let (dt, rho0) = (1e-3, 1000.0);
-        let rhs = |alpha: f64| {
-            PpeSystem::assemble(PpeInputs {
-                parts: &p,
-                ctx,
-                laplacian: ctx.laplacian_coefficients(),
-                markers: &markers,
-                div_u_star: &div,
-                dt,
-                rho0,
-                alpha,
-                compressibility: 0.0,
-                gravity: Vec3::ZERO,
-                surface_pressure: vec![0.0; p.len()],
-            })
-            .rhs
-        };
+        let rhs = |alpha: f64| block_system(&p, ctx, &markers, &div, (dt, alpha, 0.0)).rhs;
         let (r0, r1) = (rhs(0.0), rhs(1.0));
         let mut checked = 0;
         for i in 0..p.len() {
@@ -416,21 +425,7 @@ mod tests {
         let div = ctx.divergence(&ctx.laplacian_coefficients(), &p.vel);
         let (dt, c) = (1e-3, 20.0);
         let k = 1.0 / (c * dt * c * dt);
-        let sys = |compressibility: f64| {
-            PpeSystem::assemble(PpeInputs {
-                parts: &p,
-                ctx,
-                laplacian: ctx.laplacian_coefficients(),
-                markers: &markers,
-                div_u_star: &div,
-                dt,
-                rho0: 1000.0,
-                alpha: 0.05,
-                compressibility,
-                gravity: Vec3::ZERO,
-                surface_pressure: vec![0.0; p.len()],
-            })
-        };
+        let sys = |k: f64| block_system(&p, ctx, &markers, &div, (dt, 0.05, k));
         let (a, b) = (sys(0.0), sys(k));
         let residual = |s: &PpeSystem, x: &[f64]| {
             let mut y = vec![0.0; x.len()];
@@ -461,19 +456,7 @@ mod tests {
         let markers = Markers::default();
         let ctx = PairContext::of(&p, &nl, &kernel);
         let div = ctx.divergence(&ctx.laplacian_coefficients(), &p.vel);
-        let sys = PpeSystem::assemble(PpeInputs {
-            parts: &p,
-            ctx,
-            laplacian: ctx.laplacian_coefficients(),
-            markers: &markers,
-            div_u_star: &div,
-            dt: 1e-3,
-            rho0: 1000.0,
-            alpha: 0.01,
-            compressibility: 0.0,
-            gravity: Vec3::ZERO,
-            surface_pressure: vec![0.0; p.len()],
-        });
+        let sys = block_system(&p, ctx, &markers, &div, (1e-3, 0.01, 0.0));
         // A constant pressure is in the null space of every fluid row (the Laplacian of a constant).
         let ones = vec![1.0; p.len()];
         let mut y = vec![0.0; p.len()];

@@ -271,12 +271,7 @@ impl HazardGrid {
     /// [`Self::update`] of the cells `own` only (a rank's block of the grid, [`cell_block`]):
     /// the other cells keep their values, whatever `parts` holds there.
     pub fn update_cells(&mut self, parts: &Particles, t: f64, own: std::ops::Range<usize>) {
-        let mut cells = self.bin(parts);
-        for (c, col) in cells.iter_mut().enumerate() {
-            if !own.contains(&c) {
-                *col = None;
-            }
-        }
+        let cells = self.bin(parts);
         let n = cells.len();
         let (dx, thr) = (self.dx, self.threshold);
         let ground = &self.ground;
@@ -297,7 +292,7 @@ impl HazardGrid {
                 let (Some(col), g) = (cells[c], ground[c]) else {
                     return;
                 };
-                if g.is_nan() {
+                if g.is_nan() || !own.contains(&c) {
                     return;
                 }
                 let h = (col.top + 0.5 * dx - g).max(0.0);

@@ -31,13 +31,18 @@ RANK_VARIABLES = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK")
 BUILD = "cargo build --release -p tsph-mpi --features mpi --bin tsph_mpi_run (scripts/setup.sh)"
 
 
-def launched_ranks() -> int:
-    """The number of ranks of the MPI job this process belongs to (1 outside ``mpirun``)."""
-    for name in SIZE_VARIABLES:
+def _launcher_value(names: tuple[str, ...], default: int) -> int:
+    """The first of the launcher's variables ``names`` that holds a number, else ``default``."""
+    for name in names:
         value = os.environ.get(name, "")
         if value.isdigit():
             return int(value)
-    return 1
+    return default
+
+
+def launched_ranks() -> int:
+    """The number of ranks of the MPI job this process belongs to (1 outside ``mpirun``)."""
+    return _launcher_value(SIZE_VARIABLES, 1)
 
 
 def binary() -> Path:
@@ -78,11 +83,7 @@ def arguments(
 
 def launched_rank() -> int:
     """This process's rank in the MPI job it belongs to (0 outside ``mpirun``)."""
-    for name in RANK_VARIABLES:
-        value = os.environ.get(name, "")
-        if value.isdigit():
-            return int(value)
-    return 0
+    return _launcher_value(RANK_VARIABLES, 0)
 
 
 @contextmanager

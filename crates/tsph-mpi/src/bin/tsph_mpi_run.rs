@@ -1,6 +1,7 @@
 //! A case run domain-decomposed: `mpirun -np N tsph_mpi_run CASE.toml --out DIR [--spacing DX]
 //! [--t-end T] [--threads K] [--prepared MODEL]` (MODEL: the folder a case's `[model] prepare`
-//! configuration was prepared into, by `tsunamisph run` before it hands over), or continued from its checkpoints on as many ranks as wrote them:
+//! configuration was prepared into, by `tsunamisph run` before it hands over), or continued
+//! from its checkpoints on as many ranks as wrote them:
 //! `mpirun -np N tsph_mpi_run --resume DIR [--threads K]` (the case is DIR/case.toml; tsph-run
 //! `runner::run_ranks`: what it supports and what it writes). `tsunamisph run` started under `mpirun` hands its arguments to this program
 //! (python/tsunamisph/run/mpi.py). Rank 0 prints the progress and the summary; a bad case file
