@@ -228,7 +228,8 @@ pub struct Numerics {
     /// Smoothing length over particle spacing h/dx (-); support radius 2h.
     pub h_over_dx: f64,
     /// Density-invariance relaxation alpha of the stabilized PPE (-): 0 = divergence-free
-    /// (Cummins & Rudman), 1 = density-invariant (Shao & Lo).
+    /// (Cummins & Rudman), 1 = density-invariant (Shao & Lo); the default 0.5 goes with the
+    /// default force number (its relaxation time dt / alpha: docs/performance/solver.md).
     pub alpha: f64,
     /// Time-step mode.
     pub time_step: TimeStepMode,
@@ -236,14 +237,14 @@ pub struct Numerics {
     pub dt: Option<f64>,
     /// Largest time step (s) in adaptive mode.
     pub dt_max: f64,
-    /// Courant number (-): dt <= cfl dx / u_max (the default 0.2: docs/performance/solver.md,
+    /// Courant number (-): dt <= cfl dx / u_max (the default 0.4: docs/performance/solver.md,
     /// "The time step").
     pub cfl: f64,
     /// Viscous number (-): dt <= visc_number h^2 / nu.
     pub visc_number: f64,
-    /// Force number (-): dt <= force_number sqrt(h / g). Still water stays at rest up to 0.1,
-    /// but longer steps let violent flows compress; the default 0.025 is what the violent-flow
-    /// checks hold at (docs/performance/solver.md, "The time step").
+    /// Force number (-): dt <= force_number sqrt(h / g). Still water stays at rest up to 0.1;
+    /// the default 0.1 holds the violent-flow checks with alpha 0.5, a longer step with a
+    /// smaller alpha lets them compress (docs/performance/solver.md, "The time step").
     pub force_number: f64,
     /// PPE relative residual tolerance (-): BiCGSTAB stops at |b - A p| <= tol |b|. The default
     /// 1e-5 is validated against tighter solves (docs/validation/ppe-tolerance.md).

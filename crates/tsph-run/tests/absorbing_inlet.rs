@@ -251,15 +251,18 @@ fn short_tank(level: f64, eta: f64, end_time: f64) -> String {
     common::long_wave_tank(DX, level, eta, end_time, true)
 }
 
-/// An incident elevation eta_I = +0.03 m over 0.1 m with nothing coming back (the front reaches
-/// the x_max wall after 0.4 s): the level at the face rises to eta_I, u = sqrt(g / h) (2 eta_I -
+/// An incident elevation eta_I = +0.02 m over 0.1 m with nothing coming back (the front reaches
+/// the x_max wall after about 0.35 s): the level at the face rises to eta_I, u = sqrt(g / h) (2 eta_I -
 /// eta_m) falls to the long-wave velocity eta_I sqrt(g / h), and the buffer holds the rows below
 /// the measured level, so over 0.2 s the particles injected are those of a long-wave inlet,
-/// 13 rows x u t / dx = 77.3, within one particle per row (13; without the factor 2 the level
-/// would stall at eta_I / 2 and about half would enter).
+/// 12 rows x u t / dx = 47.5, within one particle per row (12; without the factor 2 the level
+/// would stall at eta_I / 2 and about half would enter). Measured: 48 at cfl 0.2 / force number
+/// 0.025 / alpha 0.05, 47 at the default step. The linear law is the inlet's: at eta_I / h =
+/// 0.3 the face stands above eta_I (a steepening front) and 63-67 entered against its 77.3, at
+/// both steps.
 #[test]
 fn an_absorbing_inlet_sends_the_incident_wave_in() {
-    let (eta_i, rows) = (0.03, 13.0);
+    let (eta_i, rows) = (0.02, 12.0);
     let tol = rows; // one particle per row
     let u = eta_i * (G / H0).sqrt();
     let c = validate::parse_case(&short_tank(H0, H0 + eta_i, 0.2), "absorbing_short.toml").unwrap();

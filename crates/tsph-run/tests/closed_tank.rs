@@ -54,10 +54,12 @@ fn still_water_in_a_closed_tank_holds_its_weight_and_energy() {
         t.rows.iter().map(|r| r[k]).collect::<Vec<f64>>()
     };
     let (mass, fz, fx) = (col("fluid_mass"), col("wall_force_z"), col("wall_force_x"));
-    let (ke, pe, pz) = (
+    let (ke, pe, pz, time, dt) = (
         col("kinetic_energy"),
         col("potential_energy"),
         col("momentum_z"),
+        col("time"),
+        col("dt"),
     );
     let weight = mass[0] * 9.81;
     // 1.0 m x 0.5 m of water: M = 500 kg per metre (the lattice mass is rho0 / sum W).
@@ -84,18 +86,31 @@ fn still_water_in_a_closed_tank_holds_its_weight_and_energy() {
             "step {k}: wall force x {}",
             fx[k]
         );
-        // At rest: the momentum of a 1 mm/s mean speed at most, the energy within 2e-4 of
-        // M g H / 2 (the still water settles by a fraction of a millimetre).
-        assert!(
-            pz[k].abs() < mass[0] * 1e-3,
-            "step {k}: momentum z {}",
-            pz[k]
-        );
+        // At rest once the lattice has settled (the first 0.05 s): the momentum of a 1 mm/s
+        // mean speed at most; the energy within 2e-4 of M g H / 2 throughout. The start is a
+        // lattice, not the discrete equilibrium: the density-error term settles the rows under
+        // the surface (their kernel support is cut, rho = 0.99 rho0) within its relaxation
+        // time dt / alpha (measured at the default step: P_z = -0.59 kg m/s at step 0, -0.04 by
+        // step 7), a settling bounded below by the displacement of the centre of mass.
+        if time[k] > 0.05 {
+            assert!(
+                pz[k].abs() < mass[0] * 1e-3,
+                "step {k}: momentum z {}",
+                pz[k]
+            );
+        }
         let de = ke[k] + pe[k] - pe[0];
         assert!(
             de.abs() < 2e-4 * weight * 0.25,
             "step {k}: energy change {de} J"
         );
     }
+    // The centre of mass moves by int P_z dt / M: the still water settles by a fraction of a
+    // millimetre (at most 0.01 dx; measured 0.001 dx at the default step).
+    let settled: f64 = pz.iter().zip(&dt).map(|(p, d)| p * d).sum::<f64>() / mass[0];
+    assert!(
+        settled.abs() < 0.01 * case.spacing,
+        "the centre of mass moved {settled} m"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -8,10 +8,10 @@ use tsph_core::comm::SerialComm;
 use tsph_core::params::PpePreconditioner;
 use tsph_run::runner;
 
-/// cases/dam_break_2d.toml at 4 times its spacing to 0.15 s (through the impact on the far
+/// cases/dam_break_2d.toml at 4 times its spacing to 0.2 s (through the impact on the far
 /// wall), with the PPE preconditioner `pre`.
 fn dam_break(pre: PpePreconditioner) -> tsph_run::case::Case {
-    let mut c = common::case("dam_break_2d.toml", Some(4.0 * 0.00365), Some(0.15));
+    let mut c = common::case("dam_break_2d.toml", Some(4.0 * 0.00365), Some(0.2));
     c.numerics.ppe_preconditioner = pre;
     c
 }
@@ -161,6 +161,9 @@ fn particles_leaving_the_domain_on_two_ranks_are_removed_as_on_one() {
     use tsph_run::case::Face;
     case.tank.as_mut().unwrap().walls = vec![Face::XMin, Face::ZMin];
     case.end_time = 0.3;
+    // The front runs off the floor's end on purpose: up to 3 of the ~300 fluid particles in
+    // one step at the default step, above the blow-up check's 1 % of them.
+    case.run.max_lost_fraction = 0.05;
     let (one, two) = (
         common::tmpdir("ranks-outflow-one"),
         common::tmpdir("ranks-outflow-two"),

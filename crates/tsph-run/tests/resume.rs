@@ -12,7 +12,7 @@ impl Progress for StopAt {
 
 #[test]
 fn resume_is_bit_identical() {
-    let mut case = common::case("dam_break_2d.toml", Some(0.0146), Some(0.08));
+    let mut case = common::case("dam_break_2d.toml", Some(0.0146), Some(0.1));
     case.run.checkpoint_every_steps = 7;
     let full = common::tmpdir("full");
     let part = common::tmpdir("part");

@@ -346,7 +346,7 @@ fn the_run_up_on_two_ranks_is_the_one_rank_run_up() {
 
 #[test]
 fn a_few_steps_of_the_example_give_gauges_and_the_run_up() {
-    let case = common::case(CASE, None, Some(0.005));
+    let case = common::case(CASE, None, Some(0.01));
     let dir = common::tmpdir("solitary-runup");
     let s = tsph_run::runner::run(&case, &dir, false, &mut ()).unwrap();
     assert_eq!(s.status, "completed", "{}", s.message);

@@ -269,10 +269,14 @@ fn largest(reference: &Run, out: &[(Run, Vec<usize>, usize)]) -> (f64, f64, f64,
 /// one-rank bits (the partial sums of one rank are the sums); on 2 and 3 ranks the one-rank PPE
 /// iterations at every step (6, 9, 7, 6, ...: the same rebuilds) and the state to the rounding
 /// of the coarse sums split among ranks (measured 7.0e-15 / 3.1e-14 of max |p|, 1.1e-16 m,
-/// 4.4e-16 / 1.3e-15 m/s; bounds 1e-12, 1e-14 m, 1e-13 m/s).
+/// 4.4e-16 / 1.3e-15 m/s; bounds 1e-12, 1e-14 m, 1e-13 m/s). The steps are those of cfl 0.2
+/// and force number 0.025 (1.3 ms here): at the default step, four times as long, the same 10
+/// steps cover four times the flow, which amplifies the split sums' rounding further (3 ranks:
+/// 3.7e-14 m, 5.2e-14 m/s, 1.1e-13 of max |p|), so these bounds are of the shorter step.
 #[test]
 fn with_the_multigrid_n_ranks_step_the_one_rank_step_to_rounding() {
-    let (parts, prm, geom, parts_of) = dam_break(PpePreconditioner::Multigrid);
+    let (parts, mut prm, geom, parts_of) = dam_break(PpePreconditioner::Multigrid);
+    (prm.cfl, prm.force_number) = (0.2, 0.025);
     let one = one_rank(&parts, &prm, MG_STEPS);
     let serial_part = Partition::balanced(&[0], &[1.0], 1).unwrap();
     let serial = rank_run(&SerialComm, &parts, &prm, geom, &serial_part, MG_STEPS);
