@@ -74,6 +74,18 @@ pub trait Comm: Send + Sync {
         let v = self.all_gather_f64(&[x], &vec![1; self.size()]);
         v.into_iter().reduce(f64::min).unwrap_or(x)
     }
+    /// Element-wise largest of every rank's `local` (the same length on each), on every rank.
+    /// This default gathers every rank's vector (N times the data on each rank); an MPI
+    /// communicator overrides it with one `MPI_Allreduce` (`MPI_MAX`), whose traffic does not
+    /// grow with N. Max is exact in any order, so both give the same bits for finite values
+    /// and infinities; NaN is the module doc's rule here and the MPI library's under MPI.
+    fn max_elementwise(&self, local: &[f64]) -> Vec<f64> {
+        let (n, size) = (local.len(), self.size());
+        let all = self.all_gather_f64(local, &vec![n; size]);
+        (0..n)
+            .map(|k| (1..size).fold(all[k], |s, r| s.max(all[r * n + k])))
+            .collect()
+    }
 }
 
 /// One rank, no MPI: the collectives are identities.

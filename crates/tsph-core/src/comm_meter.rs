@@ -121,6 +121,11 @@ impl Comm for Metered<'_> {
     fn min(&self, x: f64) -> f64 {
         self.meter(2, self.to_each(1), || self.inner.min(x))
     }
+    fn max_elementwise(&self, local: &[f64]) -> Vec<f64> {
+        self.meter(2, self.to_each(local.len()), || {
+            self.inner.max_elementwise(local)
+        })
+    }
 }
 
 #[cfg(test)]

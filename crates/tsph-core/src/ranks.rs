@@ -536,28 +536,25 @@ impl Ranks<'_> {
     /// them (probes: each rank's owned particles), so they equal one rank's up to the order of
     /// the additions. Collective.
     pub fn sum_vec(&self, local: &[f64]) -> Vec<f64> {
-        self.fold_vec(local, |s, v| s + v)
-    }
-
-    /// The element-wise largest value over the ranks of `local` (the same length on every
-    /// rank), folded in rank order with `f64::max` (a NaN counts only where every rank has
-    /// one); `local` itself on one rank. Collective.
-    pub fn max_vec(&self, local: &[f64]) -> Vec<f64> {
-        self.fold_vec(local, f64::max)
-    }
-
-    /// `local` of every rank (the same length on each) folded element-wise in rank order with
-    /// `f`; `local` itself on one rank. Collective.
-    fn fold_vec(&self, local: &[f64], f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
         match self {
             Ranks::One => local.to_vec(),
             Ranks::Many(d) => {
                 let (n, size) = (local.len(), d.comm.size());
                 let all = d.comm.all_gather_f64(local, &vec![n; size]);
                 (0..n)
-                    .map(|k| (1..size).fold(all[k], |s, r| f(s, all[r * n + k])))
+                    .map(|k| (1..size).fold(all[k], |s, r| s + all[r * n + k]))
                     .collect()
             }
+        }
+    }
+
+    /// The element-wise largest value over the ranks of `local` (the same length on every
+    /// rank; [`Comm::max_elementwise`]: one all-reduce under MPI); `local` itself on one rank.
+    /// Collective.
+    pub fn max_vec(&self, local: &[f64]) -> Vec<f64> {
+        match self {
+            Ranks::One => local.to_vec(),
+            Ranks::Many(d) => d.comm.max_elementwise(local),
         }
     }
 

@@ -1,5 +1,6 @@
 //! [`MpiComm`]: [`Comm`] over MPI_COMM_WORLD.
 
+use mpi::collective::SystemOperation;
 use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::environment::Universe;
 use mpi::topology::SimpleCommunicator;
@@ -162,6 +163,14 @@ impl Comm for MpiComm {
     }
     fn all_to_all_f64(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
         self.all_to_all_var(send)
+    }
+    fn max_elementwise(&self, local: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; local.len()];
+        count(out.len());
+        let _g = self.locked();
+        self.world
+            .all_reduce_into(local, &mut out[..], SystemOperation::max());
+        out
     }
     fn abort(&self, code: i32, message: &str) -> ! {
         eprintln!("rank {} of {}: {message}", self.rank, self.size);

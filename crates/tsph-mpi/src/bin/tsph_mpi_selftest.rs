@@ -147,6 +147,39 @@ fn main() {
         (size == 1 || mx == size as f64 - 0.5) && mn == -(size as f64) + 0.75,
         format!("max {mx} (NaN on rank 0 ignored), min {mn}"),
     );
+    // Element-wise max: MPI_Allreduce against the gather-and-fold of a communicator without
+    // an override (the trait's default, here over the same gathers), with -inf entries (a
+    // patch member that is dry on a rank) and one entry larger on each rank.
+    let local: Vec<f64> = (0..1000)
+        .map(|k| match k % 3 {
+            0 => f64::NEG_INFINITY,
+            1 => ((k * 7919 + rank * 104729) % 1000) as f64 * 1e-3 - 0.5,
+            _ => {
+                if k % size == rank {
+                    1e3 + k as f64
+                } else {
+                    -1.0
+                }
+            }
+        })
+        .collect();
+    let reduced = comm.max_elementwise(&local);
+    let all = comm.all_gather_f64(&local, &vec![local.len(); size]);
+    let folded: Vec<f64> = (0..local.len())
+        .map(|k| (1..size).fold(all[k], |m, r| m.max(all[r * local.len() + k])))
+        .collect();
+    let same = reduced
+        .iter()
+        .zip(&folded)
+        .all(|(a, b)| a.to_bits() == b.to_bits());
+    c.check(
+        "max_elementwise",
+        same,
+        format!(
+            "{} values, all-reduce against gather-and-fold bit for bit: {same}",
+            local.len()
+        ),
+    );
     let s = comm.sum_u64(rank as u64 + 1);
     c.check(
         "sum_u64",
@@ -719,13 +752,17 @@ const STEPS: usize = 30;
 /// iterations on every rank. With the multigrid across ranks (its coarse levels kept between
 /// steps, as the one-rank step keeps its hierarchy) the state agrees to the rounding of the
 /// coarse sums split among the ranks: max |dp| / max |p| below 1e-10 (the simulated ranks of
-/// ranks/tests.rs: 3.1e-14 over 10 steps).
+/// ranks/tests.rs: 3.1e-14 over 10 steps). The steps are those of cfl 0.2 and force number
+/// 0.025, as in ranks/tests.rs: at the default step, four times as long, the 2-rank step
+/// statistics differ from one rank's and the state by 2.8e-8 of max |p|, the order of the
+/// solve's tolerance (as from a solve stopping one iteration apart).
 fn step(c: &mut Checks, pre: PpePreconditioner) {
     let comm = c.comm;
     let size = comm.size();
     let dx = 0.05;
     let mut prm = SolverParams::defaults(Dim::Two, dx);
     prm.ppe_preconditioner = pre;
+    (prm.cfl, prm.force_number) = (0.2, 0.025);
     let support = prm.kernel().support();
     let mut global = tank(dx, support);
     let (lx, h) = (16.0 * dx, 10.0 * dx);
