@@ -1,6 +1,6 @@
 """The density-invariance relaxation alpha of the stabilized PPE (numerics.alpha): volume drift
-and pressure noise for alpha = 0 (divergence-free), 0.01, 0.05 (the default) and 1
-(density-invariant).
+and pressure noise for alpha = 0 (divergence-free), 0.01, 0.05, 0.5 (the default) and 1
+(density-invariant), at the default time step.
 
 Runs (temporary case copies with ``numerics.alpha`` changed, in validation/results/alpha/):
 
@@ -33,7 +33,7 @@ from validation.common import (
 )
 from validation.dam_break_2d import TANK_X
 
-ALPHAS = [0.0, 0.01, 0.05, 1.0]
+ALPHAS = [0.0, 0.01, 0.05, 0.5, 1.0]
 SW = (0.02, 3.0, 0.5)  # spacing, t_end, depth
 SW_QUICK = (0.04, 1.0, 0.5)
 DB = (0.146 / 20, 0.4)

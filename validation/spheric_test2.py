@@ -428,9 +428,10 @@ def main(quick: bool = False, lid: bool = False) -> dict:
     return metrics
 
 
-#: Half the default time step: both limits that act near the impact halved (numerics defaults
-#: cfl = 0.2, force_number = 0.025; at dx = 0.04 m the force number sets dt ~ 1.8 ms there).
-HALF_DT = {"numerics": {"cfl": 0.1, "force_number": 0.0125}}
+#: Half the default time step: both limits that act near the impact halved (the defaults cfl
+#: 0.4, force number 0.1; the table in docs/validation/spheric-test2.md is of a build whose
+#: defaults were cfl 0.2, force number 0.025, and halved those).
+HALF_DT = {"numerics": {"cfl": 0.2, "force_number": 0.05}}
 DT_STUDY_END = 0.7
 
 

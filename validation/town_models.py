@@ -40,8 +40,21 @@ KOCHI_BOUNDARY_PER_M2 = (1.0, 1.5)
 KOCHI_WATER = (40_000, 70_000)
 #: A PPE with up to this many times the iterations (larger connected water bodies).
 KOCHI_PPE_FACTOR = 3.0
-#: Default numerics: h = 1.3 dx, force number 0.025; CFL 0.2 at the reference's 9 m/s inflow.
-H_OVER_DX, FORCE_NUMBER, CFL, INFLOW_U = 1.3, 0.025, 0.2, 9.0
+#: The reference's inflow speed (m/s), for the CFL limit.
+INFLOW_U = 9.0
+
+
+def _default_numerics() -> tuple[float, float, float, float]:
+    """(h / dx, force number, cfl, dt_max) of the case schema's defaults (the solver's own)."""
+    from tsunamisph import _core
+
+    schema = json.loads(_core.case_schema())
+    numerics = (schema.get("definitions") or schema["$defs"])["Numerics"]["properties"]
+    keys = ("h_over_dx", "force_number", "cfl", "dt_max")
+    return tuple(numerics[k]["default"] for k in keys)
+
+
+H_OVER_DX, FORCE_NUMBER, CFL, DT_MAX = _default_numerics()
 
 
 def _model(name: str, quick: bool) -> tuple[Path, float]:
@@ -132,7 +145,13 @@ def extrapolation(r: dict) -> list[str]:
     n = [w + q for w, q in zip(walls, KOCHI_WATER, strict=True)]
     n_m = r["n_fluid"] + r["n_wall"]
     h = H_OVER_DX * KOCHI_SPACING
-    dt = FORCE_NUMBER * math.sqrt(h / common.G)
+    limits = {
+        "the force number": FORCE_NUMBER * math.sqrt(h / common.G),
+        f"the CFL number at {INFLOW_U:g} m/s": CFL * KOCHI_SPACING / INFLOW_U,
+        "dt_max": DT_MAX,
+    }
+    binding = min(limits, key=limits.get)
+    dt = limits[binding]
     steps = KOCHI_SIMULATED_S / dt
     ppe = r["time_split"]["ppe"]
     step = [_step(r) * n[0] / n_m, _step(r) * n[1] / n_m * (1 + (KOCHI_PPE_FACTOR - 1) * ppe)]
@@ -153,10 +172,12 @@ def extrapolation(r: dict) -> list[str]:
         f"- **memory**: the Merewether run's {r['bytes_per_particle'] / 1e3:.2f} KB per particle: "
         f"**{n[0] * r['bytes_per_particle'] / 1e9:.1f}-{n[1] * r['bytes_per_particle'] / 1e9:.1f}"
         " GB**.",
-        f"- **time step**: adaptive, limited by the force number: {FORCE_NUMBER} sqrt(h/g) = "
-        f"{1e3 * dt:.0f} ms at h = {h:g} m (the CFL limit {CFL} dx/u at {INFLOW_U:g} m/s is "
-        f"{1e3 * CFL * KOCHI_SPACING / INFLOW_U:.0f} ms): about **{round(steps, -2):,.0f} steps** "
-        f"for {KOCHI_SIMULATED_S:g} s.",
+        f"- **time step**: adaptive, at the default numerics limited by {binding}, "
+        f"{1e3 * dt:.0f} ms (the force number {FORCE_NUMBER} sqrt(h/g) at h = {h:g} m: "
+        f"{1e3 * limits['the force number']:.0f} ms; the CFL limit {CFL} dx/u at "
+        f"{INFLOW_U:g} m/s: {1e3 * CFL * KOCHI_SPACING / INFLOW_U:.0f} ms; dt_max "
+        f"{1e3 * DT_MAX:.0f} ms): about **{round(steps, -2):,.0f} steps** for "
+        f"{KOCHI_SIMULATED_S:g} s.",
         f"- **run time**: the Merewether step ({_step(r):.2f} s for {n_m / 1e6:.2f} M particles) "
         f"scaled by the particle count, and at the high end by a PPE ({100 * ppe:.0f} % of the "
         f"Merewether step) taking {KOCHI_PPE_FACTOR:g} times the iterations: "
