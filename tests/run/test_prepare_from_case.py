@@ -52,7 +52,7 @@ CASE = f"""\
 name = "lab"
 dimension = 3
 spacing = {H}
-end_time = 0.004
+end_time = 0.02
 output_interval = 0.004
 
 [model]
@@ -147,8 +147,8 @@ def test_a_resumed_run_keeps_its_model(lab):
     assert run(case, out)["status"] == "completed"
     before = stamps(out / "prepare")
     write_dem(case.parent / "lab.asc", slope=0.25)  # would prepare again for a new run
-    summary = run(None, out, resume=True, t_end=0.008)
-    assert summary["status"] == "completed" and summary["simulated_seconds"] == pytest.approx(0.008)
+    summary = run(None, out, resume=True, t_end=0.04)
+    assert summary["status"] == "completed" and summary["simulated_seconds"] == pytest.approx(0.04)
     assert stamps(out / "prepare") == before
 
 
@@ -196,7 +196,7 @@ BAD = [
     ),
     (
         "bad_case_number",
-        _edit(CASE, "end_time = 0.004", "end_time = -1.0"),
+        _edit(CASE, "end_time = 0.02", "end_time = -1.0"),
         CONFIG,
         "case.toml",
         ["end_time", "positive"],
