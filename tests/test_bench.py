@@ -119,7 +119,7 @@ def test_case_options_are_checked(run_cli) -> None:
 
 def test_bench_column_case(run_cli, tmp_path) -> None:
     out = tmp_path / "column.jsonl"
-    spacing, t_end = 0.05, 0.006
+    spacing, t_end = 0.05, 0.02
     done = run_cli(
         "bench", "--case", "column", "--spacings", spacing, "--t-end", t_end, "--json", out
     )

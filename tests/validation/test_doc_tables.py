@@ -242,7 +242,9 @@ def test_town_models_table_and_extrapolation():
     text = town_models.table({"merewether": run, "solver_build": {"sha256": "x"}})
     assert "| 463,680 (36,574 + 427,106) | 33 (0.3 s) | 0.69 | 0.67 M | 13.1 | 1.13 KB |" in text
     assert "3.27 boundary particles per m^2" in text and "0.82 per m^2 at 2 m" in text
-    assert "**0.8-1.2 M boundary particles**" in text and "11,700 steps" in text
+    assert "**0.8-1.2 M boundary particles**" in text
+    # The schema's defaults: dt_max 10 ms binds at 2 m (force number 0.1: 51 ms).
+    assert "limited by dt_max, 10 ms" in text and "15,000 steps" in text
 
 
 def test_prepare_and_render_times_tables():
