@@ -211,8 +211,8 @@ def run(
 
 
 def stall_dt(dx: float, u: float) -> float:
-    """The CFL time step (default cfl 0.2) of a particle at speed u: a run whose steps stay
-    below it is stopped as ``stalled`` (validation/common.py ``run_case``)."""
+    """The CFL time step at cfl 0.2 (half the default) of a particle at speed u: a run whose
+    steps stay below it is stopped as ``stalled`` (validation/common.py ``run_case``)."""
     return 0.2 * dx / u
 
 
