@@ -4,7 +4,7 @@ and pressure noise for alpha = 0 (divergence-free), 0.01, 0.05, 0.5 (the default
 
 Runs (temporary case copies with ``numerics.alpha`` changed, in validation/results/alpha/):
 
-- still water 2D (cases/still_water_2d.toml, dx = 0.02 m, 3 s, about 2300 steps): volume drift
+- still water 2D (cases/still_water_2d.toml, dx = 0.02 m, 3 s, about 580 steps): volume drift
   (steps.csv ``volume_drift`` at the last step and its largest magnitude) and pressure noise
   ``std(p_bottom)`` over the settled window t >= 1.5 s, with the mean floor-pressure error
   ``100 (mean p - rho0 g H) / (rho0 g H)`` in % (H = 0.5 m);

@@ -10,10 +10,10 @@ and ``FINE`` = 0.035 m. The prepare configuration and the case are written besid
 both (the run refuses a case spacing other than its prepare configuration's) and the data paths
 (the bathymetry, the incident wave) rewritten relative to there; nothing else changes.
 Cost: particles scale about as dx^-2.5 (the terrain and wall layers as dx^-2, the water as dx^-3)
-and steps as dx^-1. At 0.05 m: 35,455 particles (5,388 water) and about 12,300 steps of 2.0 ms;
-the prepare at 0.035 m gives 76,700 (17,667 water), with about 17,600 steps: some 3 times the
-work of 0.05 m (0.03 m: about 6 times). The 0.05 m run's wall clock is in the table of
-docs/validation/monai-valley.md.
+and steps as dx^-1/2 (the force-number limit, force_number sqrt(h / g)). At 0.05 m: 35,455
+particles (5,388 water) and about 3,200 steps of 8 ms at the default step; the prepare at 0.035 m
+gives 76,700 (17,667 water), with about 3,700 steps: some 2.5 times the work of 0.05 m. The
+0.05 m run's wall clock is in the table of docs/validation/monai-valley.md.
 
 Gauges (probes.csv, ``surface_elevation``: eta = level - still-water level of the vertical line
 at the gauge; a dry line reads its ground, eta = z_b - 0; docs/boundaries.md). Per gauge and run,

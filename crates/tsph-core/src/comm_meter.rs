@@ -121,10 +121,12 @@ impl Comm for Metered<'_> {
     fn min(&self, x: f64) -> f64 {
         self.meter(2, self.to_each(1), || self.inner.min(x))
     }
+    /// Metered as a ring all-reduce sends: 2 (N - 1) / N of the vector (an all-gather's
+    /// N - 1 times the vector is what the trait's default sends).
     fn max_elementwise(&self, local: &[f64]) -> Vec<f64> {
-        self.meter(2, self.to_each(local.len()), || {
-            self.inner.max_elementwise(local)
-        })
+        let size = self.inner.size() as u64;
+        let bytes = 16 * local.len() as u64 * size.saturating_sub(1) / size.max(1);
+        self.meter(2, bytes, || self.inner.max_elementwise(local))
     }
 }
 

@@ -549,8 +549,9 @@ impl Ranks<'_> {
     }
 
     /// The element-wise largest value over the ranks of `local` (the same length on every
-    /// rank; [`Comm::max_elementwise`]: one all-reduce under MPI); `local` itself on one rank.
-    /// Collective.
+    /// rank; [`Comm::max_elementwise`]: one all-reduce under MPI, whose NaN rule is the MPI
+    /// library's; the values reduced are finite or -inf unless the step blew up, which the
+    /// step's checks stop); `local` itself on one rank. Collective.
     pub fn max_vec(&self, local: &[f64]) -> Vec<f64> {
         match self {
             Ranks::One => local.to_vec(),

@@ -91,7 +91,7 @@ fn still_water_in_a_closed_tank_holds_its_weight_and_energy() {
         // lattice, not the discrete equilibrium: the density-error term settles the rows under
         // the surface (their kernel support is cut, rho = 0.99 rho0) within its relaxation
         // time dt / alpha (measured at the default step: P_z = -0.59 kg m/s at step 0, -0.04 by
-        // step 7), a settling bounded below by the displacement of the centre of mass.
+        // step 7), a settling the centre-of-mass check after the loop bounds.
         if time[k] > 0.05 {
             assert!(
                 pz[k].abs() < mass[0] * 1e-3,

@@ -161,9 +161,9 @@ fn particles_leaving_the_domain_on_two_ranks_are_removed_as_on_one() {
     use tsph_run::case::Face;
     case.tank.as_mut().unwrap().walls = vec![Face::XMin, Face::ZMin];
     case.end_time = 0.3;
-    // The front runs off the floor's end on purpose: up to 3 of the ~300 fluid particles in
-    // one step at the default step, above the blow-up check's 1 % of them.
-    case.run.max_lost_fraction = 0.05;
+    // The front runs off the floor's end on purpose: 3 of the 200 fluid particles in one step
+    // at the default step, above the blow-up check's 1 % of them (2).
+    case.run.max_lost_fraction = 0.02;
     let (one, two) = (
         common::tmpdir("ranks-outflow-one"),
         common::tmpdir("ranks-outflow-two"),

@@ -172,11 +172,16 @@ fn main() {
         .iter()
         .zip(&folded)
         .all(|(a, b)| a.to_bits() == b.to_bits());
+    // Every third entry is 1e3 + k on rank k mod size and -1 elsewhere: its maximum is known.
+    let known = (0..local.len())
+        .filter(|k| k % 3 == 2)
+        .all(|k| reduced[k] == 1e3 + k as f64);
     c.check(
         "max_elementwise",
-        same,
+        same && known,
         format!(
-            "{} values, all-reduce against gather-and-fold bit for bit: {same}",
+            "{} values, all-reduce against gather-and-fold bit for bit: {same}, the known \
+             maxima: {known}",
             local.len()
         ),
     );
