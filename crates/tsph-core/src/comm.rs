@@ -80,12 +80,23 @@ pub trait Comm: Send + Sync {
     /// grow with N. Max is exact in any order, so both give the same bits for finite values
     /// and infinities; NaN is the module doc's rule here and the MPI library's under MPI.
     fn max_elementwise(&self, local: &[f64]) -> Vec<f64> {
-        let (n, size) = (local.len(), self.size());
-        let all = self.all_gather_f64(local, &vec![n; size]);
-        (0..n)
-            .map(|k| (1..size).fold(all[k], |s, r| s.max(all[r * n + k])))
-            .collect()
+        gathered_fold(self, local, f64::max)
     }
+}
+
+/// Every rank's `local` (the same length on each) gathered and folded element-wise with `f`
+/// in rank order, on every rank: rank 0's value, then `f` with rank 1's, and so on. The order
+/// is fixed, so a sum gives the same bits on every rank and for every run.
+pub fn gathered_fold<C: Comm + ?Sized>(
+    comm: &C,
+    local: &[f64],
+    f: impl Fn(f64, f64) -> f64,
+) -> Vec<f64> {
+    let (n, size) = (local.len(), comm.size());
+    let all = comm.all_gather_f64(local, &vec![n; size]);
+    (0..n)
+        .map(|k| (1..size).fold(all[k], |s, r| f(s, all[r * n + k])))
+        .collect()
 }
 
 /// One rank, no MPI: the collectives are identities.

@@ -538,13 +538,7 @@ impl Ranks<'_> {
     pub fn sum_vec(&self, local: &[f64]) -> Vec<f64> {
         match self {
             Ranks::One => local.to_vec(),
-            Ranks::Many(d) => {
-                let (n, size) = (local.len(), d.comm.size());
-                let all = d.comm.all_gather_f64(local, &vec![n; size]);
-                (0..n)
-                    .map(|k| (1..size).fold(all[k], |s, r| s + all[r * n + k]))
-                    .collect()
-            }
+            Ranks::Many(d) => crate::comm::gathered_fold(d.comm, local, |s, v| s + v),
         }
     }
 

@@ -164,10 +164,7 @@ fn main() {
         })
         .collect();
     let reduced = comm.max_elementwise(&local);
-    let all = comm.all_gather_f64(&local, &vec![local.len(); size]);
-    let folded: Vec<f64> = (0..local.len())
-        .map(|k| (1..size).fold(all[k], |m, r| m.max(all[r * local.len() + k])))
-        .collect();
+    let folded = tsph_core::comm::gathered_fold(&comm, &local, f64::max);
     let same = reduced
         .iter()
         .zip(&folded)
