@@ -54,9 +54,6 @@ def _default_numerics() -> tuple[float, float, float, float]:
     return tuple(numerics[k]["default"] for k in keys)
 
 
-H_OVER_DX, FORCE_NUMBER, CFL, DT_MAX = _default_numerics()
-
-
 def _model(name: str, quick: bool) -> tuple[Path, float]:
     """(prepare folder, spacing) of model ``name``."""
     if name == "demo":
@@ -144,11 +141,13 @@ def extrapolation(r: dict) -> list[str]:
     walls = [KOCHI_AREA_M2 * d for d in KOCHI_BOUNDARY_PER_M2]
     n = [w + q for w, q in zip(walls, KOCHI_WATER, strict=True)]
     n_m = r["n_fluid"] + r["n_wall"]
-    h = H_OVER_DX * KOCHI_SPACING
+    h_over_dx, force_number, cfl, dt_max = _default_numerics()
+    h = h_over_dx * KOCHI_SPACING
+    cfl_name = f"the CFL number at {INFLOW_U:g} m/s"
     limits = {
-        "the force number": FORCE_NUMBER * math.sqrt(h / common.G),
-        f"the CFL number at {INFLOW_U:g} m/s": CFL * KOCHI_SPACING / INFLOW_U,
-        "dt_max": DT_MAX,
+        "the force number": force_number * math.sqrt(h / common.G),
+        cfl_name: cfl * KOCHI_SPACING / INFLOW_U,
+        "dt_max": dt_max,
     }
     binding = min(limits, key=limits.get)
     dt = limits[binding]
@@ -173,10 +172,10 @@ def extrapolation(r: dict) -> list[str]:
         f"**{n[0] * r['bytes_per_particle'] / 1e9:.1f}-{n[1] * r['bytes_per_particle'] / 1e9:.1f}"
         " GB**.",
         f"- **time step**: adaptive, at the default numerics limited by {binding}, "
-        f"{1e3 * dt:.0f} ms (the force number {FORCE_NUMBER} sqrt(h/g) at h = {h:g} m: "
-        f"{1e3 * limits['the force number']:.0f} ms; the CFL limit {CFL} dx/u at "
-        f"{INFLOW_U:g} m/s: {1e3 * CFL * KOCHI_SPACING / INFLOW_U:.0f} ms; dt_max "
-        f"{1e3 * DT_MAX:.0f} ms): about **{round(steps, -2):,.0f} steps** for "
+        f"{1e3 * dt:.0f} ms (the force number {force_number} sqrt(h/g) at h = {h:g} m: "
+        f"{1e3 * limits['the force number']:.0f} ms; the CFL limit {cfl} dx/u at "
+        f"{INFLOW_U:g} m/s: {1e3 * limits[cfl_name]:.0f} ms; dt_max "
+        f"{1e3 * dt_max:.0f} ms): about **{round(steps, -2):,.0f} steps** for "
         f"{KOCHI_SIMULATED_S:g} s.",
         f"- **run time**: the Merewether step ({_step(r):.2f} s for {n_m / 1e6:.2f} M particles) "
         f"scaled by the particle count, and at the high end by a PPE ({100 * ppe:.0f} % of the "
