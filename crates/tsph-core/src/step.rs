@@ -29,9 +29,14 @@
 //! (`diagnostics::check_time_step`).
 //!
 //! Inflow buffer particles ([`Kind::Inflow`]) are the one prescribed-velocity hook: they take
-//! part as fluid in the neighbour lists, the divergence and the PPE (fluid rows, rho = rho0), but
-//! the predictor and the corrector leave their velocity as the caller set it (u*_i = u^{n+1}_i =
-//! u^n_i: a Dirichlet velocity condition), and step 8 moves them with it. Their free-surface
+//! part as fluid in the neighbour lists, the divergence and the PPE (fluid rows, rho = rho0);
+//! the predictor gives them the fluid's gravity part, u*_i = u^n_i + dt g, so that the
+//! projection holds the buffer up as it holds the water beside it (with u*_i = u^n_i their rows
+//! carried no weight while the walls under them and the water beside them take dt g: the
+//! buffer's pressure next to the floor fell 5-6 % below hydrostatic and drew the water next to
+//! the face out along the floor, docs/boundaries.md), and the corrector sets the velocity the
+//! caller gave back, u^{n+1}_i = u^n_i (a Dirichlet velocity condition); step 8 moves them with
+//! it. Their free-surface
 //! flag is geometric (the top particle of its lattice column, see
 //! [`update_density_and_surface`]), because the density test would also flag the upstream end
 //! of the buffer, where the support is cut by the end of the buffer and not by air.
@@ -712,10 +717,14 @@ impl Solver {
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
-                if parts.kind[i] == Kind::Fluid {
-                    u[i] + (ctx.laplacian_vec_at(i, &lap_coeffs, &u) * prm.nu + prm.gravity) * dt
-                } else {
-                    u[i]
+                match parts.kind[i] {
+                    Kind::Fluid => {
+                        u[i] + (ctx.laplacian_vec_at(i, &lap_coeffs, &u) * prm.nu + prm.gravity)
+                            * dt
+                    }
+                    // The buffer's weight (see the module doc); step 7 sets u^n back.
+                    Kind::Inflow => u[i] + prm.gravity * dt,
+                    Kind::Wall => u[i],
                 }
             })
             .collect();
@@ -825,8 +834,10 @@ impl Solver {
             .with_min_len(256)
             .for_each(|(i, (u, g))| {
                 // Walls: mirrored; inflow buffer: the prescribed velocity, unchanged.
-                if parts.kind[i] == Kind::Fluid {
-                    *u -= *g * (dt / prm.rho0);
+                match parts.kind[i] {
+                    Kind::Fluid => *u -= *g * (dt / prm.rho0),
+                    Kind::Inflow => *u = parts.vel[i],
+                    Kind::Wall => {}
                 }
             });
         drop(grad_p);
