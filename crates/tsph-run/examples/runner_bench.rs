@@ -1,7 +1,7 @@
 //! Per-step wall time of the runner loop (`tsph_run::runner::run_with_threads` with 2 threads,
 //! what `tsunamisph run` and `tsunamisph bench` call) without Python:
-//! `cargo run --release -p tsph-run --example runner_bench -- CASE.toml OUT_DIR` (OUT_DIR is
-//! replaced). Compare with `step_bench`, which calls `Solver::step` alone.
+//! `cargo run --release -p tsph-run --example runner_bench -- CASE.toml OUT_DIR [THREADS]`
+//! (OUT_DIR is replaced; THREADS defaults to 2). Compare with `step_bench`, which calls `Solver::step` alone.
 use std::path::Path;
 use std::time::Instant;
 use tsph_run::runner::{run_with_threads, Progress, ProgressInfo};
@@ -28,5 +28,8 @@ fn main() {
     let out = Path::new(&args[2]);
     let _ = std::fs::remove_dir_all(out);
     let mut p = Print(Instant::now(), 0.0);
-    run_with_threads(&case, out, false, Some(2), &mut p).unwrap();
+    let threads = args
+        .get(3)
+        .map_or(2, |t| t.parse().expect("THREADS: a number"));
+    run_with_threads(&case, out, false, Some(threads), &mut p).unwrap();
 }
