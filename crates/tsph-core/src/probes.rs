@@ -147,16 +147,21 @@ pub fn colour_sums(
     line: &LevelLine,
     keep: &dyn Fn(usize) -> bool,
 ) -> Vec<f64> {
+    line_points(line)
+        .into_iter()
+        .map(|x| colour_sum(parts, grid, kernel, x, keep))
+        .collect()
+}
+
+/// The sample points of `line` ([`water_level`]), from the bottom up.
+pub fn line_points(line: &LevelLine) -> Vec<Vec3> {
     let (n, step) = samples(line);
     (0..=n)
         .map(|k| {
-            let z = line.bottom.z + k as f64 * step;
-            colour_sum(
-                parts,
-                grid,
-                kernel,
-                Vec3::new(line.bottom.x, line.bottom.y, z),
-                keep,
+            Vec3::new(
+                line.bottom.x,
+                line.bottom.y,
+                line.bottom.z + k as f64 * step,
             )
         })
         .collect()

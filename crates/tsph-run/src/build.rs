@@ -385,7 +385,7 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         }
     }
     // Inlets: the walls under their buffers, and the buffers at t = 0.
-    let mut open = crate::inflow::OpenBoundaries::new(case, &params, mass)
+    let mut open = crate::inflow::OpenBoundaries::new(case, &params, mass, lattice.origin.z)
         .unwrap_or_else(|e| panic!("the case's inlets: {e}"));
     open.read_datums(&parts);
     open.add_walls(&mut parts);

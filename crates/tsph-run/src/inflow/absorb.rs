@@ -20,16 +20,23 @@
 //! (1 + cos theta) (Schäffer & Klopman 2000).
 //!
 //! The measured level, per lattice column of the face (3D: the buffer's columns, dx wide along
-//! the face; 2D: one): the fluid particles in the strip just inside the face, -L dx <= s < 0
-//! (the buffer's thickness; buffer particles that crossed the face count, they are being
-//! injected), sorted by z. Walking up from the inlet floor, the water of the column ends at the
-//! first gap of more than [`GAP`] dx between consecutive particles (a drop above the water does
-//! not count), and the level is its top particle's z + dx/2: a column of n lattice rows reads
-//! floor + n dx, the level its rows stand for (the convention of the hydrostatic start of a
-//! model's water); a dry column reads the floor. eta_m is that level minus the datum, the mean
-//! over the face of the same reading at t = 0 ([`OpenBoundaries::read_datums`]): still water as
-//! the lattice holds it, within dx/2 of `[still_water] level`, so still water gives u = 0. No
-//! smoothing in time: the update stays a function of the particles and t (resume is exact).
+//! the face; 2D: one): where the colour of the water, c(x) = sum_j (m_j / rho0) W(x - x_j) over
+//! the fluid and buffer particles (1 inside a full lattice), crosses 1/2 on a vertical line in
+//! the middle of the strip inside the face (s = -L dx / 2, L dx the buffer's thickness; 3D: at
+//! the column's centre), sampled every [`LINE_STEP`] dx from the buffer's row floor up and read
+//! as a level gauge's `column` reading (tsph_core::probes: the first crossing above the first wet
+//! sample, interpolated between samples; a dry line reads the floor; a drop above the water
+//! does not count). The particles' mirror images in the row floor and in the ends of the face
+//! count (the lattice continued below the water and beyond a side wall), so the kernel's support
+//! is not cut there: a shallow inlet (2.7 spacings at the Monai valley's 0.05 m) and the columns
+//! next to a side wall read like the others. The kernel smooths over its support in every
+//! direction, so the level moves continuously with the particles and hardly with their
+//! arrangement along the flow (a top-particle reading moves in steps of dx, and u with it in
+//! steps of sqrt(g / h) dx: 0.43 m/s at h = 0.135 m, dx = 0.05 m). eta_m is that level minus the
+//! datum, the mean over the face of the same reading at t = 0
+//! ([`OpenBoundaries::read_datums`]): still water as the lattice holds it, so still water
+//! gives u = 0. No smoothing in time: the update stays a function of the particles and t
+//! (resume is exact).
 //!
 //! The buffer of an absorbing column holds the rows below the measured level (the water outside
 //! the face continues the water inside it, whose surface is eta_I + eta_R), not below eta_I; new
@@ -37,10 +44,12 @@
 
 use super::series::LongWave;
 use super::{OpenBoundaries, ResolvedInlet};
-use tsph_core::particles::{Kind, Particles};
+use tsph_core::particles::Particles;
+use tsph_core::probes::{level_of_sums, line_points, LevelLine, LevelReading};
+use tsph_core::Vec3;
 
-/// Largest vertical gap between consecutive particles of a column's water, in spacings.
-pub const GAP: f64 = 2.0;
+/// The sample step of the face's level lines, in spacings.
+pub const LINE_STEP: f64 = 0.25;
 
 /// The absorption rule of an inlet.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,35 +77,84 @@ impl OpenBoundaries {
         parts: &Particles,
         keep: &[bool],
     ) -> Vec<f64> {
-        let n = self.columns(inl);
-        let l = self.layers as f64 * self.dx;
+        let (dx, n) = (self.dx, self.columns(inl));
+        let kernel = self.kernel.expect("an inlet's boundaries carry the kernel");
+        let r = kernel.support();
         let a = inl.side_axis();
-        let mut zs: Vec<Vec<f64>> = vec![Vec::new(); n];
-        for ((&x, &kind), &kept) in parts.pos.iter().zip(&parts.kind).zip(keep) {
-            let s = inl.s(x);
-            let inside = !self.three_d() || (x[a] >= inl.lo[a] && x[a] <= inl.hi[a]);
-            if kept
-                && matches!(kind, Kind::Fluid | Kind::Inflow)
-                && (-l..0.0).contains(&s)
-                && x.z >= inl.lo.z
-                && inside
-            {
-                zs[self.column(inl, x)].push(x.z);
+        let floor = self.row_floor(inl);
+        let s_line = -0.5 * self.layers as f64 * dx;
+        let (side_lo, side_hi) = (inl.lo[a], inl.lo[a] + n as f64 * dx);
+        // The water within the kernel's reach of each column's line, with its mirror images
+        // in the floor and (3D) in the ends of the face: (position, mass).
+        let mut near: Vec<Vec<(Vec3, f64)>> = vec![Vec::new(); n];
+        for (i, (&x, &kind)) in parts.pos.iter().zip(&parts.kind).enumerate() {
+            if !keep[i] || !kind.moves() || (inl.s(x) - s_line).abs() >= r || x.z < inl.lo.z {
+                continue;
+            }
+            let m = parts.mass[i];
+            let mut images = vec![x];
+            if x.z - floor < r {
+                images.push(Vec3::new(x.x, x.y, 2.0 * floor - x.z));
+            }
+            if !self.three_d() {
+                near[0].extend(images.into_iter().map(|y| (y, m)));
+                continue;
+            }
+            for k in 0..images.len() {
+                let y = images[k];
+                for (end, near_end) in
+                    [(side_lo, y[a] - side_lo < r), (side_hi, side_hi - y[a] < r)]
+                {
+                    if near_end {
+                        let mut z = y;
+                        z[a] = 2.0 * end - y[a];
+                        images.push(z);
+                    }
+                }
+            }
+            for y in images {
+                let u = (y[a] - side_lo) / dx - 0.5;
+                let lo = (u - r / dx).ceil().max(0.0);
+                let hi = (u + r / dx).floor().min(n as f64 - 1.0);
+                let mut c = lo;
+                while c <= hi {
+                    near[c as usize].push((y, m));
+                    c += 1.0;
+                }
             }
         }
-        zs.into_iter()
-            .map(|mut z| {
-                z.sort_by(f64::total_cmp);
-                let mut top = None;
-                let mut below = inl.lo.z;
-                for zk in z {
-                    if zk - below > GAP * self.dx {
-                        break;
-                    }
-                    top = Some(zk);
-                    below = zk;
+        near.iter()
+            .enumerate()
+            .map(|(c, water)| {
+                let mut bottom = inl.at_s(inl.lo, s_line);
+                if self.three_d() {
+                    bottom[a] = side_lo + (c as f64 + 0.5) * dx;
                 }
-                top.map_or(inl.lo.z, |t| t + 0.5 * self.dx)
+                bottom.z = floor;
+                let line = LevelLine {
+                    bottom,
+                    top: inl.hi.z,
+                    dz: LINE_STEP * dx,
+                    reading: LevelReading::Column,
+                };
+                // sum_j m_j W at each point: rho0 times the colour of the water (buffer included).
+                let sums: Vec<f64> = line_points(&line)
+                    .into_iter()
+                    .map(|x| {
+                        water
+                            .iter()
+                            .map(|&(y, m)| {
+                                let d = (y - x).length();
+                                if d < r {
+                                    m * kernel.w(d)
+                                } else {
+                                    0.0
+                                }
+                            })
+                            .sum()
+                    })
+                    .collect();
+                level_of_sums(&line, self.rho0, &sums)
             })
             .collect()
     }
@@ -121,6 +179,122 @@ impl OpenBoundaries {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::build::{particle_mass, solver_params};
+    use crate::validate::parse_case;
+
+    const DX: f64 = 0.01;
+
+    /// A 3D tank 0.3 x 0.1 m with an absorbing inlet on x_min (10 columns along y), and the
+    /// particle mass of its lattice.
+    fn open() -> (OpenBoundaries, f64) {
+        let text = format!(
+            "name = \"t\"\ndimension = 3\nspacing = {DX}\nend_time = 0.1\noutput_interval = 0.1\n\
+             [tank]\nmin = [0.0, 0.0, 0.0]\nmax = [0.3, 0.1, 0.25]\n\
+             walls = [\"z_min\", \"x_max\", \"y_min\", \"y_max\"]\n\
+             [still_water]\nlevel = 0.1\n\
+             [[inlet]]\nname = \"a\"\nface = \"x_min\"\neta = 0.1\n\
+             velocity = \"long_wave\"\nabsorbing = true\n"
+        );
+        let case = parse_case(&text, "t.toml").unwrap();
+        let params = solver_params(&case);
+        let mass = particle_mass(&params);
+        (
+            OpenBoundaries::new(&case, &params, mass, 0.0).unwrap(),
+            mass,
+        )
+    }
+
+    /// A lattice of `rows` rows over 0 < y < 0.1 from x = 0 to 0.1, shifted by sx along x.
+    fn lattice(rows: usize, sx: f64, mass: f64) -> Particles {
+        let mut p = Particles::default();
+        for k in 0..rows {
+            for j in 0..10 {
+                for i in 0..10 {
+                    let x = Vec3::new(i as f64 + 0.5 + sx, j as f64 + 0.5, k as f64 + 0.5);
+                    p.push_fluid(x * DX, Vec3::ZERO, 1000.0, mass);
+                }
+            }
+        }
+        p
+    }
+
+    fn levels(ob: &OpenBoundaries, p: &Particles) -> Vec<f64> {
+        ob.face_levels(&ob.inlets[0], p, &vec![true; p.len()])
+    }
+
+    /// Where the moving particle of the test is at step k (in spacings).
+    fn x_end(k: usize) -> f64 {
+        1.0 + 0.02 * k as f64
+    }
+
+    fn spread(l: &[f64]) -> f64 {
+        l.iter().fold(f64::MIN, |a, &b| a.max(b)) - l.iter().fold(f64::MAX, |a, &b| a.min(b))
+    }
+
+    #[test]
+    fn the_face_level_follows_the_rows_and_moves_continuously() {
+        let (ob, mass) = open();
+        // Seven rows stand for 0.07 m; the colour's crossing of 1/2 lies within a fifth of a
+        // spacing of it in every column, the side columns too (the mirror images).
+        let seven = levels(&ob, &lattice(7, 0.0, mass));
+        assert!(
+            seven.iter().all(|&l| (l - 0.07).abs() < 0.2 * DX),
+            "{seven:?}"
+        );
+        assert!(spread(&seven) < 1e-9, "{seven:?}");
+        // A row more reads a spacing more (the absorber's eta_m is this difference).
+        let eight = levels(&ob, &lattice(8, 0.0, mass));
+        for (a, b) in eight.iter().zip(&seven) {
+            assert!((a - b - DX).abs() < 0.05 * DX, "{a} - {b}");
+        }
+        // The water moved along the flow by a fraction of a spacing reads the same level
+        // (a volume under a window across the strip moved by up to 0.6 dx there).
+        for sx in [0.2, -0.3] {
+            let l = levels(&ob, &lattice(7, sx, mass));
+            for (a, b) in l.iter().zip(&seven) {
+                assert!((a - b).abs() < 0.02 * DX, "sx {sx}: {a} against {b}");
+            }
+        }
+        // A particle on the water moving in from the line to beyond its reach, and from one
+        // column to the next: every step of 0.02 dx changes the level by less than 0.05 dx,
+        // and by some 0.1-0.5 dx in all (reading the top particle of the strip, it jumps by
+        // 0.8 dx as the particle leaves the strip).
+        let reach = ob.kernel.unwrap().support() / DX + 0.5 * ob.layers as f64;
+        let (mut prev, mut biggest, mut total) = (None::<Vec<f64>>, 0.0f64, 0.0f64);
+        for k in 0..=170 {
+            let mut p = lattice(7, 0.0, mass);
+            let x = x_end(k);
+            let y = 6.5 - 0.02 * k as f64;
+            p.push_fluid(Vec3::new(x, y, 7.3) * DX, Vec3::ZERO, 1000.0, mass);
+            let now = levels(&ob, &p);
+            if let Some(b) = &prev {
+                let jump = now
+                    .iter()
+                    .zip(b)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                biggest = biggest.max(jump);
+            }
+            total = total.max(spread(&[now[6], seven[6]]));
+            prev = Some(now);
+        }
+        assert!(
+            x_end(170) > reach,
+            "the particle ends beyond the line's reach"
+        );
+        assert!(biggest < 0.05 * DX, "largest step {biggest}");
+        assert!(
+            total > 0.1 * DX && total < 0.5 * DX,
+            "largest change {total}"
+        );
+        // A drop well above the water does not count.
+        let mut p = lattice(7, 0.0, mass);
+        p.push_fluid(Vec3::new(1.5, 4.5, 13.5) * DX, Vec3::ZERO, 1000.0, mass);
+        let l = levels(&ob, &p);
+        for (a, b) in l.iter().zip(&seven) {
+            assert!((a - b).abs() < 1e-12, "{a} against {b}");
+        }
+    }
 
     #[test]
     fn the_absorbing_velocity_lets_the_reflected_wave_out() {

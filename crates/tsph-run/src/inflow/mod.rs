@@ -10,13 +10,15 @@
 //! Inlet on the face plane x_a = c with inward normal n (e.g. x_min: n = +x):
 //! * s = distance outside the face along -n (s > 0 outside). The buffer is the slab
 //!   0 <= s < L dx (L = the wall layers, so a fluid particle at the face has full support) over
-//!   the inlet's part of the face. Its lattice rows sit at z = floor + (j + 1/2) dx (3D: the
-//!   transverse horizontal coordinate on floor-anchored rows too); along s the particles of a row
-//!   are dx apart.
+//!   the inlet's part of the face. Its rows are the model lattice's rows, z = z_l + (j + 1/2) dx
+//!   with centres above the inlet floor ([`OpenBoundaries::row_floor`]; 3D: the transverse
+//!   horizontal coordinate on rows anchored at the inlet's side edge); along s the particles of
+//!   a row are dx apart.
 //! * Before every step ([`OpenBoundaries::update`], time t):
-//!   1. only while u(t) < 0 (a long-wave inlet below the still level): a fluid particle of the
-//!      slab with s >= 0 has left the domain through the face: it becomes a buffer particle
-//!      (`Inflow`, density rho0; counted as withdrawn);
+//!   1. a fluid particle of the slab with s >= 0 has left the domain through the face (counted
+//!      as withdrawn): while u(t) < 0 (a long-wave inlet below the still level) it becomes a
+//!      buffer particle (`Inflow`, density rho0), otherwise it is dropped (the buffer moving in
+//!      holds the water outside the face in its rows already);
 //!   2. a buffer particle with s < 0 has crossed the face: it becomes `Fluid` (counted as
 //!      injected); one with s >= L dx has left the back of the slab (u < 0): it is dropped;
 //!   3. a buffer particle whose row centre is at or above eta(t) is dropped (it is not water of
@@ -31,9 +33,10 @@
 //!      rho0 g (eta - z).
 //! * An absorbing inlet ([`absorb`]) takes, per lattice column of the face, u from the incident
 //!   and the measured elevation and its buffer level from the measured one: eta(t) and u(t)
-//!   above are then those of the column (withdrawal, step 1, per column while its u < 0).
-//! * The buffer stands on wall particles (L layers below the inlet floor, under the whole slab)
-//!   built with the model, so the floor's virtual markers hold the buffer's hydrostatic pressure.
+//!   above are then those of the column (withdrawal, step 1, per column).
+//! * The buffer stands on wall particles (L lattice layers below its lowest row, surface point
+//!   on the inlet floor, under the whole slab) built with the model, so the floor's virtual
+//!   markers hold the buffer's hydrostatic pressure.
 //! * Outlets: a fluid particle beyond an outlet's face plane is removed and counted for that
 //!   outlet. The run loop's domain-box removal (n_removed) counts what leaves elsewhere.
 //! * Mass balance in particles (summary.json `mass_balance`):
@@ -114,7 +117,7 @@ pub struct ResolvedOutlet {
 pub struct OpenState {
     /// Particles injected (buffer -> fluid) per inlet.
     pub injected: Vec<u64>,
-    /// Particles withdrawn (fluid -> buffer, while u < 0) per inlet.
+    /// Particles withdrawn (fluid that left through the face outwards) per inlet.
     pub withdrawn: Vec<u64>,
     /// Particles removed per outlet.
     pub removed: Vec<u64>,
@@ -144,7 +147,7 @@ pub struct MassBalance {
     pub initial: u64,
     /// Buffer particles that crossed an inlet face.
     pub injected: u64,
-    /// Fluid particles that left through an inlet face while its u < 0 (long-wave inlets).
+    /// Fluid particles that left through an inlet face outwards.
     pub withdrawn: u64,
     /// Fluid particles removed at outlets.
     pub removed_outlets: u64,
@@ -165,7 +168,11 @@ pub struct OpenBoundaries {
     pub inlets: Vec<ResolvedInlet>,
     pub outlets: Vec<ResolvedOutlet>,
     dx: f64,
+    /// z of a plane of the particles' lattice (cell centres z_lattice + (k + 1/2) dx): the
+    /// buffers' rows continue the water's rows.
+    z_lattice: f64,
     layers: i64,
+    kernel: Option<tsph_core::kernel::Kernel>,
     dim: Option<Dim>,
     rho0: f64,
     g: f64,
@@ -197,10 +204,18 @@ fn extent(
 }
 
 impl OpenBoundaries {
-    /// Resolve the inlets and outlets of a checked case (reads the hydrographs).
-    pub fn new(case: &Case, params: &SolverParams, mass: f64) -> Result<OpenBoundaries, String> {
+    /// Resolve the inlets and outlets of a checked case (reads the hydrographs); `z_lattice`: z
+    /// of a plane of the model's lattice (its cells' lower faces).
+    pub fn new(
+        case: &Case,
+        params: &SolverParams,
+        mass: f64,
+        z_lattice: f64,
+    ) -> Result<OpenBoundaries, String> {
         let mut ob = OpenBoundaries {
             dx: params.dx,
+            z_lattice,
+            kernel: Some(params.kernel()),
             layers: wall_layers(params),
             dim: Some(params.dim),
             rho0: params.rho0,
@@ -260,11 +275,21 @@ impl OpenBoundaries {
         self.dim == Some(Dim::Three)
     }
 
+    /// The lower face of an inlet's lowest buffer row: the lattice plane under the lowest cell
+    /// centre above the inlet floor. The buffer's rows are the lattice's (a floor between two
+    /// lattice planes, as a DEM's bed is, does not shift them off the water's rows inside), and
+    /// the water they stand for starts here.
+    fn row_floor(&self, inl: &ResolvedInlet) -> f64 {
+        let k = ((inl.lo.z - self.z_lattice) / self.dx - 0.5 + 1e-9).ceil();
+        self.z_lattice + k * self.dx
+    }
+
     /// Lattice rows of an inlet: transverse (side coordinate, z) centres of rows whose centre is
-    /// inside the inlet's part of the face (2D: side coordinate 0).
+    /// inside the inlet's part of the face (2D: side coordinate 0), z from [`Self::row_floor`].
     fn rows(&self, inl: &ResolvedInlet) -> Vec<(f64, f64)> {
         let dx = self.dx;
-        let nz = ((inl.hi.z - inl.lo.z) / dx + 1e-9).floor() as i64;
+        let z0 = self.row_floor(inl);
+        let nz = ((inl.hi.z - z0) / dx + 1e-9).floor() as i64;
         let side: Vec<f64> = if self.three_d() {
             let a = inl.side_axis();
             let n = ((inl.hi[a] - inl.lo[a]) / dx + 1e-9).floor() as i64;
@@ -275,7 +300,7 @@ impl OpenBoundaries {
         let mut out = Vec::new();
         for j in 0..nz {
             for &y in &side {
-                out.push((y, inl.lo.z + (j as f64 + 0.5) * dx));
+                out.push((y, z0 + (j as f64 + 0.5) * dx));
             }
         }
         out
@@ -306,7 +331,7 @@ impl OpenBoundaries {
         } else {
             0
         };
-        (side, ((x.z - inl.lo.z) / dx).floor() as i64)
+        (side, ((x.z - self.row_floor(inl)) / dx).floor() as i64)
     }
 
     /// Whether x lies in the buffer slab of the inlet (s in [-dx, (L + 1) dx], transverse inside).
@@ -321,11 +346,13 @@ impl OpenBoundaries {
             && (!self.three_d() || (x[a] >= inl.lo[a] && x[a] <= inl.hi[a]))
     }
 
-    /// The wall particles under every inlet's buffer: `layers` rows below the floor over the
-    /// slab 0 < s < L dx, surface point straight above on the floor, normal +z (tank body).
+    /// The wall particles under every inlet's buffer: `layers` lattice rows below the buffer's
+    /// ([`Self::row_floor`]) over the slab 0 < s < L dx, surface point straight above on the
+    /// floor, normal +z (tank body).
     pub fn add_walls(&self, parts: &mut Particles) {
         let dx = self.dx;
         for inl in &self.inlets {
+            let z0 = self.row_floor(inl);
             let mut seen = std::collections::BTreeSet::new();
             for (y, _) in self.rows(inl) {
                 if !seen.insert(y.to_bits()) {
@@ -333,7 +360,7 @@ impl OpenBoundaries {
                 }
                 for k in 0..self.layers {
                     for j in 0..self.layers {
-                        let mut x = Vec3::new(0.0, 0.0, inl.lo.z - (j as f64 + 0.5) * dx);
+                        let mut x = Vec3::new(0.0, 0.0, z0 - (j as f64 + 0.5) * dx);
                         if self.three_d() {
                             x[inl.side_axis()] = y;
                         }
@@ -402,21 +429,24 @@ impl OpenBoundaries {
             };
             let top = |c: usize| cols[c].0.min(inl.hi.z);
             let vel = |c: usize| inl.n_in * cols[c].1;
-            if cols.iter().any(|&(_, u)| u < 0.0) {
-                // Withdrawal: fluid that crossed the face outwards joins the buffer.
-                for i in 0..n {
-                    let x = parts.pos[i];
-                    if keep[i]
-                        && parts.kind[i] == Kind::Fluid
-                        && self.in_slab(inl, x)
-                        && inl.s(x) >= 0.0
-                        && cols[self.column(inl, x)].1 < 0.0
-                    {
+            // Withdrawal: fluid that crossed the face outwards has left the domain. It joins a
+            // column's buffer while that moves out (u < 0); a buffer moving in already holds
+            // the water outside the face in its rows, so it is dropped there.
+            for i in 0..n {
+                let x = parts.pos[i];
+                if keep[i]
+                    && parts.kind[i] == Kind::Fluid
+                    && self.in_slab(inl, x)
+                    && inl.s(x) >= 0.0
+                {
+                    if cols[self.column(inl, x)].1 < 0.0 {
                         parts.kind[i] = Kind::Inflow;
                         parts.rho[i] = self.rho0;
-                        st.withdrawn[k] += 1;
-                        changed = true;
+                    } else {
+                        keep[i] = false;
                     }
+                    st.withdrawn[k] += 1;
+                    changed = true;
                 }
             }
             // Last s per row, and the common phase.
