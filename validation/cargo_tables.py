@@ -280,6 +280,16 @@ def absorbing_inlet(m: dict) -> str:
             f"{st['withdrawn']}) | <= {st['tolerance']['net']:g} |"
         )
         balances.append(st["balance_error"])
+    s3 = m.get("still_water_3d")
+    if s3:
+        rows.append(
+            f"| 3D still water {s3['rows']} spacings deep (dx = {s3['dx']:g} m, tank 2 x 1 m, "
+            f"{s3['initial']} particles), {s3['time']:g} s: net particles through the face; lost "
+            f"elsewhere | {s3['injected'] - s3['withdrawn']} (injected {s3['injected']}, "
+            f"withdrawn {s3['withdrawn']}); {s3['lost']} | <= {s3['tolerance']['net']:g}; "
+            f"{s3['tolerance']['lost']} |"
+        )
+        balances.append(s3["balance_error"])
     rows.append(
         f"| mass balance error in each run | {' / '.join(str(b) for b in balances)} | exact |"
     )

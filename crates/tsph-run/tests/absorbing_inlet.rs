@@ -314,3 +314,58 @@ fn still_water_off_the_lattice_stays_still_at_an_absorbing_inlet() {
     assert_eq!(mb.balance_error, 0, "{mb:?}");
     assert!(net.abs() <= tol, "{mb:?}");
 }
+
+/// Still water three spacings deep in a 3D tank, 2 x 1 m at dx = 0.05 m (the depth of the Monai
+/// valley's inlet at that spacing), an absorbing inlet on x_min, 2 s: the water at the face
+/// stays, within the water of a tenth of a spacing over the tank (0.1 dx x 2 m^2 / dx^3 = 80
+/// particles net through the face: the settling of the start moves the surface by about that),
+/// and none leaves elsewhere. Measured: net -18 at the default step (a top-particle reading of
+/// the face level with buffers that carried no weight: -114, and 15 particles lost behind the
+/// face). The balance is exact.
+#[test]
+fn still_water_in_a_shallow_3d_tank_stays_at_an_absorbing_inlet() {
+    let tol = 80.0;
+    let text = r#"
+name = "absorbing_3d"
+dimension = 3
+spacing = 0.05
+end_time = 2.0
+output_interval = 2.0
+
+[tank]
+min = [0.0, 0.0, 0.0]
+max = [2.0, 1.0, 0.4]
+walls = ["z_min", "x_max", "y_min", "y_max"]
+
+[still_water]
+level = 0.135
+
+[[inlet]]
+name = "absorber"
+face = "x_min"
+eta = 0.135
+velocity = "long_wave"
+absorbing = true
+"#;
+    let c = validate::parse_case(text, "absorbing_3d.toml").unwrap();
+    let s = runner::run(&c, &tmpdir("absorbing-3d"), false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let mb = &s.mass_balance;
+    let net = mb.injected as f64 - mb.withdrawn as f64;
+    println!(
+        "injected {} withdrawn {} lost {} of {} ({} steps)",
+        mb.injected, mb.withdrawn, mb.removed_lost, mb.initial, s.steps
+    );
+    common::save_results(
+        RESULTS,
+        "still_water_3d",
+        serde_json::json!({"level": 0.135, "rows": 3, "dx": 0.05, "time": s.simulated_seconds,
+                           "initial": mb.initial, "injected": mb.injected,
+                           "withdrawn": mb.withdrawn, "lost": mb.removed_lost,
+                           "balance_error": mb.balance_error, "steps": s.steps,
+                           "tolerance": {"net": tol, "lost": 0}}),
+    );
+    assert_eq!(mb.balance_error, 0, "{mb:?}");
+    assert_eq!(mb.removed_lost, 0, "{mb:?}");
+    assert!(net.abs() <= tol, "{mb:?}");
+}
