@@ -262,8 +262,9 @@ def absorbing_inlet(m: dict) -> str:
             f"{1 - t['wave_volume']:g} - {1 + t['wave_volume']:g} |",
         ]
         balances.append(a["balance_error"])
-    i = m.get("incident_wave")
-    if i:
+    for i in (m.get("incident_wave"), m.get("incident_wave_large")):
+        if not i:
+            continue
         rows.append(
             f"| constant eta_I = {i['eta_incident']:+g} m over h = {i['depth']:g} m, "
             f"{i['time']:g} s: injected - withdrawn against {i['rows']:g} rows x u t / dx | "

@@ -251,40 +251,47 @@ fn short_tank(level: f64, eta: f64, end_time: f64) -> String {
     common::long_wave_tank(DX, level, eta, end_time, true)
 }
 
-/// An incident elevation eta_I = +0.02 m over 0.1 m with nothing coming back (the front reaches
-/// the x_max wall after about 0.35 s): the level at the face rises to eta_I, u = sqrt(g / h) (2 eta_I -
-/// eta_m) falls to the long-wave velocity eta_I sqrt(g / h), and the buffer holds the rows below
-/// the measured level, so over 0.2 s the particles injected are those of a long-wave inlet,
-/// 12 rows x u t / dx = 47.5, within one particle per row (12; without the factor 2 the level
-/// would stall at eta_I / 2 and about half would enter). Measured: 48 at cfl 0.2 / force number
-/// 0.025 / alpha 0.05, 47 at the default step. The linear law is the inlet's: at eta_I / h =
-/// 0.3 the face stands above eta_I (a steepening front) and 63-67 entered against its 77.3, at
-/// both steps.
+/// An incident elevation eta_I = +0.02 m, and +0.03 m, over 0.1 m with nothing coming back (the
+/// front reaches the x_max wall after about 0.35 s): the level at the face rises to eta_I,
+/// u = sqrt(g / h) (2 eta_I - eta_m) falls to the long-wave velocity eta_I sqrt(g / h), and the
+/// buffer holds the rows below the measured level, so over 0.2 s the particles injected are
+/// those of a long-wave inlet, 12 rows x u t / dx = 47.5 and 13 x u t / dx = 77.3, within one
+/// particle per row (without the factor 2 the level would stall at eta_I / 2 and about half
+/// would enter). Measured: 46 and 77 (a face level read as the top particle + dx/2 gave 47 and
+/// 63-67: at eta_I / h = 0.3 it stood above eta_I at the steepening front).
 #[test]
 fn an_absorbing_inlet_sends_the_incident_wave_in() {
-    let (eta_i, rows) = (0.02, 12.0);
-    let tol = rows; // one particle per row
-    let u = eta_i * (G / H0).sqrt();
-    let c = validate::parse_case(&short_tank(H0, H0 + eta_i, 0.2), "absorbing_short.toml").unwrap();
-    let s = runner::run(&c, &tmpdir("absorbing-in"), false, &mut ()).unwrap();
-    assert_eq!(s.status, "completed", "{}", s.message);
-    let mb = &s.mass_balance;
-    let expected = rows * u * s.simulated_seconds / DX;
-    let net = mb.injected as f64 - mb.withdrawn as f64;
-    println!(
-        "injected {} - withdrawn {} = {net} vs {expected:.1} ({} steps)",
-        mb.injected, mb.withdrawn, s.steps
-    );
-    common::save_results(
-        RESULTS,
-        "incident_wave",
-        serde_json::json!({"eta_incident": eta_i, "depth": H0, "rows": rows, "u": u,
-                           "time": s.simulated_seconds, "injected": mb.injected,
-                           "withdrawn": mb.withdrawn, "expected": expected,
-                           "balance_error": mb.balance_error, "tolerance": {"net": tol}}),
-    );
-    assert_eq!(mb.balance_error, 0, "{mb:?}");
-    assert!((net - expected).abs() <= tol, "{mb:?} vs {expected}");
+    for (eta_i, rows, key) in [
+        (0.02, 12.0, "incident_wave"),
+        (0.03, 13.0, "incident_wave_large"),
+    ] {
+        let tol = rows; // one particle per row
+        let u = eta_i * (G / H0).sqrt();
+        let text = short_tank(H0, H0 + eta_i, 0.2);
+        let c = validate::parse_case(&text, "absorbing_short.toml").unwrap();
+        let s = runner::run(&c, &tmpdir("absorbing-in"), false, &mut ()).unwrap();
+        assert_eq!(s.status, "completed", "{}", s.message);
+        let mb = &s.mass_balance;
+        let expected = rows * u * s.simulated_seconds / DX;
+        let net = mb.injected as f64 - mb.withdrawn as f64;
+        println!(
+            "eta_I {eta_i}: injected {} - withdrawn {} = {net} vs {expected:.1} ({} steps)",
+            mb.injected, mb.withdrawn, s.steps
+        );
+        common::save_results(
+            RESULTS,
+            key,
+            serde_json::json!({"eta_incident": eta_i, "depth": H0, "rows": rows, "u": u,
+                               "time": s.simulated_seconds, "injected": mb.injected,
+                               "withdrawn": mb.withdrawn, "expected": expected,
+                               "balance_error": mb.balance_error, "tolerance": {"net": tol}}),
+        );
+        assert_eq!(mb.balance_error, 0, "{mb:?}");
+        assert!(
+            (net - expected).abs() <= tol,
+            "{eta_i}: {mb:?} vs {expected}"
+        );
+    }
 }
 
 /// Still water to the level 0.105 m holds 11 lattice rows (the top site, z = 0.105 m, is at the
