@@ -29,7 +29,8 @@
 //! does not count). The particles' mirror images in the row floor and in the ends of the face
 //! count (the lattice continued below the water and beyond a side wall), so the kernel's support
 //! is not cut there: a shallow inlet (2.7 spacings at the Monai valley's 0.05 m) and the columns
-//! next to a side wall read like the others. The kernel smooths over its support in every
+//! next to a side wall read like the others (the ends are taken as walls: an inlet over part of
+//! a face with water beyond its ends reads its end columns high). The kernel smooths over its support in every
 //! direction, so the level moves continuously with the particles and hardly with their
 //! arrangement along the flow (a top-particle reading moves in steps of dx, and u with it in
 //! steps of sqrt(g / h) dx: 0.43 m/s at h = 0.135 m, dx = 0.05 m). eta_m is that level minus the
