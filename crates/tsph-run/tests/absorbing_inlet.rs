@@ -251,6 +251,16 @@ fn short_tank(level: f64, eta: f64, end_time: f64) -> String {
     common::long_wave_tank(DX, level, eta, end_time, true)
 }
 
+/// Run a case text to its end in a fresh folder named `dir`; it must complete. Returns the
+/// summary and the particles net in through the inlet face (injected - withdrawn).
+fn run_net(text: &str, dir: &str) -> (runner::Summary, f64) {
+    let c = validate::parse_case(text, &format!("{dir}.toml")).unwrap();
+    let s = runner::run(&c, &tmpdir(dir), false, &mut ()).unwrap();
+    assert_eq!(s.status, "completed", "{}", s.message);
+    let net = s.mass_balance.injected as f64 - s.mass_balance.withdrawn as f64;
+    (s, net)
+}
+
 /// An incident elevation eta_I = +0.02 m, and +0.03 m, over 0.1 m with nothing coming back (the
 /// front reaches the x_max wall after about 0.35 s): the level at the face rises to eta_I,
 /// u = sqrt(g / h) (2 eta_I - eta_m) falls to the long-wave velocity eta_I sqrt(g / h), and the
@@ -267,13 +277,9 @@ fn an_absorbing_inlet_sends_the_incident_wave_in() {
     ] {
         let tol = rows; // one particle per row
         let u = eta_i * (G / H0).sqrt();
-        let text = short_tank(H0, H0 + eta_i, 0.2);
-        let c = validate::parse_case(&text, "absorbing_short.toml").unwrap();
-        let s = runner::run(&c, &tmpdir("absorbing-in"), false, &mut ()).unwrap();
-        assert_eq!(s.status, "completed", "{}", s.message);
+        let (s, net) = run_net(&short_tank(H0, H0 + eta_i, 0.2), "absorbing-in");
         let mb = &s.mass_balance;
         let expected = rows * u * s.simulated_seconds / DX;
-        let net = mb.injected as f64 - mb.withdrawn as f64;
         println!(
             "eta_I {eta_i}: injected {} - withdrawn {} = {net} vs {expected:.1} ({} steps)",
             mb.injected, mb.withdrawn, s.steps
@@ -302,11 +308,8 @@ fn an_absorbing_inlet_sends_the_incident_wave_in() {
 #[test]
 fn still_water_off_the_lattice_stays_still_at_an_absorbing_inlet() {
     let (level, tol) = (0.105, 5.0);
-    let c = validate::parse_case(&short_tank(level, level, 0.3), "absorbing_short.toml").unwrap();
-    let s = runner::run(&c, &tmpdir("absorbing-still"), false, &mut ()).unwrap();
-    assert_eq!(s.status, "completed", "{}", s.message);
+    let (s, net) = run_net(&short_tank(level, level, 0.3), "absorbing-still");
     let mb = &s.mass_balance;
-    let net = mb.injected as f64 - mb.withdrawn as f64;
     println!(
         "injected {} withdrawn {} ({} steps)",
         mb.injected, mb.withdrawn, s.steps
@@ -354,11 +357,8 @@ eta = 0.135
 velocity = "long_wave"
 absorbing = true
 "#;
-    let c = validate::parse_case(text, "absorbing_3d.toml").unwrap();
-    let s = runner::run(&c, &tmpdir("absorbing-3d"), false, &mut ()).unwrap();
-    assert_eq!(s.status, "completed", "{}", s.message);
+    let (s, net) = run_net(text, "absorbing-3d");
     let mb = &s.mass_balance;
-    let net = mb.injected as f64 - mb.withdrawn as f64;
     println!(
         "injected {} withdrawn {} lost {} of {} ({} steps)",
         mb.injected, mb.withdrawn, mb.removed_lost, mb.initial, s.steps
