@@ -284,7 +284,8 @@ def absorbing_inlet(m: dict) -> str:
     s3 = m.get("still_water_3d")
     if s3:
         rows.append(
-            f"| 3D still water {s3['rows']} spacings deep (dx = {s3['dx']:g} m, tank 2 x 1 m, "
+            f"| 3D still water of {s3['rows']} lattice rows (level {s3['level']:g} m, dx = "
+            f"{s3['dx']:g} m, tank 2 x 1 m, "
             f"{s3['initial']} particles), {s3['time']:g} s: net particles through the face; lost "
             f"elsewhere | {s3['injected'] - s3['withdrawn']} (injected {s3['injected']}, "
             f"withdrawn {s3['withdrawn']}); {s3['lost']} | <= {s3['tolerance']['net']:g}; "

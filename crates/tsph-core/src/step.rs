@@ -31,10 +31,10 @@
 //! Inflow buffer particles ([`Kind::Inflow`]) are the one prescribed-velocity hook: they take
 //! part as fluid in the neighbour lists, the divergence and the PPE (fluid rows, rho = rho0);
 //! the predictor gives them the fluid's gravity part, u*_i = u^n_i + dt g, so that the
-//! projection holds the buffer up as it holds the water beside it (with u*_i = u^n_i their rows
-//! carried no weight while the walls under them and the water beside them take dt g: the
-//! buffer's pressure next to the floor fell 5-6 % below hydrostatic and drew the water next to
-//! the face out along the floor, docs/boundaries.md), and the corrector sets the velocity the
+//! projection holds the buffer up as it holds the water beside it (the walls under them and the
+//! water beside them take dt g; rows without it carry no weight, the buffer's pressure next to
+//! the floor falls about 5 % below hydrostatic and draws the water next to the face out along
+//! the floor: docs/boundaries.md, "Absorbing inlet"), and the corrector sets the velocity the
 //! caller gave back, u^{n+1}_i = u^n_i (a Dirichlet velocity condition); step 8 moves them with
 //! it. Their free-surface
 //! flag is geometric (the top particle of its lattice column, see

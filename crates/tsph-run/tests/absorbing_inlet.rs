@@ -325,13 +325,13 @@ fn still_water_off_the_lattice_stays_still_at_an_absorbing_inlet() {
     assert!(net.abs() <= tol, "{mb:?}");
 }
 
-/// Still water three spacings deep in a 3D tank, 2 x 1 m at dx = 0.05 m (the depth of the Monai
-/// valley's inlet at that spacing), an absorbing inlet on x_min, 2 s: the water at the face
-/// stays, within the water of a tenth of a spacing over the tank (0.1 dx x 2 m^2 / dx^3 = 80
-/// particles net through the face: the settling of the start moves the surface by about that),
-/// and none leaves elsewhere. Measured: net -18 at the default step (a top-particle reading of
-/// the face level with buffers that carried no weight: -114, and 15 particles lost behind the
-/// face). The balance is exact.
+/// Still water of three lattice rows (level 0.135 m, 2.7 spacings) in a 3D tank, 2 x 1 m at
+/// dx = 0.05 m (the Monai valley's inlet at that spacing), an absorbing inlet on x_min, 2 s: the
+/// water at the face stays, within the water of a tenth of a spacing over the tank
+/// (0.1 dx x 2 m^2 / dx^3 = 80 particles net through the face: the settling of the start moves
+/// the surface by about that), and none leaves elsewhere. Measured: net -18 at the default step
+/// (a top-particle reading of the face level with buffers that carried no weight: -114, and 15
+/// particles lost behind the face). The balance is exact.
 #[test]
 fn still_water_in_a_shallow_3d_tank_stays_at_an_absorbing_inlet() {
     let tol = 80.0;

@@ -103,9 +103,12 @@ impl OpenBoundaries {
             }
             for k in 0..images.len() {
                 let y = images[k];
-                for (end, near_end) in
-                    [(side_lo, y[a] - side_lo < r), (side_hi, side_hi - y[a] < r)]
-                {
+                // Only water over the face is mirrored (none lies beyond a wall).
+                let inside = y[a] >= side_lo && y[a] <= side_hi;
+                for (end, near_end) in [
+                    (side_lo, inside && y[a] - side_lo < r),
+                    (side_hi, inside && side_hi - y[a] < r),
+                ] {
                     if near_end {
                         let mut z = y;
                         z[a] = 2.0 * end - y[a];

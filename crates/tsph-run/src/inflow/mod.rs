@@ -2,7 +2,8 @@
 //! form a wide-area tsunami model gives, ../shared/docs/roadmap.md item 3), or by eta(t) alone
 //! with u from the linear long-wave relation ([`series`]), and outlets where water leaves.
 //! docs/boundaries.md describes the method; this module holds all of it except the one solver
-//! hook ([`Kind::Inflow`] particles keep their prescribed velocity through a step, step.rs).
+//! hook ([`Kind::Inflow`] particles end a step with the velocity the update prescribed,
+//! step.rs).
 //! The time series are in [`series`], the checks before a run in [`check`], the active
 //! absorption of a long-wave inlet (`absorbing = true`: u and the buffer's level from the level
 //! measured at the face) in [`absorb`].
@@ -284,8 +285,9 @@ impl OpenBoundaries {
         self.z_lattice + k * self.dx
     }
 
-    /// Lattice rows of an inlet: transverse (side coordinate, z) centres of rows whose centre is
-    /// inside the inlet's part of the face (2D: side coordinate 0), z from [`Self::row_floor`].
+    /// Lattice rows of an inlet: transverse (side coordinate, z) centres of the rows whose cell
+    /// lies inside the inlet's part of the face (2D: side coordinate 0), z from
+    /// [`Self::row_floor`].
     fn rows(&self, inl: &ResolvedInlet) -> Vec<(f64, f64)> {
         let dx = self.dx;
         let z0 = self.row_floor(inl);
