@@ -9,6 +9,10 @@ and ``FINE`` = 0.035 m. The prepare configuration and the case are written besid
 (validation/results/monai_valley/prepare_dx<dx>.toml, source_dx<dx>.toml) with the spacing set in
 both (the run refuses a case spacing other than its prepare configuration's) and the data paths
 (the bathymetry, the incident wave) rewritten relative to there; nothing else changes.
+Without a wave (``--no-wave``): the same case with the inlet at the still level (``eta`` = the
+still-water level, still absorbing) to ``NO_WAVE_T_END`` = 10 s, in
+validation/results/monai_valley_no_wave: the model's shoreline alone (the same figures, and the
+land cells that start dry and get wet).
 Cost: particles scale about as dx^-2.5 (the terrain and wall layers as dx^-2, the water as dx^-3)
 and steps as dx^-1/2 (the force-number limit, force_number sqrt(h / g)). At 0.05 m: 35,455
 particles (5,388 water) and about 3,200 steps of 8 ms at the default step; the prepare at 0.035 m
@@ -119,23 +123,32 @@ FLAT = 1e-9
 VALLEY = (5.0, 5.4, 1.6, 2.2)
 #: The hazard maps show x >= MAP_X0 (m): the coast, the gauges and the valley.
 MAP_X0 = 2.5
+#: The check without a wave (``--no-wave``): the case with its inlet at the still level
+#: (``eta`` = the still-water level, still absorbing) instead of the benchmark's wave, to this
+#: time (s), in its own results (validation/results/monai_valley_no_wave): what the model's
+#: shoreline does alone (docs/validation/still-water.md, "A shoreline on a slope").
+NO_WAVE_T_END = 10.0
+NO_WAVE = "monai_valley_no_wave"
 
 
-def results_dir(t_end: float) -> Path:
+def results_dir(t_end: float, wave: bool = True) -> Path:
     """The full runs' folder; a shorter run (smoke) goes to a folder of its own inside it (whose
-    metrics.json git ignores)."""
+    metrics.json git ignores); the runs without a wave have their own check's folder."""
+    if not wave:
+        return RESULTS / NO_WAVE
     full = RESULTS / "monai_valley"
     return full if t_end >= T_END else full / f"t{t_end:g}"
 
 
-def run_dir(dx: float, t_end: float) -> Path:
-    return results_dir(t_end) / f"dx{dx:g}"
+def run_dir(dx: float, t_end: float, wave: bool = True) -> Path:
+    return results_dir(t_end, wave) / f"dx{dx:g}"
 
 
-def case_sources(dx: float, t_end: float) -> Path:
+def case_sources(dx: float, t_end: float, wave: bool = True) -> Path:
     """Write the prepare configuration and the case at spacing ``dx`` beside the run folder (the
-    case's data paths rewritten relative to there) and return the case file."""
-    out = run_dir(dx, t_end)
+    case's data paths rewritten relative to there) and return the case file. Without ``wave``
+    the inlet's hydrograph is replaced by ``eta`` = the still-water level."""
+    out = run_dir(dx, t_end, wave)
     here = out.parent
     here.mkdir(parents=True, exist_ok=True)
     data = shared_data() / SITE
@@ -150,7 +163,13 @@ def case_sources(dx: float, t_end: float) -> Path:
     hydro = inlet["hydrograph"]
     text = CASE.read_text()
     assert text.count(f'"{hydro}"') == 1, "the case's hydrograph path is not found once"
-    text = text.replace(f'"{hydro}"', f'"{os.path.relpath(data / Path(hydro).name, here)}"')
+    if wave:
+        text = text.replace(f'"{hydro}"', f'"{os.path.relpath(data / Path(hydro).name, here)}"')
+    else:
+        level = case_cfg["still_water"]["level"]
+        lines = [ln for ln in text.splitlines() if not ln.startswith("format = ")]
+        text = "\n".join(lines) + "\n"
+        text = text.replace(f'hydrograph = "{hydro}"', f"eta = {level!r}")
     text = set_keys(text, "", {"spacing": dx})
     # With a [model] the tank's corners must lie on the model's lattice: widened outwards to
     # multiples of dx where they are not (0.035 m: z from -0.15 to -0.175, x to 5.53, y to 3.43).
@@ -260,9 +279,9 @@ def cell_at(grid: dict, x: float, y: float) -> tuple[int, int]:
     return int(math.floor((y - oy) / c)), int(math.floor((x - ox) / c))
 
 
-def run_one(dx: float, t_end: float) -> dict:
-    out = run_dir(dx, t_end)
-    summary = run_case(case_sources(dx, t_end), out, spacing=dx, t_end=t_end)
+def run_one(dx: float, t_end: float, wave: bool = True) -> dict:
+    out = run_dir(dx, t_end, wave)
+    summary = run_case(case_sources(dx, t_end, wave), out, spacing=dx, t_end=t_end)
     depth = threshold()
     st = read_csv(out / "steps.csv")
     pr = read_csv(out / "probes.csv")
@@ -301,6 +320,8 @@ def run_one(dx: float, t_end: float) -> dict:
         ground, hmax, x, y, depth, VALLEY, arrival=arrival, after=crest
     )
     m["valley_box"] = list(VALLEY)
+    # Land cells dry at t = 0 that the water reached (arrival > 0).
+    m["cells_wet_later"] = int(np.count_nonzero(np.isfinite(arrival) & (arrival > 0.0)))
     for name, (gx, gy) in gauge_positions().items():
         j, i = cell_at(grid, gx, gy)
         m["gauges"][name].update(
@@ -460,7 +481,15 @@ def main(
     quick: bool = False,
     spacings: tuple[float, ...] = SPACINGS,
     t_end: float | None = None,
+    no_wave: bool = False,
 ) -> dict:
+    if no_wave:
+        t_end = NO_WAVE_T_END if t_end is None else t_end
+        metrics = kept_runs(NO_WAVE, "dx")
+        for dx in spacings:
+            metrics[f"dx{dx:g}"] = with_build(run_one(dx, t_end, wave=False))
+        save_metrics(NO_WAVE, metrics)
+        return metrics
     if quick:
         spacings, t_end = (0.05,), QUICK_T_END if t_end is None else t_end
     t_end = T_END if t_end is None else t_end
@@ -481,5 +510,10 @@ if __name__ == "__main__":
     ap.add_argument("--spacings", type=float, nargs="+", default=list(SPACINGS))
     ap.add_argument("--t-end", type=float, default=None, help="a short run (own results folder)")
     ap.add_argument("--quick", action="store_true", help=f"0.05 m to {QUICK_T_END} s")
+    ap.add_argument(
+        "--no-wave",
+        action="store_true",
+        help=f"the inlet at the still level instead of the wave, to {NO_WAVE_T_END:g} s",
+    )
     a = ap.parse_args()
-    main(quick=a.quick, spacings=tuple(a.spacings), t_end=a.t_end)
+    main(quick=a.quick, spacings=tuple(a.spacings), t_end=a.t_end, no_wave=a.no_wave)

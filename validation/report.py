@@ -402,6 +402,35 @@ def monai_valley(m: dict) -> str:
     return "\n".join(rows)
 
 
+def monai_valley_no_wave(m: dict) -> str:
+    """The Monai model without a wave (validation/monai_valley.py ``--no-wave``): mm, s, m."""
+    runs = sorted(
+        (r for k, r in m.items() if k.startswith("dx") and isinstance(r, dict)),
+        key=lambda r: -r["dx"],
+    )
+    rows = [
+        "| dx (m) | status | t reached (s) | fluid at start / end | injected / withdrawn / lost "
+        "| u_max (m/s) | land cells dry at t = 0, wet later | wet cells above z = 0 | highest "
+        "wet ground (mm) at (x, y) (m), its arrival (s) | the same in the valley box |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        a, v = r["runup"], r["runup_valley"]
+
+        def at(q: dict) -> str:
+            if q["z"] != q["z"]:
+                return "-"
+            return f"{1000 * q['z']:+.1f} at ({q['x']:.2f}, {q['y']:.2f}), {q['arrival_t']:.2f}"
+
+        rows.append(
+            f"| {r['dx']:g} | {r['status']} | {r['t_reached']:.2f} | {r['n_fluid_start']:,} / "
+            f"{r['n_fluid']:,} | {r['injected']:,} / {r['withdrawn']:,} / {r['removed_lost']:,} "
+            f"| {r['u_max']:.2f} | {r['cells_wet_later']:,} | {a['cells']} | {at(a)} | "
+            f"{at(v)} (cells: {v['cells']}) |"
+        )
+    return "\n".join(rows)
+
+
 def alpha(m: dict) -> str:
     rows = [
         "| alpha | still water: volume drift final / max abs | floor p std (Pa) | floor p error | "
@@ -791,6 +820,12 @@ SECTIONS = {
             solitary_runup,
         ),
         Section("monai_valley", VAL + "monai-valley.md", _metrics("monai_valley"), monai_valley),
+        Section(
+            "monai_valley_no_wave",
+            VAL + "monai-valley.md",
+            _metrics("monai_valley_no_wave"),
+            monai_valley_no_wave,
+        ),
         Section(
             "ppe_tolerance", VAL + "ppe-tolerance.md", _metrics("ppe_tolerance"), ppe_tolerance
         ),
