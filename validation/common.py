@@ -248,6 +248,16 @@ def rms(a: np.ndarray) -> float:
 _BUILD: dict | None = None
 
 
+def default_numerics(*keys: str) -> tuple:
+    """The case schema's defaults of ``[numerics]`` keys (the solver's own), read from the Rust
+    extension when called (importing a check must not need the extension)."""
+    from tsunamisph import _core
+
+    schema = json.loads(_core.case_schema())
+    numerics = (schema.get("definitions") or schema["$defs"])["Numerics"]["properties"]
+    return tuple(numerics[k]["default"] for k in keys)
+
+
 def solver_build() -> dict:
     """File name, mtime and sha256 prefix of the Rust extension as it was when this process first
     loaded it (others may rebuild the file while a validation runs)."""

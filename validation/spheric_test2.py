@@ -79,6 +79,7 @@ from validation.common import (
     PLOTS,
     RESULTS,
     G,
+    default_numerics,
     figure,
     read_csv,
     run_case,
@@ -428,10 +429,14 @@ def main(quick: bool = False, lid: bool = False) -> dict:
     return metrics
 
 
-#: Half the default time step: both limits that act near the impact halved (the defaults cfl
-#: 0.4, force number 0.1; the table in docs/validation/spheric-test2.md is of a build whose
-#: defaults were cfl 0.2, force number 0.025, and halved those).
-HALF_DT = {"numerics": {"cfl": 0.2, "force_number": 0.05}}
+def half_dt() -> dict:
+    """Half the default time step: both limits that act near the impact halved, from the case
+    schema's defaults (the table in docs/validation/spheric-test2.md is of a build whose defaults
+    were cfl 0.2, force number 0.025, and halved those)."""
+    cfl, force_number = default_numerics("cfl", "force_number")
+    return {"numerics": {"cfl": cfl / 2, "force_number": force_number / 2}}
+
+
 DT_STUDY_END = 0.7
 
 
@@ -441,7 +446,7 @@ def dt_study() -> dict:
     in validation/results/spheric_test2_dt/)."""
     exp = load_experiment()
     metrics = {}
-    for label, edits in [("default_dt", None), ("half_dt", HALF_DT)]:
+    for label, edits in [("default_dt", None), ("half_dt", half_dt())]:
         run_dir = RESULTS / "spheric_test2_dt" / label
         run_case(
             CASES / "spheric_test2.toml", run_dir, spacing=0.04, t_end=DT_STUDY_END, edits=edits

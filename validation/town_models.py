@@ -44,16 +44,6 @@ KOCHI_PPE_FACTOR = 3.0
 INFLOW_U = 9.0
 
 
-def _default_numerics() -> tuple[float, float, float, float]:
-    """(h / dx, force number, cfl, dt_max) of the case schema's defaults (the solver's own)."""
-    from tsunamisph import _core
-
-    schema = json.loads(_core.case_schema())
-    numerics = (schema.get("definitions") or schema["$defs"])["Numerics"]["properties"]
-    keys = ("h_over_dx", "force_number", "cfl", "dt_max")
-    return tuple(numerics[k]["default"] for k in keys)
-
-
 def _model(name: str, quick: bool) -> tuple[Path, float]:
     """(prepare folder, spacing) of model ``name``."""
     if name == "demo":
@@ -141,7 +131,9 @@ def extrapolation(r: dict) -> list[str]:
     walls = [KOCHI_AREA_M2 * d for d in KOCHI_BOUNDARY_PER_M2]
     n = [w + q for w, q in zip(walls, KOCHI_WATER, strict=True)]
     n_m = r["n_fluid"] + r["n_wall"]
-    h_over_dx, force_number, cfl, dt_max = _default_numerics()
+    h_over_dx, force_number, cfl, dt_max = common.default_numerics(
+        "h_over_dx", "force_number", "cfl", "dt_max"
+    )
     h = h_over_dx * KOCHI_SPACING
     cfl_name = f"the CFL number at {INFLOW_U:g} m/s"
     limits = {
