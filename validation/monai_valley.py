@@ -167,8 +167,10 @@ def case_sources(dx: float, t_end: float, wave: bool = True) -> Path:
         text = text.replace(f'"{hydro}"', f'"{os.path.relpath(data / Path(hydro).name, here)}"')
     else:
         level = case_cfg["still_water"]["level"]
-        lines = [ln for ln in text.splitlines() if not ln.startswith("format = ")]
-        text = "\n".join(lines) + "\n"
+        lines = text.splitlines()
+        fmt = [ln for ln in lines if ln.startswith("format = ")]
+        assert len(fmt) == 1, "the inlet's format line is not found once"
+        text = "\n".join(ln for ln in lines if ln not in fmt) + "\n"
         text = text.replace(f'hydrograph = "{hydro}"', f"eta = {level!r}")
     text = set_keys(text, "", {"spacing": dx})
     # With a [model] the tank's corners must lie on the model's lattice: widened outwards to

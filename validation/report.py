@@ -336,12 +336,18 @@ def solitary_runup(m: dict) -> str:
     return "\n".join(rows)
 
 
-def monai_valley(m: dict) -> str:
-    """Runs, gauges and run-up of validation/monai_valley.py (mm, s, m)."""
-    runs = sorted(
+def _monai_runs(m: dict) -> list[dict]:
+    """The runs (``dx<spacing>`` entries) of a validation/monai_valley.py metrics file, coarsest
+    first."""
+    return sorted(
         (r for k, r in m.items() if k.startswith("dx") and isinstance(r, dict)),
         key=lambda r: -r["dx"],
     )
+
+
+def monai_valley(m: dict) -> str:
+    """Runs, gauges and run-up of validation/monai_valley.py (mm, s, m)."""
+    runs = _monai_runs(m)
 
     def mm(v: float) -> str:
         return "-" if v != v else f"{1000 * v:+.1f}"
@@ -404,24 +410,20 @@ def monai_valley(m: dict) -> str:
 
 def monai_valley_no_wave(m: dict) -> str:
     """The Monai model without a wave (validation/monai_valley.py ``--no-wave``): mm, s, m."""
-    runs = sorted(
-        (r for k, r in m.items() if k.startswith("dx") and isinstance(r, dict)),
-        key=lambda r: -r["dx"],
-    )
+
+    def at(q: dict) -> str:
+        if q["z"] != q["z"]:
+            return "-"
+        return f"{1000 * q['z']:+.1f} at ({q['x']:.2f}, {q['y']:.2f}), {q['arrival_t']:.2f}"
+
     rows = [
         "| dx (m) | status | t reached (s) | fluid at start / end | injected / withdrawn / lost "
         "| u_max (m/s) | land cells dry at t = 0, wet later | wet cells above z = 0 | highest "
         "wet ground (mm) at (x, y) (m), its arrival (s) | the same in the valley box |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in runs:
+    for r in _monai_runs(m):
         a, v = r["runup"], r["runup_valley"]
-
-        def at(q: dict) -> str:
-            if q["z"] != q["z"]:
-                return "-"
-            return f"{1000 * q['z']:+.1f} at ({q['x']:.2f}, {q['y']:.2f}), {q['arrival_t']:.2f}"
-
         rows.append(
             f"| {r['dx']:g} | {r['status']} | {r['t_reached']:.2f} | {r['n_fluid_start']:,} / "
             f"{r['n_fluid']:,} | {r['injected']:,} / {r['withdrawn']:,} / {r['removed_lost']:,} "
