@@ -833,7 +833,8 @@ impl Solver {
             .enumerate()
             .with_min_len(256)
             .for_each(|(i, (u, g))| {
-                // Walls: mirrored; inflow buffer: the prescribed velocity, unchanged.
+                // Walls: mirrored; inflow buffer: the prescribed velocity set back (the
+                // predictor gave it dt g).
                 match parts.kind[i] {
                     Kind::Fluid => *u -= *g * (dt / prm.rho0),
                     Kind::Inflow => *u = parts.vel[i],

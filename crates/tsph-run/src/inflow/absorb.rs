@@ -141,7 +141,9 @@ impl OpenBoundaries {
                     dz: LINE_STEP * dx,
                     reading: LevelReading::Column,
                 };
-                // sum_j m_j W at each point: rho0 times the colour of the water (buffer included).
+                // sum_j m_j W at each point: rho0 times the colour of the water (buffer included;
+                // summed here, not by probes::colour_sums, which takes the fluid particles from
+                // the cell grid and would miss the buffer and the images).
                 let sums: Vec<f64> = line_points(&line)
                     .into_iter()
                     .map(|x| {
