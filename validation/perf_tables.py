@@ -1,9 +1,11 @@
-"""Markdown tables of docs/performance/*.md: the bench records and the SPHERIC time to solution.
+"""Markdown tables of docs/performance/*.md: the bench records and the times to solution of
+SPHERIC test 2 and of the wave-tank benchmarks.
 
 The bench records are the JSON lines of ``tsunamisph bench --json FILE`` (one record per case,
 python/tsunamisph/bench.py ``make_record``), kept in validation/results/bench/*.jsonl; the time to
 solution comes from the SPHERIC check's validation/results/spheric_test2/metrics.json; the
-column case's time to solution from the ``--case column`` records. The
+column case's time to solution from the ``--case column`` records; the wave tanks' from the
+metrics of validation/solitary_runup.py and validation/monai_valley.py. The
 sections that use these renderers are listed in validation/report.py (``SECTIONS``).
 """
 
@@ -262,3 +264,60 @@ def spheric_ranks(m: dict) -> str:
             "commit of its own build (the builds are named above).",
         ]
     )
+
+
+def solitary_runs(m: dict) -> list[dict]:
+    """The time-to-solution rows of validation/solitary_runup.py's metrics, by H / d and
+    spacing (2D: particles per metre of width)."""
+    runs = [r for k, r in m.items() if k.startswith("H") and isinstance(r, dict)]
+    return [
+        {
+            "run": f"BP04 H/d {r['H_over_d']}, {r['per_height']} per height",
+            "dx": r["dx"],
+            "n_fluid": r["n_fluid"],
+            "n_wall": r.get("n_wall"),
+            "t": r["t_reached"],
+            "steps": r["steps"],
+            "wall": r["wall_clock_s"],
+            "build": (r.get("solver_build") or m.get("solver_build") or {}).get("sha256", "-"),
+        }
+        for r in sorted(runs, key=lambda r: (r["H_over_d"], r["per_height"]))
+    ]
+
+
+def monai_runs(m: dict) -> list[dict]:
+    """The time-to-solution rows of validation/monai_valley.py's metrics, coarsest first."""
+    runs = [r for k, r in m.items() if k.startswith("dx") and isinstance(r, dict)]
+    build = (m.get("solver_build") or {}).get("sha256", "-")
+    return [
+        {
+            "run": "Monai valley (BP07), 3D",
+            "dx": r["dx"],
+            "n_fluid": r["n_fluid_start"],
+            "n_wall": r["n_wall"],
+            "t": r["t_reached"],
+            "steps": r["steps"],
+            "wall": r["wall_clock_s"],
+            "build": (r.get("solver_build") or {}).get("sha256", build),
+        }
+        for r in sorted(runs, key=lambda r: -r["dx"])
+    ]
+
+
+def wave_tank_time(runs: list[dict]) -> str:
+    """Wall seconds per simulated second and particle counts of the wave-tank benchmarks (rows
+    of :func:`solitary_runs` or :func:`monai_runs`); the fluid count is the one at the start (an
+    inlet changes it during the run), a missing wall count is "-"."""
+    rows = [
+        "| run | dx (m) | fluid (at start) | wall | simulated (s) | steps | wall clock (s) | wall "
+        "s per simulated s | fluid particle-steps / s | solver build |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        wall = "-" if r["n_wall"] is None else f"{r['n_wall']:,}"
+        rows.append(
+            f"| {r['run']} | {r['dx']:g} | {r['n_fluid']:,} | {wall} | {r['t']:.2f} | "
+            f"{r['steps']:,} | {r['wall']:.0f} | {r['wall'] / r['t']:.1f} | "
+            f"{r['n_fluid'] * r['steps'] / r['wall'] / 1e6:.3f} M | {r['build']} |"
+        )
+    return "\n".join(rows)

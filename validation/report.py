@@ -850,6 +850,20 @@ SECTIONS = {
             "spheric_time", PERF + "solver.md", _metrics("spheric_test2"), perf_tables.spheric_time
         ),
         Section(
+            "solitary_time",
+            PERF + "solver.md",
+            _metrics("solitary_runup"),
+            perf_tables.wave_tank_time,
+            perf_tables.solitary_runs,
+        ),
+        Section(
+            "monai_time",
+            PERF + "solver.md",
+            _metrics("monai_valley"),
+            perf_tables.wave_tank_time,
+            perf_tables.monai_runs,
+        ),
+        Section(
             "column",
             PERF + "solver.md",
             "validation/results/bench/column.jsonl",

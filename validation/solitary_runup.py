@@ -16,7 +16,7 @@ Metrics (summary.json, steps.csv):
   (1987) R / d = 2.831 sqrt(cot beta) (H / d)^(5/4). On this beach the wave breaks beyond
   H / d of about 0.045 (Synolakis 1987); every height here is beyond it, so the law, derived
   for waves that do not break, is a reference, not the expected value;
-- status, volume drift, u_max, steps, wall clock.
+- status, volume drift, u_max, fluid and wall particles, steps, wall clock.
 
 The free-surface profiles of H / d = 0.3 at t sqrt(g / d) = 15, 20, 25, 30 (the snapshot nearest
 each time; the top of the water in each column of width dx) are drawn with the bed into
@@ -113,6 +113,7 @@ def run_one(h_over_d: float, n: int) -> dict:
         "status": summary["status"],
         "t_reached": float(st["time"][-1]),
         "n_fluid": summary["n_fluid"],
+        "n_wall": summary["n_wall"],
         "steps": summary["steps"],
         "wall_clock_s": summary["wall_clock_seconds"],
         "volume_drift_maxabs": float(np.max(np.abs(st["volume_drift"]))),

@@ -320,3 +320,63 @@ def test_spheric_ranks_table_has_a_row_per_spacing_and_rank_count():
     assert rows[2].startswith("| 0.055 | 1 | completed | 2810 | 0.76 % | 4.70 | +77 % / +77 %")
     assert rows[3].startswith("| 0.055 | 2 | completed | 2812 |")
     assert "abababababababab" in rows[-1]
+
+
+def test_wave_tank_time_rows_divide_the_wall_clock_by_the_simulated_time():
+    build = {"sha256": "cd" * 8}
+    solitary = {
+        "H0.3_n8": {
+            "H_over_d": 0.3,
+            "per_height": 8,
+            "dx": 0.005625,
+            "n_fluid": 20_000,
+            "n_wall": 5_000,
+            "t_reached": 5.0,
+            "steps": 3_000,
+            "wall_clock_s": 200.0,
+        },
+        "H0.1_n4": {
+            "H_over_d": 0.1,
+            "per_height": 4,
+            "dx": 0.00375,
+            "n_fluid": 60_000,
+            "t_reached": 4.0,
+            "steps": 2_000,
+            "wall_clock_s": 400.0,
+        },
+        "solver_build": build,
+    }
+    rows = perf_tables.wave_tank_time(perf_tables.solitary_runs(solitary)).splitlines()
+    # Sorted by height; a run without a recorded wall count shows "-".
+    assert rows[2] == (
+        "| BP04 H/d 0.1, 4 per height | 0.00375 | 60,000 | - | 4.00 | 2,000 | 400 | 100.0 | "
+        "0.300 M | cdcdcdcdcdcdcdcd |"
+    )
+    assert rows[3].startswith("| BP04 H/d 0.3, 8 per height | 0.005625 | 20,000 | 5,000 | 5.00 |")
+    assert "| 40.0 | 0.300 M |" in rows[3]
+    monai = {
+        "dx0.035": {
+            "dx": 0.035,
+            "n_fluid_start": 24_000,
+            "n_fluid": 20_000,
+            "n_wall": 60_000,
+            "t_reached": 25.0,
+            "steps": 3_600,
+            "wall_clock_s": 800.0,
+        },
+        "dx0.05": {
+            "dx": 0.05,
+            "n_fluid_start": 8_000,
+            "n_fluid": 7_000,
+            "n_wall": 30_000,
+            "t_reached": 25.0,
+            "steps": 3_000,
+            "wall_clock_s": 400.0,
+        },
+        "solver_build": build,
+    }
+    rows = perf_tables.wave_tank_time(perf_tables.monai_runs(monai)).splitlines()
+    # Coarsest first; the fluid count is the one at the start.
+    assert rows[2].startswith("| Monai valley (BP07), 3D | 0.05 | 8,000 | 30,000 | 25.00 |")
+    assert rows[3].startswith("| Monai valley (BP07), 3D | 0.035 | 24,000 | 60,000 |")
+    assert "| 32.0 | 0.108 M |" in rows[3]
