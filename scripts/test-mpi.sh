@@ -62,16 +62,34 @@ if [ "$rc" -eq 0 ] || ! grep -q "written by 2 ranks\|rank 0 of 1" <<<"$out"; the
   exit 1
 fi
 echo "ok   tsph_mpi_run --resume on 2 ranks from the ranks' checkpoints; 1 rank refuses them"
-# A case a decomposed run cannot take ends the job on every rank with one message, no hang.
-rc=0
-out=$(timeout 120 "${MPIRUN[@]}" target/release/tsph_mpi_run cases/channel_2d.toml \
-  --out "$tmp/channel" 2>&1) || rc=$?
-if [ "$rc" -eq 0 ] || [ "$rc" -eq 124 ] || ! grep -q "does not support inlets and outlets" <<<"$out"; then
-  echo "$out"
-  echo "FAIL tsph_mpi_run on an inlet case: exit code $rc (0: accepted, 124: hung)" >&2
+# An inlet and an outlet on 2 ranks (cases/channel_2d.toml at twice its spacing to 0.2 s, with
+# Jacobi): the 1-rank steps.csv and mass balance byte for byte (cargo test -p tsph-run --test
+# ranks_run two_ranks_run: the same on 2 and 3 thread ranks).
+sed -e 's/^end_time = .*/end_time = 0.2/' -e 's/^spacing = .*/spacing = 0.02/' \
+  -e "s|^hydrograph = \"|hydrograph = \"$PWD/cases/|" cases/channel_2d.toml >"$tmp/channel.toml"
+printf '\n[numerics]\nppe_preconditioner = "jacobi"\n' >>"$tmp/channel.toml"
+for n in 1 2; do
+  RAYON_NUM_THREADS=1 timeout 300 mpirun -np "$n" --allow-run-as-root --oversubscribe \
+    target/release/tsph_mpi_run "$tmp/channel.toml" --out "$tmp/channel$n" >/dev/null
+done
+balance() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['mass_balance'])" "$1"; }
+if ! cmp -s "$tmp/channel1/steps.csv" "$tmp/channel2/steps.csv" \
+  || [ "$(balance "$tmp/channel1/summary.json")" != "$(balance "$tmp/channel2/summary.json")" ]; then
+  echo "FAIL tsph_mpi_run of an inlet case on 2 ranks: steps.csv or the mass balance differs" >&2
   exit 1
 fi
-echo "ok   tsph_mpi_run refuses an inlet case on 2 ranks: exit code $rc, one message"
+echo "ok   tsph_mpi_run of an inlet and an outlet on 2 ranks: the 1-rank steps.csv and mass balance"
+# A bad case file ends the job on every rank with one message, no hang.
+rc=0
+printf 'no_such_key = 1\n' | cat - "$tmp/case.toml" >"$tmp/bad.toml"
+out=$(timeout 120 "${MPIRUN[@]}" target/release/tsph_mpi_run "$tmp/bad.toml" \
+  --out "$tmp/bad" 2>&1) || rc=$?
+if [ "$rc" -eq 0 ] || [ "$rc" -eq 124 ] || [ "$(grep -c "no_such_key" <<<"$out")" -ne 1 ]; then
+  echo "$out"
+  echo "FAIL tsph_mpi_run on a bad case file: exit code $rc (0: accepted, 124: hung)" >&2
+  exit 1
+fi
+echo "ok   tsph_mpi_run refuses a bad case file on 2 ranks: exit code $rc, one message"
 # A panic on one rank must end the whole job with a non-zero code, not hang it (timeout: 124).
 rc=0
 out=$(timeout 60 "${MPIRUN[@]}" "$BIN" --panic 2>&1) || rc=$?

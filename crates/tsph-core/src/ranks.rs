@@ -22,7 +22,9 @@
 //!    (the copies dropped), and [`crate::exchange::migrate`] gives every particle to the rank
 //!    of its new cell, putting those received from lower ranks before the kept ones and those
 //!    from higher ranks after them: the one-rank order of the last step restricted to this
-//!    rank's new particles (ranks own contiguous ranges of that order);
+//!    rank's new particles (ranks own contiguous ranges of that order); particles the run
+//!    loop added since the last refresh ([`Ranks::begin_adding`]) are migrated on their own
+//!    and put after all of these in id order, where one rank has the particles it appended;
 //! 2. the owned particles are sorted by cell (stable: `CellGrid::sort_order_at` breaks ties by
 //!    index), so that they are in the one-rank order of this step, and `Halo::build` appends
 //!    the copies, each owner's in its (sorted) index order;
@@ -100,8 +102,10 @@
 //! how often the ranks rebalance (the tests rebalance at every step).
 //!
 //! # Limits
-//! Particles added by the run loop (inflow buffers) are not handled on N ranks yet; removed
-//! ones are (the run loop removes its own and its copies, then refreshes: tsph-run runner.rs).
+//! The run loop adds and removes particles between steps (inflow buffers, outlets, particles
+//! that leave the domain): each rank removes its own and drops its copies ([`Ranks::retain`]),
+//! adds the new particles whose cells it owns ([`Ranks::would_own`]) and refreshes (tsph-run
+//! runner.rs, inflow/mod.rs).
 
 use crate::comm::{BlockLayout, Comm};
 use crate::exchange::{migrate, Halo, Wire};
@@ -146,6 +150,9 @@ pub struct Decomposition<'c> {
     rebalances: usize,
     /// Refreshes at which the cell origin moved.
     origin_moves: usize,
+    /// The owned particles from this index on were added since the last refresh
+    /// ([`Ranks::begin_adding`]).
+    added_from: Option<usize>,
 }
 
 /// What a checkpoint of one rank keeps of its [`Decomposition`]: the cells and the partition of
@@ -190,6 +197,7 @@ impl<'c> Decomposition<'c> {
             rebalance_threshold: crate::partition::REBALANCE_IMBALANCE,
             rebalances: 0,
             origin_moves: 0,
+            added_from: None,
         }
     }
 
@@ -305,8 +313,21 @@ impl<'c> Decomposition<'c> {
             self.geom = g;
             self.origin_moves += 1;
         }
+        // Particles added since the last refresh come after all the others, in the order
+        // (of ids) one rank appends them in: migrated on their own, then appended.
+        let added = self.added_from.take().map(|k| split_off(parts, k));
         let m = migrate(parts, &self.geom, &self.partition, self.comm);
         self.received += m.received.iter().sum::<usize>();
+        if let Some(mut added) = added {
+            let m = migrate(&mut added, &self.geom, &self.partition, self.comm);
+            self.received += m.received.iter().sum::<usize>();
+            let mut by_id: Vec<usize> = (0..added.len()).collect();
+            by_id.sort_by_key(|&i| added.id[i]);
+            let mut buf = Vec::new();
+            crate::exchange::pack(&added, &by_id, &mut buf);
+            crate::exchange::unpack_append(parts, &buf);
+            parts.n_owned = parts.len();
+        }
         let (origin, dim) = (self.geom.origin, self.geom.dim);
         let perm = CellGrid::sort_order_at(origin, &parts.pos, support, dim);
         parts.permute(&perm);
@@ -597,6 +618,29 @@ impl Ranks<'_> {
         }
     }
 
+    /// Mark the particles appended to the owned set `parts` from now until the next refresh as
+    /// added (inflow buffers): that refresh puts them after all the others, in the order of
+    /// their ids, wherever they migrate, as one rank has them after its particles. Call it on
+    /// every rank before the same refresh, after a [`Self::retain`] (nothing on one rank).
+    pub fn begin_adding(&mut self, parts: &Particles) {
+        if let Ranks::Many(d) = self {
+            assert!(d.halo.is_none(), "added particles follow a retain");
+            d.added_from = Some(parts.len());
+        }
+    }
+
+    /// Whether a particle at `x` added to this rank's set now would be owned by this rank: its
+    /// cell, in the geometry and partition of the last refresh, is this rank's (always on one
+    /// rank). A particle placed on another rank would migrate there at the next refresh; placed
+    /// on its owner it comes after the owner's particles of its cell, as on one rank (module
+    /// doc, "The local set of a rank").
+    pub fn would_own(&self, x: crate::Vec3) -> bool {
+        match self {
+            Ranks::One => true,
+            Ranks::Many(d) => d.partition.rank_of(d.geom.key(x)) == d.comm.rank(),
+        }
+    }
+
     /// Whether particle i of the local set is owned (always on one rank).
     pub fn owns(&self, i: usize) -> bool {
         match self {
@@ -620,6 +664,19 @@ impl Ranks<'_> {
             Ranks::Many(d) => d.any(local),
         }
     }
+}
+
+/// The particles `k..` of `parts`, removed from it, as a set of their own.
+fn split_off(parts: &mut Particles, k: usize) -> Particles {
+    let tail: Vec<usize> = (k..parts.len()).collect();
+    let mut buf = Vec::new();
+    crate::exchange::pack(parts, &tail, &mut buf);
+    let keep: Vec<bool> = (0..parts.len()).map(|i| i < k).collect();
+    parts.retain(&keep);
+    let mut out = Particles::default();
+    crate::exchange::unpack_append(&mut out, &buf);
+    out.n_owned = out.len();
+    out
 }
 
 /// The start of a decomposed run: the whole particle set `global` sorted by cell (the order a

@@ -389,7 +389,12 @@ pub fn build_with(case: &Case, data: Option<&ModelData>) -> Model {
         .unwrap_or_else(|e| panic!("the case's inlets: {e}"));
     open.read_datums(&parts);
     open.add_walls(&mut parts);
-    open.update(&mut parts, 0.0, &mut Default::default());
+    open.update(
+        &mut parts,
+        0.0,
+        &mut Default::default(),
+        &mut tsph_core::ranks::Ranks::One,
+    );
     Model {
         particles: parts,
         open,

@@ -274,9 +274,9 @@ pub fn run(
 /// every rank); with `resume` every rank continues from its own checkpoint (on as many ranks as
 /// wrote them; a missing or mismatched file on any rank fails all). A prepared model's hazard
 /// grids are binned by blocks of cells and its building loads reduced over the ranks
-/// (`crate::hazard::Hazard::update_on`), equal to one rank's for the same particles. What a
-/// decomposed run does not do yet (checked before the model is stepped, the same error on every
-/// rank): inlets and outlets.
+/// (`crate::hazard::Hazard::update_on`), equal to one rank's for the same particles; inlets
+/// and outlets update each rank's owned particles from levels and rows taken over all ranks
+/// (`crate::inflow::OpenBoundaries::update`), their counters summed for the mass balance.
 pub fn run_ranks(
     case: &Case,
     dir: &Path,
@@ -351,21 +351,6 @@ fn load_restart(
     here
 }
 
-/// Why `case` cannot run on `n_ranks` ranks yet ([`run_ranks`]), if it cannot: the message
-/// naming what it has that a decomposed run does not support (the same answer on every rank,
-/// from the case alone).
-pub fn not_distributable(case: &Case, n_ranks: usize) -> Option<String> {
-    let what = if !case.inlet.is_empty() || !case.outlet.is_empty() {
-        "inlets and outlets"
-    } else {
-        return None;
-    };
-    Some(format!(
-        "{}: a run on {n_ranks} ranks does not support {what} yet; run it on one rank",
-        case.name
-    ))
-}
-
 /// Models below this many particles step inside `install` of a pool (when [`run_with_threads`]
 /// passes one), larger ones from the calling thread: each way is faster on its side of this
 /// size (`step_bench` with and without `install`, `TSPH_POOL=1`; the figures in
@@ -391,9 +376,6 @@ fn run_on(
     let mut solver = Solver::new(model.params.clone());
     solver.moving_walls = crate::wave_tank::wavemaker::moving_walls(case);
     let initial_fluid = model.particles.count(Kind::Fluid) as u64;
-    if let Some(why) = comm.and_then(|c| not_distributable(case, c.size())) {
-        return Err(RunError::Io(std::io::Error::other(why)));
-    }
     let mut restart = if resume {
         Some(load_restart(&dir, comm)?)
     } else {
@@ -493,7 +475,10 @@ fn run_on(
     while st.time < end - eps {
         // Open boundaries before the step: inject, top up the buffers, set their u(t), drain
         // the outlets (crate::inflow).
-        if model.open.update(&mut st.particles, st.time, &mut st.open) {
+        if model
+            .open
+            .update(&mut st.particles, st.time, &mut st.open, ranks)
+        {
             solver.invalidate();
         }
         solver.refresh_on(&mut st.particles, ranks);
@@ -637,6 +622,7 @@ fn run_on(
     let wall = st.wall_clock_before + t_start.elapsed().as_secs_f64();
     let n_fluid = ranks.count(st.particles.len(), |i| st.particles.kind[i] == Kind::Fluid);
     let n_wall = ranks.count(st.particles.len(), |i| st.particles.kind[i] == Kind::Wall);
+    let open = st.open.summed(ranks);
     let summary = Summary {
         case: case.name.clone(),
         status,
@@ -667,7 +653,7 @@ fn run_on(
         blow_up,
         mass_balance: model
             .open
-            .balance(&st.open, st.initial_fluid, st.n_removed, n_fluid as u64),
+            .balance(&open, st.initial_fluid, st.n_removed, n_fluid as u64),
         max_runup: st.runup.map(|r| r.height),
         max_runup_at: st.runup.map(|r| case_vector(r.at, case.dimension)),
     };

@@ -45,15 +45,97 @@ fn the_decomposed_loop_on_one_rank_writes_the_one_rank_tables() {
     }
 }
 
+/// Run `case` on one rank, on the decomposed path on one rank of a serial communicator and on
+/// 2 ranks (threads with an in-process communicator), each into its own folder named after
+/// `tag`; every run must complete. Returns the three summaries and folders.
+fn one_serial_two(
+    case: &tsph_run::case::Case,
+    tag: &str,
+) -> Vec<(runner::Summary, std::path::PathBuf)> {
+    let dirs = ["one", "serial", "two"].map(|k| common::tmpdir(&format!("{tag}-{k}")));
+    let one = runner::run(case, &dirs[0], false, &mut ()).unwrap();
+    let serial = runner::run_ranks(case, &dirs[1], false, &mut (), &SerialComm).unwrap();
+    let two = tsph_core::testing::run_ranks(2, |c| {
+        runner::run_ranks(case, &dirs[2], false, &mut (), c).unwrap()
+    })
+    .swap_remove(0);
+    let out: Vec<_> = [one, serial, two].into_iter().zip(dirs).collect();
+    for (s, d) in &out {
+        assert_eq!(s.status, "completed", "{}: {}", d.display(), s.message);
+        assert_eq!(s.mass_balance.balance_error, 0, "{:?}", s.mass_balance);
+    }
+    out
+}
+
+/// The particle counts of a mass balance: (initial, injected, withdrawn, removed at outlets,
+/// lost, present).
+fn counts(s: &runner::Summary) -> [u64; 6] {
+    let m = &s.mass_balance;
+    [
+        m.initial,
+        m.injected,
+        m.withdrawn,
+        m.removed_outlets,
+        m.removed_lost,
+        m.present,
+    ]
+}
+
+/// cases/channel_2d.toml (an inlet of prescribed eta and u on x_min, an outlet on x_max) at
+/// twice its spacing to 0.3 s, Jacobi: the water runs in over the dry floor and out of the
+/// outlet. On the serial communicator and on 2 and 3 ranks the one-rank steps.csv byte for byte
+/// and the one-rank counts of the mass balance: each rank adds the new buffer particles of its
+/// own cells, and the refresh puts them after the others, as one rank appends them.
 #[test]
-fn what_the_decomposed_loop_does_not_support_is_refused_before_it_runs() {
-    let case = common::case("channel_2d.toml", None, Some(0.01));
-    let dir = common::tmpdir("ranks-refused");
-    let e = runner::run_ranks(&case, &dir, false, &mut (), &SerialComm)
-        .expect_err("an inlet case is refused");
-    let msg = e.to_string();
-    assert!(msg.contains("does not support inlets and outlets"), "{msg}");
-    assert!(!dir.join("steps.csv").exists(), "nothing written");
+fn an_inlet_and_an_outlet_on_two_ranks_run_as_on_one() {
+    let mut case = common::case("channel_2d.toml", Some(0.02), Some(0.3));
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    let mut runs = one_serial_two(&case, "ranks-channel");
+    let three = common::tmpdir("ranks-channel-three");
+    let s = tsph_core::testing::run_ranks(3, |c| {
+        runner::run_ranks(&case, &three, false, &mut (), c).unwrap()
+    })
+    .swap_remove(0);
+    runs.push((s, three));
+    let (a, one) = (&runs[0].0, &runs[0].1);
+    assert!(a.steps > 30, "{} steps", a.steps);
+    let m = &a.mass_balance;
+    assert!(m.injected > 100 && m.removed_outlets > 0, "{m:?}");
+    let read = |d: &std::path::Path| std::fs::read_to_string(d.join("steps.csv")).unwrap();
+    for (s, d) in &runs[1..] {
+        assert_eq!(counts(a), counts(s), "{}", d.display());
+        assert!(read(one) == read(d), "{}: steps.csv differs", d.display());
+    }
+}
+
+/// An absorbing long-wave inlet (incident eta_I = 0.02 m over 0.1 m of still water,
+/// common::long_wave_tank) for 0.2 s, Jacobi: the face's colour sums are added over the ranks
+/// in another order than one rank adds them, so 2 ranks give the one-rank run to rounding,
+/// not bit for bit: the serial communicator's steps.csv is the one-rank file byte for byte,
+/// and on 2 ranks the same mass balance and steps, and the probe at the face within 1e-9 m.
+#[test]
+fn an_absorbing_inlet_on_two_ranks_runs_as_on_one() {
+    let text = common::long_wave_tank(0.01, 0.1, 0.12, 0.2, true)
+        + "\n[[probe]]\ntype = \"level\"\nname = \"face\"\nposition = [0.02, 0.0]\ntop = 0.25\n";
+    let mut case = tsph_run::validate::parse_case(&text, "ranks-absorbing.toml").unwrap();
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    let runs = one_serial_two(&case, "ranks-absorbing");
+    let (a, one) = (&runs[0].0, &runs[0].1);
+    assert!(a.mass_balance.injected > 20, "{:?}", a.mass_balance);
+    let read = |d: &std::path::Path| std::fs::read_to_string(d.join("steps.csv")).unwrap();
+    assert!(read(one) == read(&runs[1].1), "serial: steps.csv differs");
+    let (b, two) = (&runs[2].0, &runs[2].1);
+    assert_eq!(counts(a), counts(b));
+    assert_eq!(a.steps, b.steps);
+    let (x, y) = (common::probe(one, "face"), common::probe(two, "face"));
+    assert_eq!(x.len(), y.len());
+    let diff = x
+        .iter()
+        .zip(&y)
+        .map(|(p, q)| (p.1 - q.1).abs())
+        .fold(0.0, f64::max);
+    println!("absorbing inlet, 1 against 2 ranks: the face level within {diff:.2e} m");
+    assert!(diff < 1e-9, "{diff}");
 }
 
 /// Stops a run after step `.0` (the run is checkpointed and ends "interrupted").

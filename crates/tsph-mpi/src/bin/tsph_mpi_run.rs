@@ -122,9 +122,6 @@ fn run(comm: &MpiComm) -> i32 {
         let file = args.case.display().to_string();
         tsph_run::validate::apply_overrides(&mut case, &file, args.spacing, args.t_end)
             .map_err(|e| e.to_string())?;
-        if let Some(why) = tsph_run::runner::not_distributable(&case, comm.size()) {
-            return Err(format!("{file}: {why}"));
-        }
         Ok((args, case))
     });
     let (args, case) = match checked {

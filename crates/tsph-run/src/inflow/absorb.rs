@@ -37,7 +37,9 @@
 //! datum, the mean over the face of the same reading at t = 0
 //! ([`OpenBoundaries::read_datums`]): still water as the lattice holds it, so still water
 //! gives u = 0. No smoothing in time: the update stays a function of the particles and t
-//! (resume is exact).
+//! (resume is exact). On N ranks each rank sums the colour of its owned particles and their
+//! images, and the sums are added over the ranks (the colour is additive), so every rank reads
+//! the same levels.
 //!
 //! The buffer of an absorbing column holds the rows below the measured level (the water outside
 //! the face continues the water inside it, whose surface is eta_I + eta_R), not below eta_I; new
@@ -47,6 +49,7 @@ use super::series::LongWave;
 use super::{OpenBoundaries, ResolvedInlet};
 use tsph_core::particles::Particles;
 use tsph_core::probes::{level_of_sums, line_points, LevelLine, LevelReading};
+use tsph_core::ranks::Ranks;
 use tsph_core::Vec3;
 
 /// The sample step of the face's level lines, in spacings.
@@ -71,10 +74,62 @@ impl Absorbing {
 
 impl OpenBoundaries {
     /// The level (m, z) at the face of every lattice column of an inlet (see the module doc),
-    /// over the particles with `keep[i]`.
+    /// over the particles with `keep[i]` (on a rank of several: its owned ones; the colour sums
+    /// are added over the ranks, so every rank reads the same levels, those of one rank up to
+    /// the order of the additions). Collective.
     pub(super) fn face_levels(
         &self,
         inl: &ResolvedInlet,
+        parts: &Particles,
+        keep: &[bool],
+        ranks: &Ranks,
+    ) -> Vec<f64> {
+        let lines = self.face_lines(inl);
+        let local = self.face_sums(inl, &lines, parts, keep);
+        let sums = ranks.sum_vec(&local);
+        let mut at = 0;
+        lines
+            .iter()
+            .map(|line| {
+                let n = line_points(line).len();
+                at += n;
+                level_of_sums(line, self.rho0, &sums[at - n..at])
+            })
+            .collect()
+    }
+
+    /// The distance outside the face of the level lines: the middle of the strip inside it.
+    fn s_line(&self) -> f64 {
+        -0.5 * self.layers as f64 * self.dx
+    }
+
+    /// The vertical line of every lattice column of an inlet on which its level is read: in the
+    /// middle of the buffer's strip (s = -L dx / 2), from the row floor to the top of the face.
+    fn face_lines(&self, inl: &ResolvedInlet) -> Vec<LevelLine> {
+        let (dx, a) = (self.dx, inl.side_axis());
+        (0..self.columns(inl))
+            .map(|c| {
+                let mut bottom = inl.at_s(inl.lo, self.s_line());
+                if self.three_d() {
+                    bottom[a] = inl.lo[a] + (c as f64 + 0.5) * dx;
+                }
+                bottom.z = self.row_floor(inl);
+                LevelLine {
+                    bottom,
+                    top: inl.hi.z,
+                    dz: LINE_STEP * dx,
+                    reading: LevelReading::Column,
+                }
+            })
+            .collect()
+    }
+
+    /// sum_j m_j W at the points of every line of `lines` (column after column) over the
+    /// particles with `keep[i]` and their mirror images.
+    fn face_sums(
+        &self,
+        inl: &ResolvedInlet,
+        lines: &[LevelLine],
         parts: &Particles,
         keep: &[bool],
     ) -> Vec<f64> {
@@ -83,7 +138,7 @@ impl OpenBoundaries {
         let r = kernel.support();
         let a = inl.side_axis();
         let floor = self.row_floor(inl);
-        let s_line = -0.5 * self.layers as f64 * dx;
+        let s_line = self.s_line();
         let (side_lo, side_hi) = (inl.lo[a], inl.lo[a] + n as f64 * dx);
         // The water within the kernel's reach of each column's line, with its mirror images
         // in the floor and (3D) in the ends of the face: (position, mass).
@@ -127,40 +182,25 @@ impl OpenBoundaries {
                 }
             }
         }
+        // sum_j m_j W at each point: rho0 times the colour of the water (buffer included;
+        // summed here, not by probes::colour_sums, which takes the fluid particles from the
+        // cell grid and would miss the buffer and the images).
         near.iter()
-            .enumerate()
-            .map(|(c, water)| {
-                let mut bottom = inl.at_s(inl.lo, s_line);
-                if self.three_d() {
-                    bottom[a] = side_lo + (c as f64 + 0.5) * dx;
-                }
-                bottom.z = floor;
-                let line = LevelLine {
-                    bottom,
-                    top: inl.hi.z,
-                    dz: LINE_STEP * dx,
-                    reading: LevelReading::Column,
-                };
-                // sum_j m_j W at each point: rho0 times the colour of the water (buffer included;
-                // summed here, not by probes::colour_sums, which takes the fluid particles from
-                // the cell grid and would miss the buffer and the images).
-                let sums: Vec<f64> = line_points(&line)
-                    .into_iter()
-                    .map(|x| {
-                        water
-                            .iter()
-                            .map(|&(y, m)| {
-                                let d = (y - x).length();
-                                if d < r {
-                                    m * kernel.w(d)
-                                } else {
-                                    0.0
-                                }
-                            })
-                            .sum()
-                    })
-                    .collect();
-                level_of_sums(&line, self.rho0, &sums)
+            .zip(lines)
+            .flat_map(|(water, line)| {
+                line_points(line).into_iter().map(move |x| {
+                    water
+                        .iter()
+                        .map(|&(y, m)| {
+                            let d = (y - x).length();
+                            if d < r {
+                                m * kernel.w(d)
+                            } else {
+                                0.0
+                            }
+                        })
+                        .sum::<f64>()
+                })
             })
             .collect()
     }
@@ -173,7 +213,7 @@ impl OpenBoundaries {
             if self.inlets[k].absorbing.is_none() {
                 continue;
             }
-            let levels = self.face_levels(&self.inlets[k], parts, &keep);
+            let levels = self.face_levels(&self.inlets[k], parts, &keep, &Ranks::One);
             let datum = levels.iter().sum::<f64>() / levels.len() as f64;
             if let Some(a) = self.inlets[k].absorbing.as_mut() {
                 a.datum = datum;
@@ -225,7 +265,7 @@ mod tests {
     }
 
     fn levels(ob: &OpenBoundaries, p: &Particles) -> Vec<f64> {
-        ob.face_levels(&ob.inlets[0], p, &vec![true; p.len()])
+        ob.face_levels(&ob.inlets[0], p, &vec![true; p.len()], &Ranks::One)
     }
 
     /// Where the moving particle of the test is at step k (in spacings).

@@ -29,9 +29,13 @@
 //!      pressure at the face falls and draws the water next to it out);
 //!   5. every row whose centre lies below eta(t) is topped up behind its last particle, at
 //!      s_last + dx while that is < L dx; a row that has no particle yet (eta rose) is filled
-//!      at s = phi + k dx, phi the common phase of the inlet's buffer (s mod dx), so the new row
-//!      lines up with its neighbours; new particles start from the hydrostatic pressure
-//!      rho0 g (eta - z).
+//!      at s = phi + k dx, phi the phase (s mod dx) of the last particle of the row below, so
+//!      the new row lines up with it; where that row is empty too, phi is the buffer's phase
+//!      (the largest s mod dx of its particles; 0.5 dx in an empty buffer); new particles
+//!      start from the hydrostatic pressure rho0 g (eta - z).
+//! * On N ranks each rank decides for its owned particles; the face levels, each row's last s
+//!   and the buffer's phase are taken over all ranks, so every rank makes the same list of new
+//!   particles and adds those of its own cells (docs/scaling.md).
 //! * An absorbing inlet ([`absorb`]) takes, per lattice column of the face, u from the incident
 //!   and the measured elevation and its buffer level from the measured one: eta(t) and u(t)
 //!   above are then those of the column (withdrawal, step 1, per column).
@@ -56,6 +60,7 @@ use serde::{Deserialize, Serialize};
 use tsph_core::dim::Dim;
 use tsph_core::params::SolverParams;
 use tsph_core::particles::{Kind, Particles};
+use tsph_core::ranks::Ranks;
 use tsph_core::Vec3;
 
 /// An inlet resolved to 3D.
@@ -122,6 +127,27 @@ pub struct OpenState {
     pub withdrawn: Vec<u64>,
     /// Particles removed per outlet.
     pub removed: Vec<u64>,
+}
+
+impl OpenState {
+    /// The counters of all ranks (each rank counts its owned particles; itself on one rank).
+    /// Collective.
+    pub fn summed(&self, ranks: &Ranks) -> OpenState {
+        let sum = |v: &[u64]| -> Vec<u64> {
+            let local: Vec<f64> = v.iter().map(|&c| c as f64).collect();
+            // Counts below 2^53 add exactly in f64.
+            ranks
+                .sum_vec(&local)
+                .into_iter()
+                .map(|c| c as u64)
+                .collect()
+        };
+        OpenState {
+            injected: sum(&self.injected),
+            withdrawn: sum(&self.withdrawn),
+            removed: sum(&self.removed),
+        }
+    }
 }
 
 /// One outlet's count in summary.json.
@@ -380,7 +406,13 @@ impl OpenBoundaries {
     /// added, removed or changed kind (the caller must then rebuild the neighbour structures).
     // Index loops: one index addresses several particle arrays and `keep`.
     #[allow(clippy::needless_range_loop)]
-    pub fn update(&self, parts: &mut Particles, time: f64, st: &mut OpenState) -> bool {
+    pub fn update(
+        &self,
+        parts: &mut Particles,
+        time: f64,
+        st: &mut OpenState,
+        ranks: &mut Ranks,
+    ) -> bool {
         if self.is_empty() {
             return false;
         }
@@ -390,9 +422,11 @@ impl OpenBoundaries {
         let mut changed = false;
         let n = parts.len();
         let mut keep = vec![true; n];
+        // A rank decides for its owned particles (a copy is its owner's to change).
+        let owned: Vec<bool> = (0..n).map(|i| ranks.owns(i)).collect();
         // Outlets first (fluid only).
         for i in 0..n {
-            if parts.kind[i] != Kind::Fluid {
+            if parts.kind[i] != Kind::Fluid || !owned[i] {
                 continue;
             }
             let x = parts.pos[i];
@@ -423,7 +457,8 @@ impl OpenBoundaries {
                     } else {
                         0.0
                     };
-                    self.face_levels(inl, parts, &keep)
+                    let mine: Vec<bool> = keep.iter().zip(&owned).map(|(&k, &o)| k && o).collect();
+                    self.face_levels(inl, parts, &mine, ranks)
                         .into_iter()
                         .map(|m| (m, a.velocity(eta_i, m - a.datum)))
                         .collect()
@@ -437,6 +472,7 @@ impl OpenBoundaries {
             for i in 0..n {
                 let x = parts.pos[i];
                 if keep[i]
+                    && owned[i]
                     && parts.kind[i] == Kind::Fluid
                     && self.in_slab(inl, x)
                     && inl.s(x) >= 0.0
@@ -453,9 +489,9 @@ impl OpenBoundaries {
             }
             // Last s per row, and the common phase.
             let mut last: std::collections::BTreeMap<(i64, i64), f64> = Default::default();
-            let mut phase = None;
+            let mut phase = f64::NEG_INFINITY;
             for i in 0..n {
-                if parts.kind[i] != Kind::Inflow || !self.in_slab(inl, parts.pos[i]) {
+                if parts.kind[i] != Kind::Inflow || !owned[i] || !self.in_slab(inl, parts.pos[i]) {
                     continue;
                 }
                 let x = parts.pos[i];
@@ -473,23 +509,55 @@ impl OpenBoundaries {
                     continue;
                 }
                 parts.vel[i] = vel(c);
-                phase.get_or_insert(s.rem_euclid(self.dx));
+                phase = phase.max(s.rem_euclid(self.dx));
                 let e = last.entry(self.row_key(inl, x)).or_insert(s);
                 *e = e.max(s);
             }
-            let phase = phase.unwrap_or(0.5 * self.dx);
-            for (y, z) in self.rows(inl) {
-                let mut base = Vec3::new(0.0, 0.0, z);
-                if self.three_d() {
-                    base[inl.side_axis()] = y;
-                }
+            // The rows' last s and the phase over all ranks (-inf: none on this rank).
+            let rows = self.rows(inl);
+            let bases: Vec<Vec3> = rows
+                .iter()
+                .map(|&(y, z)| {
+                    let mut base = Vec3::new(0.0, 0.0, z);
+                    if self.three_d() {
+                        base[inl.side_axis()] = y;
+                    }
+                    base
+                })
+                .collect();
+            let mut local: Vec<f64> = bases
+                .iter()
+                .map(|&b| {
+                    last.get(&self.row_key(inl, b))
+                        .copied()
+                        .unwrap_or(f64::NEG_INFINITY)
+                })
+                .collect();
+            local.push(phase);
+            let global = ranks.max_vec(&local);
+            let phase = match global[rows.len()] {
+                p if p.is_finite() => p,
+                _ => 0.5 * self.dx,
+            };
+            let index: std::collections::BTreeMap<(i64, i64), usize> = bases
+                .iter()
+                .enumerate()
+                .map(|(r, &b)| (self.row_key(inl, b), r))
+                .collect();
+            for (r, &base) in bases.iter().enumerate() {
+                let z = base.z;
                 let c = self.column(inl, base);
                 if z >= top(c) {
                     continue;
                 }
-                let mut s = match last.get(&self.row_key(inl, base)) {
-                    Some(&s_last) => s_last + self.dx,
-                    None => phase,
+                // A new row continues the row below it (the lattice of its column), else the
+                // buffer's phase.
+                let (side, j) = self.row_key(inl, base);
+                let below = index.get(&(side, j - 1)).map(|&b| global[b]);
+                let mut s = match (global[r], below) {
+                    (s_last, _) if s_last.is_finite() => s_last + self.dx,
+                    (_, Some(s_below)) if s_below.is_finite() => s_below.rem_euclid(self.dx),
+                    _ => phase,
                 };
                 while s < l {
                     new.push((
@@ -501,16 +569,27 @@ impl OpenBoundaries {
                 }
             }
         }
-        if keep.iter().any(|k| !k) {
-            parts.retain(&keep);
+        // On the decomposed path the halo copies go and the set is refreshed after every
+        // update: the copies of the buffer would otherwise keep the velocities of the step
+        // before, and the halo's order would not have the new particles.
+        let many = matches!(ranks, Ranks::Many(_));
+        if many || keep.iter().any(|k| !k) {
+            ranks.retain(parts, &keep);
         }
+        ranks.begin_adding(parts);
+        // Every rank takes the same new particles (from the global levels and rows) and adds
+        // those whose cells it owns; the ids are those of one rank.
         for (x, u, p) in new {
-            parts.push_inflow(x, u, self.rho0, self.mass);
-            let last = parts.len() - 1;
-            parts.p[last] = p;
+            if ranks.would_own(x) {
+                parts.push_inflow(x, u, self.rho0, self.mass);
+                let last = parts.len() - 1;
+                parts.p[last] = p;
+            } else {
+                parts.next_id += 1;
+            }
             changed = true;
         }
-        changed
+        many || changed
     }
 
     /// The mass balance at the end of a run.
