@@ -29,13 +29,13 @@
 //!      pressure at the face falls and draws the water next to it out);
 //!   5. every row whose centre lies below eta(t) is topped up behind its last particle, at
 //!      s_last + dx while that is < L dx; a row that has no particle yet (eta rose) is filled
-//!      at s = phi + k dx, phi the phase (s mod dx) of the last particle of the row below, so
-//!      the new row lines up with it; where that row is empty too, phi is the buffer's phase
-//!      (the largest s mod dx of its particles; 0.5 dx in an empty buffer); new particles
+//!      at s = phi + k dx, phi the phase of the inlet's buffer (s mod dx of its first particle;
+//!      0.5 dx in an empty buffer), so the new row lines up with its neighbours; new particles
 //!      start from the hydrostatic pressure rho0 g (eta - z).
 //! * On N ranks each rank decides for its owned particles; the face levels, each row's last s
-//!   and the buffer's phase are taken over all ranks, so every rank makes the same list of new
-//!   particles and adds those of its own cells (docs/scaling.md).
+//!   and the buffer's phase (that of its first particle in the one-rank order) are taken over
+//!   all ranks, so every rank makes the same list of new particles and adds those of its own
+//!   cells (docs/scaling.md).
 //! * An absorbing inlet ([`absorb`]) takes, per lattice column of the face, u from the incident
 //!   and the measured elevation and its buffer level from the measured one: eta(t) and u(t)
 //!   above are then those of the column (withdrawal, step 1, per column).
@@ -489,7 +489,7 @@ impl OpenBoundaries {
             }
             // Last s per row, and the common phase.
             let mut last: std::collections::BTreeMap<(i64, i64), f64> = Default::default();
-            let mut phase = f64::NEG_INFINITY;
+            let mut phase = None;
             for i in 0..n {
                 if parts.kind[i] != Kind::Inflow || !owned[i] || !self.in_slab(inl, parts.pos[i]) {
                     continue;
@@ -509,11 +509,14 @@ impl OpenBoundaries {
                     continue;
                 }
                 parts.vel[i] = vel(c);
-                phase = phase.max(s.rem_euclid(self.dx));
+                phase.get_or_insert(s.rem_euclid(self.dx));
                 let e = last.entry(self.row_key(inl, x)).or_insert(s);
                 *e = e.max(s);
             }
-            // The rows' last s and the phase over all ranks (-inf: none on this rank).
+            // The rows' last s over all ranks (-inf: none on this rank), and the phase of the
+            // first buffer particle in the one-rank order: the first owned one of the lowest
+            // rank that has one (ranks own consecutive ranges of that order, ranks.rs).
+            let rank = ranks.rank() as f64;
             let rows = self.rows(inl);
             let bases: Vec<Vec3> = rows
                 .iter()
@@ -533,30 +536,23 @@ impl OpenBoundaries {
                         .unwrap_or(f64::NEG_INFINITY)
                 })
                 .collect();
-            local.push(phase);
+            local.push(phase.map_or(f64::NEG_INFINITY, |_| -rank));
             let global = ranks.max_vec(&local);
-            let phase = match global[rows.len()] {
-                p if p.is_finite() => p,
-                _ => 0.5 * self.dx,
+            let first = global[rows.len()];
+            let phase = if first.is_finite() {
+                let mine = phase.filter(|_| -rank == first);
+                ranks.max_vec(&[mine.unwrap_or(f64::NEG_INFINITY)])[0]
+            } else {
+                0.5 * self.dx
             };
-            let index: std::collections::BTreeMap<(i64, i64), usize> = bases
-                .iter()
-                .enumerate()
-                .map(|(r, &b)| (self.row_key(inl, b), r))
-                .collect();
             for (r, &base) in bases.iter().enumerate() {
                 let z = base.z;
                 let c = self.column(inl, base);
                 if z >= top(c) {
                     continue;
                 }
-                // A new row continues the row below it (the lattice of its column), else the
-                // buffer's phase.
-                let (side, j) = self.row_key(inl, base);
-                let below = index.get(&(side, j - 1)).map(|&b| global[b]);
-                let mut s = match (global[r], below) {
-                    (s_last, _) if s_last.is_finite() => s_last + self.dx,
-                    (_, Some(s_below)) if s_below.is_finite() => s_below.rem_euclid(self.dx),
+                let mut s = match global[r] {
+                    s_last if s_last.is_finite() => s_last + self.dx,
                     _ => phase,
                 };
                 while s < l {
