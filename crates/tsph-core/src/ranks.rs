@@ -582,8 +582,11 @@ impl Ranks<'_> {
         match self {
             Ranks::One => parts.retain(keep),
             Ranks::Many(d) => {
-                let owned_kept: Vec<bool> =
-                    keep.iter().zip(&d.owned).map(|(&k, &o)| k && o).collect();
+                // Without a halo (before the first refresh, e.g. resumed) all are owned.
+                let owned_kept: Vec<bool> = match d.halo {
+                    Some(_) => keep.iter().zip(&d.owned).map(|(&k, &o)| k && o).collect(),
+                    None => keep.to_vec(),
+                };
                 parts.retain(&owned_kept);
                 d.owned = vec![true; parts.len()];
                 d.halo = None;
@@ -641,11 +644,12 @@ impl Ranks<'_> {
         }
     }
 
-    /// Whether particle i of the local set is owned (always on one rank).
+    /// Whether particle i of the local set is owned (always on one rank, and on a rank before
+    /// its first refresh, whose set holds owned particles only).
     pub fn owns(&self, i: usize) -> bool {
         match self {
             Ranks::One => true,
-            Ranks::Many(d) => d.owned[i],
+            Ranks::Many(d) => d.halo.is_none() || d.owned[i],
         }
     }
 

@@ -1,7 +1,8 @@
 //! The run loop on the decomposed path (`runner::run_ranks`) against the one-rank loop
-//! (`runner::run`), on one rank of a `SerialComm`: the same partition, migration, halo and
-//! reduction code a run on N ranks takes (with an empty halo), so the tables must be the
-//! one-rank tables bit for bit. 2 ranks under MPI: scripts/test-mpi.sh.
+//! (`runner::run`): on one rank of a `SerialComm` (the same partition, migration, halo and
+//! reduction code a run on N ranks takes, with an empty halo) and on 2-3 ranks of threads with
+//! an in-process communicator, the one-rank tables bit for bit where the reductions allow it
+//! (each test says). 2 ranks under MPI: scripts/test-mpi.sh.
 mod common;
 
 use tsph_core::comm::SerialComm;
@@ -105,6 +106,42 @@ fn an_inlet_and_an_outlet_on_two_ranks_run_as_on_one() {
     for (s, d) in &runs[1..] {
         assert_eq!(counts(a), counts(s), "{}", d.display());
         assert!(read(one) == read(d), "{}: steps.csv differs", d.display());
+    }
+}
+
+/// The channel of the test above on 2 ranks, stopped after a step that is not a checkpoint's
+/// and resumed from the ranks' checkpoints (whose first update runs before any refresh): the
+/// tables and the mass balance of the uninterrupted 2-rank run, byte for byte.
+#[test]
+fn an_inlet_case_resumed_on_two_ranks_ends_as_the_uninterrupted_run() {
+    use tsph_core::testing::run_ranks;
+    let mut case = common::case("channel_2d.toml", Some(0.02), Some(0.3));
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    case.run.checkpoint_every_steps = 7;
+    let (full, part) = (
+        common::tmpdir("ranks-channel-resume-full"),
+        common::tmpdir("ranks-channel-resume-part"),
+    );
+    let a = run_ranks(2, |c| {
+        runner::run_ranks(&case, &full, false, &mut (), c).unwrap()
+    });
+    assert_eq!(a[0].status, "completed", "{}", a[0].message);
+    let stop = a[0].steps / 2 + 1;
+    let b = run_ranks(2, |c| {
+        runner::run_ranks(&case, &part, false, &mut StopAt(stop), c).unwrap()
+    });
+    assert!(b.iter().all(|s| s.status == "interrupted"));
+    let c = run_ranks(2, |c| {
+        runner::run_ranks(&case, &part, true, &mut (), c).unwrap()
+    });
+    assert_eq!(c[0].status, "completed", "{}", c[0].message);
+    assert_eq!(counts(&a[0]), counts(&c[0]));
+    for table in ["steps.csv", "probes.csv"] {
+        let read = |d: &std::path::Path| std::fs::read_to_string(d.join(table)).unwrap();
+        assert!(
+            read(&full) == read(&part),
+            "{table} differs after the resume"
+        );
     }
 }
 

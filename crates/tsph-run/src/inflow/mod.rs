@@ -402,8 +402,10 @@ impl OpenBoundaries {
     }
 
     /// Apply the open boundaries at time t (see the module doc): inject (or withdraw), trim and
-    /// top up the buffers, set their velocities, remove fluid beyond outlets. Returns whether particles were
-    /// added, removed or changed kind (the caller must then rebuild the neighbour structures).
+    /// top up the buffers, set their velocities, remove fluid beyond outlets. Returns whether
+    /// particles were added, removed or changed kind, and always on the decomposed path (whose
+    /// halo copies this drops): the caller must then rebuild the neighbour structures.
+    /// Collective on N ranks.
     // Index loops: one index addresses several particle arrays and `keep`.
     #[allow(clippy::needless_range_loop)]
     pub fn update(
