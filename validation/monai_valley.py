@@ -1,11 +1,12 @@
 """Monai valley (NTHMP BP07, the CRIEPI 1:400 wave tank, benchmark 2 of the third long-wave
 runup workshop), 3D, cases/monai_valley.toml: the predictions at gauges ch5, ch7, ch9 and the
-maximum run-up, at two spacings, without a comparison (the measured gauge records and run-up
+maximum run-up, at three spacings, without a comparison (the measured gauge records and run-up
 observations are not in ../shared/data; only the bathymetry and the incident wave are).
 
 Runs. The case (its prepare configuration cases/prepare_monai.toml prepared by the run into
-``<run>/prepare``) to ``T_END`` = 25 s at each spacing of ``SPACINGS``: 0.05 m (the case's own)
-and ``FINE`` = 0.035 m. The prepare configuration and the case are written beside the run folders
+``<run>/prepare``) to ``T_END`` = 25 s at each spacing of ``SPACINGS``: 0.05 m (the case's own),
+0.035 m and ``FINE`` = 0.02 m (the finest that fits well inside a 2-hour run here). The prepare
+configuration and the case are written beside the run folders
 (validation/results/monai_valley/prepare_dx<dx>.toml, source_dx<dx>.toml) with the spacing set in
 both (the run refuses a case spacing other than its prepare configuration's) and the data paths
 (the bathymetry, the incident wave) rewritten relative to there; nothing else changes.
@@ -14,10 +15,9 @@ still-water level, still absorbing) to ``NO_WAVE_T_END`` = 10 s, in
 validation/results/monai_valley_no_wave: the model's shoreline alone (the same figures, and the
 land cells that start dry and get wet).
 Cost: particles scale about as dx^-2.5 (the terrain and wall layers as dx^-2, the water as dx^-3)
-and steps as dx^-1/2 (the force-number limit, force_number sqrt(h / g)). At 0.05 m: 35,455
-particles (5,388 water) and about 3,200 steps of 8 ms at the default step; the prepare at 0.035 m
-gives 76,700 (17,667 water), with about 3,700 steps: some 2.5 times the work of 0.05 m. The
-0.05 m run's wall clock is in the table of docs/validation/monai-valley.md.
+and steps as dx^-1/2 (the force-number limit, force_number sqrt(h / g)). The particles, steps
+and wall clock of each run are in the tables of docs/validation/monai-valley.md and
+docs/performance/solver.md ("Wave-tank benchmarks: time to solution").
 
 Gauges (probes.csv, ``surface_elevation``: eta = level - still-water level of the vertical line
 at the gauge; a dry line reads its ground, eta = z_b - 0; docs/boundaries.md). Per gauge and run,
@@ -109,9 +109,9 @@ PREPARE = CASES / "prepare_monai.toml"
 SITE = "sites/monai_valley"
 DEM = "Benchmark_2_Bathymetry.asc"
 T_END = 25.0
-#: The finer spacing (m): about 3 times the work of 0.05 m (module doc).
-FINE = 0.035
-SPACINGS = (0.05, FINE)
+#: The finest spacing (m): about an hour with 2 threads here (module doc).
+FINE = 0.02
+SPACINGS = (0.05, 0.035, FINE)
 QUICK_T_END = 0.5
 GAUGES = ("ch5", "ch7", "ch9")
 #: The running-mean window of the smoothed gauge signal (s).
@@ -381,6 +381,12 @@ def plots(metrics: dict, t_end: float, where: Path) -> None:
         (r for r in metrics.values() if isinstance(r, dict) and "gauges" in r),
         key=lambda r: -r["dx"],
     )
+    # The figures draw the runs whose folders are here (a run kept in metrics.json from an
+    # earlier invocation may have no folder on this machine); the others are named.
+    missing = [r["dx"] for r in runs if not (run_dir(r["dx"], t_end) / "probes.csv").is_file()]
+    if missing:
+        print(f"  plots: dx = {', '.join(f'{d:g}' for d in missing)} m not drawn (no run folder)")
+    runs = [r for r in runs if r["dx"] not in missing]
     if not runs:
         return
     fig, axes = plt.subplots(len(GAUGES), 1, figsize=(8, 2.4 * len(GAUGES)), sharex=True)
