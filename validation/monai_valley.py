@@ -506,8 +506,9 @@ def main(
     metrics = kept_runs(name, "dx")
     for dx in spacings:
         metrics[f"dx{dx:g}"] = with_build(run_one(dx, t_end))
-    plots(metrics, t_end, PLOTS if t_end >= T_END else results_dir(t_end))
+    # The figures are saved before the plots are drawn, so a plotting error loses no run.
     save_metrics(name, metrics)
+    plots(metrics, t_end, PLOTS if t_end >= T_END else results_dir(t_end))
     return metrics
 
 

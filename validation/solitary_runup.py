@@ -209,8 +209,9 @@ def main(
     metrics = {} if quick else kept_runs("solitary_runup", "H")
     for h, n in runs:
         metrics[f"H{h}_n{n}"] = with_build(run_one(h, n))
-    plots(metrics)
+    # The figures are saved before the plots are drawn, so a plotting error loses no run.
     save_metrics("solitary_runup", metrics)
+    plots(metrics)
     return metrics
 
 
