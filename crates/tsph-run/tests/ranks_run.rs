@@ -298,3 +298,82 @@ fn particles_leaving_the_domain_on_two_ranks_are_removed_as_on_one() {
     let read = |d: &std::path::Path| std::fs::read_to_string(d.join("steps.csv")).unwrap();
     assert!(read(&one) == read(&two), "steps.csv differs");
 }
+
+/// A 3D absorbing inlet that the partition splits: a tank 1 x 1 m at dx = 0.05 m, still water
+/// of three lattice rows (0.135 m) and an incident eta_I = 0.165 m on x_min, 0.3 s, Jacobi, on
+/// one rank and on 3 ranks. The last snapshot's pieces show the buffer on at least two ranks;
+/// the 3-rank run has the one-rank steps and mass balance, and its face level is the one-rank
+/// level within 1e-9 m (the colour sums are added in another order).
+#[test]
+fn a_3d_absorbing_inlet_split_over_three_ranks_runs_as_on_one() {
+    let text = r#"
+name = "ranks_absorbing_3d"
+dimension = 3
+spacing = 0.05
+end_time = 0.3
+output_interval = 0.3
+
+[tank]
+min = [0.0, 0.0, 0.0]
+max = [1.0, 1.0, 0.4]
+walls = ["z_min", "x_max", "y_min", "y_max"]
+
+[still_water]
+level = 0.135
+
+[[inlet]]
+name = "offshore"
+face = "x_min"
+eta = 0.165
+velocity = "long_wave"
+absorbing = true
+
+[[probe]]
+type = "level"
+name = "face"
+position = [0.1, 0.5, 0.0]
+top = 0.4
+"#;
+    let mut case = tsph_run::validate::parse_case(text, "ranks-absorbing-3d.toml").unwrap();
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    let (one, three) = (
+        common::tmpdir("ranks-absorbing-3d-one"),
+        common::tmpdir("ranks-absorbing-3d-three"),
+    );
+    let a = runner::run(&case, &one, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed", "{}", a.message);
+    assert!(a.mass_balance.injected > 20, "{:?}", a.mass_balance);
+    let b = tsph_core::testing::run_ranks(3, |c| {
+        runner::run_ranks(&case, &three, false, &mut (), c).unwrap()
+    })
+    .swap_remove(0);
+    assert_eq!(b.status, "completed", "{}", b.message);
+    assert_eq!((counts(&a), a.steps), (counts(&b), b.steps));
+    // The ranks whose piece of the last snapshot holds buffer particles.
+    let mut index: Vec<_> = std::fs::read_dir(three.join("snapshots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "pvtu"))
+        .collect();
+    index.sort();
+    let stem = index.last().unwrap().with_extension("");
+    let holding = (0..3)
+        .filter(|&r| {
+            let piece = stem.join(format!("rank_{r:04}.vtu"));
+            let s = tsph_io::vtu::read_snapshot_arrays(&piece).unwrap();
+            s.kind.contains(&(tsph_core::particles::Kind::Inflow as u8))
+        })
+        .count();
+    assert!(holding >= 2, "the buffer is on {holding} rank(s)");
+    let (x, y) = (common::probe(&one, "face"), common::probe(&three, "face"));
+    assert_eq!(x.len(), y.len());
+    let diff = x
+        .iter()
+        .zip(&y)
+        .map(|(p, q)| (p.1 - q.1).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "3D absorbing inlet on 3 ranks ({holding} hold the buffer): face level within {diff:.2e} m"
+    );
+    assert!(diff < 1e-9, "{diff}");
+}
