@@ -166,7 +166,6 @@ def plots(metrics: dict) -> None:
     prof = [r for r in runs if r["H_over_d"] == PROFILE_HEIGHT]
     if not prof:
         return
-    fig, axes = plt.subplots(len(PROFILE_TAUS), 1, figsize=(9, 2.2 * len(PROFILE_TAUS)))
     tu = math.sqrt(D / G)
     # Each run's snapshots are read once, for all the profile times.
     data = {
@@ -175,6 +174,11 @@ def plots(metrics: dict) -> None:
         ]
         for r in prof
     }
+    if not any(data.values()):
+        # The run folders are not kept in git: without them the figure is left as it is.
+        print(f"  profiles of H/d = {PROFILE_HEIGHT}: no run folder with snapshots, figure kept")
+        return
+    fig, axes = plt.subplots(len(PROFILE_TAUS), 1, figsize=(9, 2.2 * len(PROFILE_TAUS)))
     for ax, tau in zip(axes, PROFILE_TAUS, strict=True):
         xb = np.array([-LAND * X0, X0, max(r["x0"] for r in prof) + 1.0])
         ax.plot(xb / D, np.array([LAND * D, -D, -D]) / D, "k-", lw=0.8, label="bed")
