@@ -377,3 +377,60 @@ top = 0.4
     );
     assert!(diff < 1e-9, "{diff}");
 }
+
+/// Two inlets on 3 ranks: the 2D tank of `common::long_wave_tank` (0.4 m, still water 0.1 m,
+/// dx = 0.01 m) with an absorbing inlet of incident eta_I = 0.12 m on x_min and a second,
+/// absorbing at the still level, on x_max instead of its wall; 0.2 s, Jacobi. Each inlet's
+/// face sums, rows and phase are its own on every rank: the 3-rank run has the one-rank steps
+/// and mass balance, and both face levels within 1e-9 m of one rank's.
+#[test]
+fn two_inlets_on_three_ranks_run_as_on_one() {
+    let text = common::long_wave_tank(0.01, 0.1, 0.12, 0.2, true)
+        .replace(r#"walls = ["z_min", "x_max"]"#, r#"walls = ["z_min"]"#)
+        + r#"
+[[inlet]]
+name = "shore"
+face = "x_max"
+eta = 0.1
+velocity = "long_wave"
+absorbing = true
+
+[[probe]]
+type = "level"
+name = "west"
+position = [0.02, 0.0]
+top = 0.25
+
+[[probe]]
+type = "level"
+name = "east"
+position = [0.38, 0.0]
+top = 0.25
+"#;
+    let mut case = tsph_run::validate::parse_case(&text, "ranks-two-inlets.toml").unwrap();
+    case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
+    let (one, three) = (
+        common::tmpdir("ranks-two-inlets-one"),
+        common::tmpdir("ranks-two-inlets-three"),
+    );
+    let a = runner::run(&case, &one, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed", "{}", a.message);
+    assert!(a.mass_balance.injected > 20, "{:?}", a.mass_balance);
+    let b = tsph_core::testing::run_ranks(3, |c| {
+        runner::run_ranks(&case, &three, false, &mut (), c).unwrap()
+    })
+    .swap_remove(0);
+    assert_eq!(b.status, "completed", "{}", b.message);
+    assert_eq!((counts(&a), a.steps), (counts(&b), b.steps));
+    for name in ["west", "east"] {
+        let (x, y) = (common::probe(&one, name), common::probe(&three, name));
+        assert_eq!(x.len(), y.len());
+        let diff = x
+            .iter()
+            .zip(&y)
+            .map(|(p, q)| (p.1 - q.1).abs())
+            .fold(0.0, f64::max);
+        println!("two inlets on 3 ranks: the {name} face level within {diff:.2e} m");
+        assert!(diff < 1e-9, "{name}: {diff}");
+    }
+}
