@@ -297,6 +297,7 @@ def run_one(dx: float, t_end: float, wave: bool = True) -> dict:
         "n_fluid_start": int(mb.get("initial", st["n_fluid"][0])),
         "n_fluid": int(summary["n_fluid"]),
         "n_wall": int(summary["n_wall"]),
+        "threads": summary.get("threads"),
         "injected": int(mb.get("injected", -1)),
         "withdrawn": int(mb.get("withdrawn", -1)),
         "removed_lost": int(mb.get("removed_lost", -1)),

@@ -279,6 +279,7 @@ def solitary_runs(m: dict) -> list[dict]:
             "t": r["t_reached"],
             "steps": r["steps"],
             "wall": r["wall_clock_s"],
+            "threads": r.get("threads"),
             "build": (r.get("solver_build") or m.get("solver_build") or {}).get("sha256", "-"),
         }
         for r in sorted(runs, key=lambda r: (r["H_over_d"], r["per_height"]))
@@ -298,6 +299,7 @@ def monai_runs(m: dict) -> list[dict]:
             "t": r["t_reached"],
             "steps": r["steps"],
             "wall": r["wall_clock_s"],
+            "threads": r.get("threads"),
             "build": (r.get("solver_build") or {}).get("sha256", build),
         }
         for r in sorted(runs, key=lambda r: -r["dx"])
@@ -307,16 +309,18 @@ def monai_runs(m: dict) -> list[dict]:
 def wave_tank_time(runs: list[dict]) -> str:
     """Wall seconds per simulated second and particle counts of the wave-tank benchmarks (rows
     of :func:`solitary_runs` or :func:`monai_runs`); the fluid count is the one at the start (an
-    inlet changes it during the run), a missing wall count is "-"."""
+    inlet changes it during the run), a missing wall or thread count (runs recorded before the
+    checks kept them) is "-"."""
     rows = [
-        "| run | dx (m) | fluid (at start) | wall | simulated (s) | steps | wall clock (s) | wall "
-        "s per simulated s | fluid particle-steps / s | solver build |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| run | dx (m) | fluid (at start) | wall | threads | simulated (s) | steps | "
+        "wall clock (s) | wall s per simulated s | fluid particle-steps / s | solver build |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         wall = "-" if r["n_wall"] is None else f"{r['n_wall']:,}"
+        threads = "-" if r.get("threads") is None else str(r["threads"])
         rows.append(
-            f"| {r['run']} | {r['dx']:g} | {r['n_fluid']:,} | {wall} | {r['t']:.2f} | "
+            f"| {r['run']} | {r['dx']:g} | {r['n_fluid']:,} | {wall} | {threads} | {r['t']:.2f} | "
             f"{r['steps']:,} | {r['wall']:.0f} | {r['wall'] / r['t']:.1f} | "
             f"{r['n_fluid'] * r['steps'] / r['wall'] / 1e6:.3f} M | {r['build']} |"
         )

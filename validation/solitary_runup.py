@@ -114,6 +114,7 @@ def run_one(h_over_d: float, n: int) -> dict:
         "t_reached": float(st["time"][-1]),
         "n_fluid": summary["n_fluid"],
         "n_wall": summary["n_wall"],
+        "threads": summary.get("threads"),
         "steps": summary["steps"],
         "wall_clock_s": summary["wall_clock_seconds"],
         "volume_drift_maxabs": float(np.max(np.abs(st["volume_drift"]))),

@@ -334,6 +334,7 @@ def test_wave_tank_time_rows_divide_the_wall_clock_by_the_simulated_time():
             "t_reached": 5.0,
             "steps": 3_000,
             "wall_clock_s": 200.0,
+            "threads": 1,
         },
         "H0.1_n4": {
             "H_over_d": 0.1,
@@ -347,12 +348,14 @@ def test_wave_tank_time_rows_divide_the_wall_clock_by_the_simulated_time():
         "solver_build": build,
     }
     rows = perf_tables.wave_tank_time(perf_tables.solitary_runs(solitary)).splitlines()
-    # Sorted by height; a run without a recorded wall count shows "-".
+    # Sorted by height; a run without a recorded wall or thread count shows "-".
     assert rows[2] == (
-        "| BP04 H/d 0.1, 4 per height | 0.00375 | 60,000 | - | 4.00 | 2,000 | 400 | 100.0 | "
+        "| BP04 H/d 0.1, 4 per height | 0.00375 | 60,000 | - | - | 4.00 | 2,000 | 400 | 100.0 | "
         "0.300 M | cdcdcdcdcdcdcdcd |"
     )
-    assert rows[3].startswith("| BP04 H/d 0.3, 8 per height | 0.005625 | 20,000 | 5,000 | 5.00 |")
+    assert rows[3].startswith(
+        "| BP04 H/d 0.3, 8 per height | 0.005625 | 20,000 | 5,000 | 1 | 5.00 |"
+    )
     assert "| 40.0 | 0.300 M |" in rows[3]
     monai = {
         "dx0.035": {
@@ -377,6 +380,6 @@ def test_wave_tank_time_rows_divide_the_wall_clock_by_the_simulated_time():
     }
     rows = perf_tables.wave_tank_time(perf_tables.monai_runs(monai)).splitlines()
     # Coarsest first; the fluid count is the one at the start.
-    assert rows[2].startswith("| Monai valley (BP07), 3D | 0.05 | 8,000 | 30,000 | 25.00 |")
+    assert rows[2].startswith("| Monai valley (BP07), 3D | 0.05 | 8,000 | 30,000 | - | 25.00 |")
     assert rows[3].startswith("| Monai valley (BP07), 3D | 0.035 | 24,000 | 60,000 |")
     assert "| 32.0 | 0.108 M |" in rows[3]
