@@ -174,10 +174,16 @@ pub fn write_model_folder(dir: &Path, m: &ModelArrays, mut json: serde_json::Val
 
 /// The snapshot files of a run folder, in time order.
 pub fn snapshots(run: &Path) -> Vec<PathBuf> {
+    snapshot_files(run, "vtu")
+}
+
+/// The files with extension `ext` in a run's snapshot folder (`"vtu"`: one rank's snapshots,
+/// `"pvtu"`: the indexes of a decomposed run's), in time order.
+pub fn snapshot_files(run: &Path, ext: &str) -> Vec<PathBuf> {
     let mut snaps: Vec<_> = std::fs::read_dir(run.join("snapshots"))
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "vtu"))
+        .filter(|p| p.extension().is_some_and(|e| e == ext))
         .collect();
     snaps.sort();
     snaps

@@ -82,6 +82,41 @@ fn counts(s: &runner::Summary) -> [u64; 6] {
     ]
 }
 
+/// Run `case` on one rank and on 3 ranks (threads with an in-process communicator), each into
+/// its own folder named after `tag`; both runs must complete. Returns the two summaries and
+/// folders.
+fn one_three(
+    case: &tsph_run::case::Case,
+    tag: &str,
+) -> (
+    (runner::Summary, std::path::PathBuf),
+    (runner::Summary, std::path::PathBuf),
+) {
+    let (one, three) = (
+        common::tmpdir(&format!("{tag}-one")),
+        common::tmpdir(&format!("{tag}-three")),
+    );
+    let a = runner::run(case, &one, false, &mut ()).unwrap();
+    assert_eq!(a.status, "completed", "{}", a.message);
+    let b = tsph_core::testing::run_ranks(3, |c| {
+        runner::run_ranks(case, &three, false, &mut (), c).unwrap()
+    })
+    .swap_remove(0);
+    assert_eq!(b.status, "completed", "{}", b.message);
+    ((a, one), (b, three))
+}
+
+/// The largest difference (m) between probe `name` of the runs in folders `a` and `b`, sample
+/// by sample (both must have the same samples).
+fn probe_difference(a: &std::path::Path, b: &std::path::Path, name: &str) -> f64 {
+    let (x, y) = (common::probe(a, name), common::probe(b, name));
+    assert_eq!(x.len(), y.len(), "{name}: sample counts");
+    x.iter()
+        .zip(&y)
+        .map(|(p, q)| (p.1 - q.1).abs())
+        .fold(0.0, f64::max)
+}
+
 /// cases/channel_2d.toml (an inlet of prescribed eta and u on x_min, an outlet on x_max) at
 /// twice its spacing to 0.3 s, Jacobi: the water runs in over the dry floor and out of the
 /// outlet. On the serial communicator and on 2 and 3 ranks the one-rank steps.csv byte for byte
@@ -164,13 +199,7 @@ fn an_absorbing_inlet_on_two_ranks_runs_as_on_one() {
     let (b, two) = (&runs[2].0, &runs[2].1);
     assert_eq!(counts(a), counts(b));
     assert_eq!(a.steps, b.steps);
-    let (x, y) = (common::probe(one, "face"), common::probe(two, "face"));
-    assert_eq!(x.len(), y.len());
-    let diff = x
-        .iter()
-        .zip(&y)
-        .map(|(p, q)| (p.1 - q.1).abs())
-        .fold(0.0, f64::max);
+    let diff = probe_difference(one, two, "face");
     println!("absorbing inlet, 1 against 2 ranks: the face level within {diff:.2e} m");
     assert!(diff < 1e-9, "{diff}");
 }
@@ -336,26 +365,11 @@ top = 0.4
 "#;
     let mut case = tsph_run::validate::parse_case(text, "ranks-absorbing-3d.toml").unwrap();
     case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
-    let (one, three) = (
-        common::tmpdir("ranks-absorbing-3d-one"),
-        common::tmpdir("ranks-absorbing-3d-three"),
-    );
-    let a = runner::run(&case, &one, false, &mut ()).unwrap();
-    assert_eq!(a.status, "completed", "{}", a.message);
+    let ((a, one), (b, three)) = one_three(&case, "ranks-absorbing-3d");
     assert!(a.mass_balance.injected > 20, "{:?}", a.mass_balance);
-    let b = tsph_core::testing::run_ranks(3, |c| {
-        runner::run_ranks(&case, &three, false, &mut (), c).unwrap()
-    })
-    .swap_remove(0);
-    assert_eq!(b.status, "completed", "{}", b.message);
     assert_eq!((counts(&a), a.steps), (counts(&b), b.steps));
     // The ranks whose piece of the last snapshot holds buffer particles.
-    let mut index: Vec<_> = std::fs::read_dir(three.join("snapshots"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "pvtu"))
-        .collect();
-    index.sort();
+    let index = common::snapshot_files(&three, "pvtu");
     let stem = index.last().unwrap().with_extension("");
     let holding = (0..3)
         .filter(|&r| {
@@ -365,13 +379,7 @@ top = 0.4
         })
         .count();
     assert!(holding >= 2, "the buffer is on {holding} rank(s)");
-    let (x, y) = (common::probe(&one, "face"), common::probe(&three, "face"));
-    assert_eq!(x.len(), y.len());
-    let diff = x
-        .iter()
-        .zip(&y)
-        .map(|(p, q)| (p.1 - q.1).abs())
-        .fold(0.0, f64::max);
+    let diff = probe_difference(&one, &three, "face");
     println!(
         "3D absorbing inlet on 3 ranks ({holding} hold the buffer): face level within {diff:.2e} m"
     );
@@ -409,27 +417,11 @@ top = 0.25
 "#;
     let mut case = tsph_run::validate::parse_case(&text, "ranks-two-inlets.toml").unwrap();
     case.numerics.ppe_preconditioner = PpePreconditioner::Jacobi;
-    let (one, three) = (
-        common::tmpdir("ranks-two-inlets-one"),
-        common::tmpdir("ranks-two-inlets-three"),
-    );
-    let a = runner::run(&case, &one, false, &mut ()).unwrap();
-    assert_eq!(a.status, "completed", "{}", a.message);
+    let ((a, one), (b, three)) = one_three(&case, "ranks-two-inlets");
     assert!(a.mass_balance.injected > 20, "{:?}", a.mass_balance);
-    let b = tsph_core::testing::run_ranks(3, |c| {
-        runner::run_ranks(&case, &three, false, &mut (), c).unwrap()
-    })
-    .swap_remove(0);
-    assert_eq!(b.status, "completed", "{}", b.message);
     assert_eq!((counts(&a), a.steps), (counts(&b), b.steps));
     for name in ["west", "east"] {
-        let (x, y) = (common::probe(&one, name), common::probe(&three, name));
-        assert_eq!(x.len(), y.len());
-        let diff = x
-            .iter()
-            .zip(&y)
-            .map(|(p, q)| (p.1 - q.1).abs())
-            .fold(0.0, f64::max);
+        let diff = probe_difference(&one, &three, name);
         println!("two inlets on 3 ranks: the {name} face level within {diff:.2e} m");
         assert!(diff < 1e-9, "{name}: {diff}");
     }
