@@ -178,6 +178,10 @@ fn main() {
     let t_map = best(3, || FineMap::of(&sys, &hier, &parts.pos));
     let mg = Multigrid::new(&sys, &hier, &parts.pos);
     let t_pc = best(reps, || mg.apply(&x, &mut y));
+    eprintln!(
+        "multigrid levels (rows, fine first): {:?}",
+        mg.level_sizes()
+    );
     let t_axpy = best(reps, || {
         y.par_iter_mut()
             .zip(x.par_iter())

@@ -64,6 +64,11 @@ const MIN_REDUCTION: f64 = 0.6;
 const LAST_LEVEL_SWEEPS: usize = 20;
 /// Rows per chunk of the parallel loops that build CSR rows (at least).
 const CHUNK: usize = 512;
+/// Rows per task (at least) of the cycle's loops on the coarse levels: a level below this runs
+/// on the calling thread. A coarse row costs ~30 ns, so a smaller task does not pay for waking
+/// a second thread (the column case's levels of 3,220 and 576 rows: docs/performance/ppe.md).
+/// Every row is computed alone, so the result does not depend on it.
+const CYCLE_TASK: usize = 4096;
 
 /// Rows per chunk for `n` rows: about 8 chunks per thread (each chunk of the Galerkin product
 /// allocates a dense accumulator over the coarse columns, so there should not be many more),
@@ -178,10 +183,13 @@ impl Transfer {
 
     /// rc_I = sum of r over the members of I.
     fn restrict(&self, r: &[f64], rc: &mut [f64]) {
-        rc.par_iter_mut().enumerate().for_each(|(c, v)| {
-            let (a, b) = (self.off[c] as usize, self.off[c + 1] as usize);
-            *v = self.members[a..b].iter().map(|&i| r[i as usize]).sum();
-        });
+        rc.par_iter_mut()
+            .enumerate()
+            .with_min_len(CYCLE_TASK)
+            .for_each(|(c, v)| {
+                let (a, b) = (self.off[c] as usize, self.off[c + 1] as usize);
+                *v = self.members[a..b].iter().map(|&i| r[i as usize]).sum();
+            });
     }
 }
 
@@ -489,6 +497,7 @@ impl Hierarchy {
         };
         x.par_iter_mut()
             .zip(b.par_iter().zip(a.diag.par_iter()))
+            .with_min_len(CYCLE_TASK)
             .for_each(|(x, (b, d))| *x = omega * b * inv(*d));
         for _ in 0..self.opts.gamma.max(1) {
             residual(a, b, x, t);
@@ -498,6 +507,7 @@ impl Hierarchy {
             let s = self.opts.coarse_scale;
             x.par_iter_mut()
                 .zip(down.agg.par_iter())
+                .with_min_len(CYCLE_TASK)
                 .for_each(|(x, &c)| *x += s * xc[c as usize]);
             jacobi_sweep(a, b, x, t, omega);
         }
@@ -665,7 +675,7 @@ fn inv(d: f64) -> f64 {
 fn residual(a: &Csr, b: &[f64], x: &[f64], t: &mut [f64]) {
     t.par_iter_mut()
         .enumerate()
-        .with_min_len(256)
+        .with_min_len(CYCLE_TASK)
         .for_each(|(i, t)| *t = b[i] - a.row(i, x));
 }
 
@@ -674,6 +684,7 @@ fn jacobi_sweep(a: &Csr, b: &[f64], x: &mut [f64], t: &mut [f64], omega: f64) {
     residual(a, b, x, t);
     x.par_iter_mut()
         .zip(t.par_iter().zip(a.diag.par_iter()))
+        .with_min_len(CYCLE_TASK)
         .for_each(|(x, (t, d))| *x += omega * t * inv(*d));
 }
 
