@@ -225,11 +225,11 @@ def mpi_compare(records: list[dict]) -> str:
     return "\n".join(rows)
 
 
-def _rank_pairs(m: dict):
+def _rank_pairs(m: dict, order=None):
     """(key, entry, ranks, run) of a ranks check's metrics (validation/*_ranks.py): for each
-    compared entry, in key order, its one-rank figures (ranks 1), then its own
-    (``m["ranks"]``)."""
-    for key, r in sorted(m.items()):
+    compared entry, in key order (``order(key)`` if given), its one-rank figures (ranks 1), then
+    its own (``m["ranks"]``)."""
+    for key, r in sorted(m.items(), key=lambda kv: order(kv[0]) if order else kv[0]):
         if isinstance(r, dict) and "one_rank" in r:
             yield key, r, 1, r["one_rank"]
             yield key, r, m["ranks"], r
@@ -288,7 +288,12 @@ def violent_ranks(m: dict) -> str:
         "second impact: peak of 1 ms / 10 ms means / impulse against the experiment |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for key, _, n, run in _rank_pairs(m):
+
+    def by_resolution(key: str) -> tuple:
+        g, _, n = key.partition("_H")
+        return (g, int(n)) if n.isdigit() else (key, 0)
+
+    for key, _, n, run in _rank_pairs(m, by_resolution):
         rows.append(
             f"| {key} | {n} | {run['status']} | {run['steps']} | "
             f"{100 * run['volume_drift_maxabs']:.2f} % | "

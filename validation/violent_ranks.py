@@ -28,8 +28,9 @@ from validation.violent_2d import GEOMETRIES, U_BOUND, analyse, load_buchner
 
 RANKS = 2
 CHECK = "violent_ranks"
-#: (geometry, H / dx) of the runs: the ones of the one-rank check that take minutes here.
-RUNS = [("A", 40), ("B", 40), ("A", 80), ("B", 80)]
+#: (geometry, H / dx) of the runs: every run of the one-rank check (those at H / dx = 150 take
+#: 20-40 minutes each here).
+RUNS = [("A", 40), ("B", 40), ("A", 80), ("B", 80), ("A", 150), ("B", 150)]
 
 
 def figures(m: dict) -> dict:
