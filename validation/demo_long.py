@@ -120,7 +120,9 @@ def loads_check(rows: list[dict]) -> bool:
     return bool(ratios) and all(0.5 <= q <= 2.0 for q in ratios)
 
 
-def main(quick: bool = False, loads_only: bool = False) -> dict:
+def run_case_file(quick: bool) -> tuple[Path, Path, float, float]:
+    """The run case of the module doc written beside the prepared model; returns (case, prepare
+    folder, spacing, end time)."""
     from tsunamisph import demo
 
     prep, dx = prepared(tiny=quick)
@@ -134,29 +136,24 @@ def main(quick: bool = False, loads_only: bool = False) -> dict:
         interval=OUTPUT_INTERVAL,
         probes=demo._front_probes(prep, dx),
     )
-    out = prep.parent / "run"
-    if loads_only:
-        # The kept metrics of the kept run, with its solver build: only the loads are new.
-        import json
+    return case, prep, dx, end
 
-        path = RESULTS / "demo_long" / "metrics.json"
-        m = json.loads(path.read_text())
-        kept = (out / "validation_key.txt").is_file() and (out / "summary.json").is_file()
-        if not kept:
-            raise SystemExit(
-                f"{out}: no finished run to read the loads of; run without --loads-only"
-            )
-        m["loads"] = loads(out)
-        m["checks"]["loads_within_factor_2_of_fema"] = loads_check(m["loads"])
-        path.write_text(json.dumps(m, indent=2, default=float) + "\n")
-        return m
-    # Stop a runaway: steps at the CFL step (0.2 dx / u) of 100 sqrt(g h), h the block's 4 m.
-    summary = run_case(case, out, t_end=end, stall_dt=0.2 * dx / (100 * math.sqrt(G * 4.0)))
+
+def analyse(
+    out: Path, prep: Path, dx: float, end: float, model: str, summary: dict | None = None
+) -> dict:
+    """The metrics of the module doc of the finished run folder ``out`` (its steps.csv, the loads
+    from ``post`` of it, and ``summary``, by default its summary.json) of the model prepared in
+    ``prep``."""
+    import json
+
+    if summary is None:
+        summary = json.loads((out / "summary.json").read_text())
     st = read_csv(out / "steps.csv")
     k = int(np.argmax(st["u_max"]))
     over = st["u_max"] > U_BOUND
     m = {
-        "model": "tiny" if quick else "full",
+        "model": model,
         "spacing": dx,
         "end_time": end,
         "status": summary["status"],
@@ -182,6 +179,31 @@ def main(quick: bool = False, loads_only: bool = False) -> dict:
         "u_max_below_bound": m["u_max"] < U_BOUND,
         "loads_within_factor_2_of_fema": loads_check(m["loads"]),
     }
+    return m
+
+
+def main(quick: bool = False, loads_only: bool = False) -> dict:
+    case, prep, dx, end = run_case_file(quick)
+    out = prep.parent / "run"
+    if loads_only:
+        # The kept metrics of the kept run, with its solver build: only the loads are new.
+        import json
+
+        path = RESULTS / "demo_long" / "metrics.json"
+        m = json.loads(path.read_text())
+        kept = (out / "validation_key.txt").is_file() and (out / "summary.json").is_file()
+        if not kept:
+            raise SystemExit(
+                f"{out}: no finished run to read the loads of; run without --loads-only"
+            )
+        m["loads"] = loads(out)
+        m["checks"]["loads_within_factor_2_of_fema"] = loads_check(m["loads"])
+        path.write_text(json.dumps(m, indent=2, default=float) + "\n")
+        return m
+    # Stop a runaway: steps at the CFL step (0.2 dx / u) of 100 sqrt(g h), h the block's 4 m.
+    summary = run_case(case, out, t_end=end, stall_dt=0.2 * dx / (100 * math.sqrt(G * 4.0)))
+    st = read_csv(out / "steps.csv")
+    m = analyse(out, prep, dx, end, "tiny" if quick else "full", summary)
     b = m["bernoulli_model"]
     log(
         f"demo long ({m['model']}, dx = {dx} m, to {end} s): {m['status']} at t = "

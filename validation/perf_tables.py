@@ -364,6 +364,55 @@ def monai_ranks(m: dict) -> str:
     return "\n".join(rows)
 
 
+def demo_ranks(m: dict) -> str:
+    """docs/scaling.md: the demo town to 30 s on N ranks against 1 rank
+    (validation/demo_ranks.py): the long town run's figures and the building loads."""
+    rows = [
+        "| run | ranks | status (t reached, s) | steps | abs volume drift max | u_max (m/s, at "
+        "t s; bound) | wet buildings | largest filtered force (kN): building, F / FEMA | "
+        "solver build |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key, _, n, run in _rank_pairs(m):
+        loads = run["loads"]
+        top = max(loads, key=lambda b: loads[b]["max_force_kn"]) if loads else None
+        force = (
+            f"{loads[top]['max_force_kn']:.0f}: {top}, {loads[top]['force_over_fema']:.2f}"
+            if top
+            else "n/a"
+        )
+        build = (run.get("solver_build") or {}).get("sha256", "n/a")
+        rows.append(
+            f"| {key} | {n} | {run['status']} ({run['t_reached']:.2f}) | {run['steps']} | "
+            f"{100 * run['volume_drift_maxabs']:.2f} % | {run['u_max']:.1f} "
+            f"({run['u_max_time']:.2f}; {run['u_bound']:g}) | {len(loads)} | {force} | {build} |"
+        )
+    rows.append("")
+    rows.append(
+        "Filtered building forces of the buildings wet in both runs, 2 ranks against 1 rank: "
+        + _force_ratios(m)
+    )
+    return "\n".join(rows)
+
+
+def _force_ratios(m: dict) -> str:
+    """The spread of F(N ranks) / F(1 rank) over the buildings both runs wetted."""
+    parts = []
+    for key, r, n, run in _rank_pairs(m):
+        if n == 1:
+            continue
+        one = r["one_rank"]["loads"]
+        common = sorted(set(run["loads"]) & set(one))
+        q = [run["loads"][b]["max_force_kn"] / one[b]["max_force_kn"] for b in common]
+        parts.append(
+            f"{key}: {len(common)} buildings, ratio {min(q):.2f}-{max(q):.2f}, median "
+            f"{sorted(q)[len(q) // 2]:.2f}"
+            if q
+            else f"{key}: no building wet in both"
+        )
+    return "; ".join(parts) + "."
+
+
 def solitary_runs(m: dict) -> list[dict]:
     """The time-to-solution rows of validation/solitary_runup.py's metrics, by H / d and
     spacing (2D: particles per metre of width)."""

@@ -1042,6 +1042,7 @@ SECTIONS = {
             "violent_ranks", "docs/scaling.md", _metrics("violent_ranks"), perf_tables.violent_ranks
         ),
         Section("monai_ranks", "docs/scaling.md", _metrics("monai_ranks"), perf_tables.monai_ranks),
+        Section("demo_ranks", "docs/scaling.md", _metrics("demo_ranks"), perf_tables.demo_ranks),
         Section(
             "solitary_ranks",
             "docs/scaling.md",
