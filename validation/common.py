@@ -346,6 +346,25 @@ def run_on_ranks(source: Path, out: Path, ranks: int) -> Path:
     return out
 
 
+def jacobi_pair(run_case: Path, prefix: Path, ranks: int) -> tuple[dict[int, Path], bool]:
+    """The case a run folder's case.toml ``run_case`` holds (the whole case as run, its
+    [numerics] table written out) with the Jacobi preconditioner instead of the multigrid, run
+    on 1 and on ``ranks`` MPI ranks (:func:`run_on_ranks`) into ``<prefix>_np1`` and
+    ``<prefix>_np<ranks>``, the case beside them as ``<prefix>_case.toml``. Jacobi's iterates
+    do not depend on the partition, so the two runs must be one run: returns the run folders
+    by rank count and whether their steps.csv are the same bytes."""
+    text = run_case.read_text()
+    multigrid = 'ppe_preconditioner = "multigrid"'
+    source = prefix.parent / f"{prefix.name}_case.toml"
+    if text.count(multigrid) != 1:
+        raise SystemExit(f"{run_case}: expected one {multigrid} line in the run's case.toml")
+    source.parent.mkdir(parents=True, exist_ok=True)
+    source.write_text(text.replace(multigrid, 'ppe_preconditioner = "jacobi"'))
+    runs = {n: run_on_ranks(source, prefix.parent / f"{prefix.name}_np{n}", n) for n in (1, ranks)}
+    steps = {n: (d / "steps.csv").read_bytes() for n, d in runs.items()}
+    return runs, steps[1] == steps[ranks]
+
+
 def with_build(run: dict) -> dict:
     """``run`` with the current solver build (see :func:`kept_runs`)."""
     return {**run, "solver_build": solver_build()}

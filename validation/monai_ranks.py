@@ -11,7 +11,11 @@ Measured as the one-rank check measures (``monai_valley.analyse``): status, step
 balance (injected, withdrawn, lost), u_max, the main peak of each gauge, the run-up over the
 land and in the valley (from the hazard maps rank 0 writes), against the one-rank figures.
 The multigrid across ranks splits its coarse sums among the ranks, so the two runs differ by
-rounding from the first step (docs/scaling.md): two runs of one flow.
+rounding from the first step (docs/scaling.md): two runs of one flow. So that the share of
+that rounding in a difference can be told, the same case also runs with the Jacobi
+preconditioner on 1 and on 2 MPI ranks (``common.jacobi_pair``), whose iterates do not depend
+on the partition: their steps.csv must be the same bytes and their figures the same
+(``jacobi``).
 
 ``python -m validation.monai_ranks``; needs Open MPI and tsph_mpi_run (``bash
 scripts/setup.sh``) and the one-rank run (``python -m validation.monai_valley``).
@@ -20,7 +24,7 @@ scripts/setup.sh``) and the one-rank run (``python -m validation.monai_valley``)
 from __future__ import annotations
 
 from validation import monai_valley
-from validation.common import RESULTS, run_on_ranks, save_metrics, solver_build
+from validation.common import RESULTS, jacobi_pair, run_on_ranks, save_metrics, solver_build
 
 RANKS = 2
 CHECK = "monai_ranks"
@@ -63,7 +67,17 @@ def main() -> dict:
         f"{1000 * m['one_rank']['runup_valley']['z']:.1f})",
         flush=True,
     )
-    metrics = {"ranks": RANKS, f"dx{DX}": m}
+    runs, identical = jacobi_pair(one / "case.toml", RESULTS / CHECK / f"dx{DX}_jacobi", RANKS)
+    jac = {n: figures(monai_valley.analyse(d, DX, T_END)) for n, d in runs.items()}
+    m_jacobi = {"steps_csv_identical": identical, **{f"np{n}": f for n, f in jac.items()}}
+    print(
+        f"Monai dx={DX}, Jacobi: steps.csv identical on 1 and {RANKS} ranks: {identical}; valley "
+        f"run-up {1000 * jac[1]['runup_valley']['z']:.1f} / "
+        f"{1000 * jac[RANKS]['runup_valley']['z']:.1f} mm, land "
+        f"{1000 * jac[1]['runup']['z']:.1f} / {1000 * jac[RANKS]['runup']['z']:.1f} mm",
+        flush=True,
+    )
+    metrics = {"ranks": RANKS, f"dx{DX}": m, "jacobi": m_jacobi}
     save_metrics(CHECK, metrics)
     return metrics
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from validation import solitary_runup
 from validation.common import RESULTS, run_on_ranks, save_metrics, solver_build
+from validation.common import jacobi_pair as jacobi_pair_runs
 
 RANKS = 2
 CHECK = "solitary_ranks"
@@ -43,20 +44,12 @@ def figures(run_dir, h: float) -> dict:
 def jacobi_pair(h: float) -> dict:
     """The case of height ``h`` with the Jacobi preconditioner on 1 and on ``RANKS`` MPI ranks:
     whether their steps.csv are the same bytes, and both run-ups."""
-    source = RESULTS / CHECK / f"H{h}_n{PER_HEIGHT}_jacobi_case.toml"
-    # The run folder's case.toml is the whole case as run, its [numerics] table written out.
-    text = (solitary_runup.run_dir(h, PER_HEIGHT) / "case.toml").read_text()
-    multigrid = 'ppe_preconditioner = "multigrid"'
-    if text.count(multigrid) != 1:
-        raise SystemExit(f"{source}: expected one {multigrid} line in the run's case.toml")
-    source.parent.mkdir(parents=True, exist_ok=True)
-    source.write_text(text.replace(multigrid, 'ppe_preconditioner = "jacobi"'))
-    runs = {
-        n: run_on_ranks(source, RESULTS / CHECK / f"H{h}_n{PER_HEIGHT}_jacobi_np{n}", n)
-        for n in (1, RANKS)
-    }
-    steps = {n: (d / "steps.csv").read_bytes() for n, d in runs.items()}
-    out = {"H_over_d": h, "steps_csv_identical": steps[1] == steps[RANKS]}
+    runs, identical = jacobi_pair_runs(
+        solitary_runup.run_dir(h, PER_HEIGHT) / "case.toml",
+        RESULTS / CHECK / f"H{h}_n{PER_HEIGHT}_jacobi",
+        RANKS,
+    )
+    out = {"H_over_d": h, "steps_csv_identical": identical}
     for n, d in runs.items():
         out[f"R_over_d_np{n}"] = figures(d, h)["R_over_d"]
     print(
