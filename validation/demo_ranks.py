@@ -9,9 +9,9 @@ validation/results/demo_ranks/full (``common.run_on_ranks``).
 Measured as the one-rank check measures (``demo_long.analyse``): status, steps, |volume drift|
 max, the largest particle speed against the Bernoulli bound, and the building loads of ``post``
 (filtered force and its FEMA P-646 ratio) of every building the run wetted. Beside them, the
-one-rank figures of validation/results/demo_long/metrics.json. The multigrid across ranks
-splits its coarse sums among the ranks, so the two runs differ by rounding from the first step
-(docs/scaling.md): two runs of one flow.
+one-rank figures of validation/results/demo_long/metrics.json (the table names the build of
+each). The multigrid across ranks splits its coarse sums among the ranks, so the two runs
+differ by rounding within the first steps (docs/scaling.md): two runs of one flow.
 
 ``python -m validation.demo_ranks``; needs Open MPI and tsph_mpi_run (``bash scripts/setup.sh``).
 The one-rank figures come from ``python -m validation.demo_long``.

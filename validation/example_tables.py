@@ -134,10 +134,9 @@ def step_bench(records: list[dict]) -> str:
         row(f"{label} (s / step)", lambda r, k=k: f"{r['detail_seconds_per_step'][k]:.3f}")
     row("peak RSS / particle", lambda r: f"{r['bytes_per_particle']:.0f} B")
     row(
-        "wall particles at the end: all / with fluid neighbours / wet",
+        "wall particles at the end: all / marker with fluid neighbours / wet marker",
         lambda r: (
-            f"{r['walls_end']:,} / {r['walls_with_fluid_neighbours_end']:,} / "
-            f"{r['walls_wet_end']:,}"
+            f"{r['walls_end']:,} / {r['walls_marker_with_fluid_end']:,} / {r['walls_wet_end']:,}"
             if "walls_end" in r
             else "-"
         ),

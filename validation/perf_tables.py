@@ -11,6 +11,7 @@ sections that use these renderers are listed in validation/report.py (``SECTIONS
 
 from __future__ import annotations
 
+import statistics
 from collections.abc import Callable
 from typing import Any
 
@@ -389,8 +390,8 @@ def demo_ranks(m: dict) -> str:
         )
     rows.append("")
     rows.append(
-        "Filtered building forces of the buildings wet in both runs, 2 ranks against 1 rank: "
-        + _force_ratios(m)
+        f"Filtered building forces of the buildings wet in both runs, {m['ranks']} ranks against "
+        "1 rank: " + _force_ratios(m)
     )
     return "\n".join(rows)
 
@@ -402,13 +403,13 @@ def _force_ratios(m: dict) -> str:
         if n == 1:
             continue
         one = r["one_rank"]["loads"]
-        common = sorted(set(run["loads"]) & set(one))
+        common = sorted(b for b in set(run["loads"]) & set(one) if one[b]["max_force_kn"] > 0)
         q = [run["loads"][b]["max_force_kn"] / one[b]["max_force_kn"] for b in common]
         parts.append(
             f"{key}: {len(common)} buildings, ratio {min(q):.2f}-{max(q):.2f}, median "
-            f"{sorted(q)[len(q) // 2]:.2f}"
+            f"{statistics.median(q):.2f}"
             if q
-            else f"{key}: no building wet in both"
+            else f"{key}: no building loaded in both"
         )
     return "; ".join(parts) + "."
 

@@ -23,11 +23,18 @@ fn main() {
     for k in 0..steps {
         let st = solver.step(&mut parts).unwrap_or_else(|e| panic!("{e:?}"));
         t += st.dt;
+        if k % every != 0 {
+            continue;
+        }
         let mut sp: Vec<(f64, usize)> = (0..parts.len())
             .filter(|&i| parts.kind[i] == Kind::Fluid)
             .map(|i| (parts.vel[i].length(), i))
             .collect();
-        sp.sort_by(|a, b| b.0.partial_cmp(&a.0).unwrap());
+        if sp.len() < 11 {
+            println!("step {k}: t {t:.3} s, {} fluid particles", sp.len());
+            continue;
+        }
+        sp.sort_by(|a, b| b.0.total_cmp(&a.0));
         let (u0, i0) = sp[0];
         let r = 2.6 * dx;
         let nb = (0..parts.len())
@@ -35,11 +42,9 @@ fn main() {
             .count();
         let p999 = sp[sp.len() / 1000].0;
         let p99 = sp[sp.len() / 100].0;
-        if k % every == 0 {
-            println!(
-                "step {k}: t {t:.3} s, dt {:.2e} s, fastest {u0:.2} m/s (z {:.3} m, surface {}, {nb} within 2.6 dx), 11th {:.2}, p99.9 {p999:.2}, p99 {p99:.2} m/s",
-                st.dt, parts.pos[i0].z, parts.surface[i0], sp[10].0
-            );
-        }
+        println!(
+            "step {k}: t {t:.3} s, dt {:.2e} s, fastest {u0:.2} m/s (z {:.3} m, surface {}, {nb} within 2.6 dx), 11th {:.2}, p99.9 {p999:.2}, p99 {p99:.2} m/s",
+            st.dt, parts.pos[i0].z, parts.surface[i0], sp[10].0
+        );
     }
 }

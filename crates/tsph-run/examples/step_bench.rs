@@ -107,8 +107,9 @@ fn bench() {
         solver.params.rho0,
     );
     let per = |b: usize| b as f64 / n as f64;
-    // Wall particles at the end: all, those with a marker scan (in some fluid neighbour list)
-    // and those whose marker is wet (a PPE row of their own; the others are Dirichlet rows).
+    // Wall particles at the end: all, those whose marker has fluid neighbours (the wall is in
+    // some fluid neighbour list and its marker scan found fluid) and those whose marker is wet
+    // (a PPE row of their own; the others are Dirichlet rows).
     let walls = parts.count(Kind::Wall);
     let scanned = (0..n)
         .filter(|&d| markers.nl.off[d + 1] > markers.nl.off[d])
@@ -116,7 +117,7 @@ fn bench() {
     let wet = (0..n)
         .filter(|&d| parts.kind[d] == Kind::Wall && markers.is_wet(d))
         .count();
-    println!("walls at the end: {walls}, with fluid neighbours {scanned}, wet {wet}");
+    println!("walls at the end: {walls}, marker with fluid neighbours {scanned}, wet {wet}");
     println!(
         "memory: particles {} B, fluid neighbour lists {:.0} B ({:.1} pairs), markers {:.0} B ({:.1} pairs) per particle",
         Particles::bytes_per_particle(),
@@ -163,7 +164,7 @@ fn bench() {
             "bytes_per_particle": peak,
             "fluid_pairs_per_particle": per(solver.nb.fluid.idx.len()),
             "marker_pairs_per_particle": per(markers.nl.idx.len()),
-            "walls_end": walls, "walls_with_fluid_neighbours_end": scanned, "walls_wet_end": wet,
+            "walls_end": walls, "walls_marker_with_fluid_end": scanned, "walls_wet_end": wet,
             "state_digest": format!("{:016x}", h.finish()),
         }),
     );

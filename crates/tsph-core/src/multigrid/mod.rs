@@ -67,7 +67,8 @@ const CHUNK: usize = 512;
 /// Rows per task (at least) of the cycle's loops on the coarse levels: a level below this runs
 /// on the calling thread. A coarse row costs ~30 ns, so a smaller task does not pay for waking
 /// a second thread (the column case's levels of 3,220 and 576 rows: docs/performance/ppe.md).
-/// Every row is computed alone, so the result does not depend on it.
+/// Every row is computed alone, so the result does not depend on it. Larger levels still split
+/// into len / 4096 tasks (the first level of a 1M model: ~20), enough for a node's threads.
 const CYCLE_TASK: usize = 4096;
 
 /// Rows per chunk for `n` rows: about 8 chunks per thread (each chunk of the Galerkin product
