@@ -355,13 +355,25 @@ def monai_ranks(m: dict) -> str:
         "peak ch5 / ch7 / ch9 (mm) | run-up, land / valley (mm) |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for _, r, n, run in _rank_pairs(m):
+
+    def row(label: str, n: int, run: dict) -> None:
         peaks = " / ".join(f"{1000 * v:+.1f}" for v in run["peaks"].values())
         rows.append(
-            f"| {r['dx']} | {n} | {run['status']} | {run['steps']} | {run['injected']} / "
+            f"| {label} | {n} | {run['status']} | {run['steps']} | {run['injected']} / "
             f"{run['withdrawn']} / {run['removed_lost']} | {run['u_max']:.2f} | {peaks} | "
             f"{1000 * run['runup']['z']:.1f} / {1000 * run['runup_valley']['z']:.1f} |"
         )
+
+    dx = None
+    for _, r, n, run in _rank_pairs(m):
+        dx = r["dx"]
+        row(str(dx), n, run)
+    jac = m.get("jacobi")
+    if jac:
+        for key in sorted(k for k in jac if k.startswith("np")):
+            row(f"{dx}, Jacobi", int(key[2:]), jac[key])
+        same = "the same bytes" if jac["steps_csv_identical"] else "not the same bytes"
+        rows += ["", f"With Jacobi, the steps.csv of 1 and {m['ranks']} ranks are {same}."]
     return "\n".join(rows)
 
 
