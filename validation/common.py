@@ -351,8 +351,9 @@ def jacobi_pair(run_case: Path, prefix: Path, ranks: int) -> tuple[dict[int, Pat
     [numerics] table written out) with the Jacobi preconditioner instead of the multigrid, run
     on 1 and on ``ranks`` MPI ranks (:func:`run_on_ranks`) into ``<prefix>_np1`` and
     ``<prefix>_np<ranks>``, the case beside them as ``<prefix>_case.toml``. Jacobi's iterates
-    do not depend on the partition, so the two runs must be one run: returns the run folders
-    by rank count and whether their steps.csv are the same bytes."""
+    do not depend on the partition, so the two runs are one run unless another sum of the step
+    is added over the ranks in rank order (an absorbing inlet's face level, docs/scaling.md):
+    returns the run folders by rank count and whether their steps.csv are the same bytes."""
     text = run_case.read_text()
     multigrid = 'ppe_preconditioner = "multigrid"'
     source = prefix.parent / f"{prefix.name}_case.toml"

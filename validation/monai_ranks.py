@@ -14,8 +14,9 @@ The multigrid across ranks splits its coarse sums among the ranks, so the two ru
 rounding from the first step (docs/scaling.md): two runs of one flow. So that the share of
 that rounding in a difference can be told, the same case also runs with the Jacobi
 preconditioner on 1 and on 2 MPI ranks (``common.jacobi_pair``), whose iterates do not depend
-on the partition: their steps.csv must be the same bytes and their figures the same
-(``jacobi``).
+on the partition; whether their steps.csv are the same bytes, and the figures of both
+(``jacobi``). Here they are not the same bytes: the absorbing inlet's face level is summed
+over the ranks (docs/scaling.md).
 
 ``python -m validation.monai_ranks``; needs Open MPI and tsph_mpi_run (``bash
 scripts/setup.sh``) and the one-rank run (``python -m validation.monai_valley``).
